@@ -1,0 +1,5 @@
+//! The commands of the `cellc` binary. Each submodule owns one subcommand:
+//! its clap `Args` and its `run`, which does the I/O and rendering around the
+//! library stages. `main.rs` only dispatches.
+
+pub mod common;

@@ -1,0 +1,558 @@
+//! Stage 2 output: the validated scenario IR.
+//!
+//! The checker (`crate::check`) turns the spanned AST into these types. Every
+//! quantity here is in SI units (metres, radians), every name is resolved to
+//! an index, every default is filled in. Later stages (`lower`, `prob`,
+//! `solve`) read only this module; they never see the AST or the grammar.
+//!
+//! Spans are kept beside the values so that later stages can still point at
+//! the source (a parameter out of its bounds, a sensor mount inside a wall).
+//! They are skipped when the IR is serialised, so that two files that mean
+//! the same thing (for example a file and its formatted version) give equal
+//! JSON.
+
+use serde::Serialize;
+
+/// A byte range in one source file. `file` indexes `Scenario::files`.
+/// A value written in the source has `Some(span)`; a default filled in by
+/// the checker has `None`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct Span {
+    pub file: u32,
+    pub start: u32,
+    pub end: u32,
+}
+
+/// A point or vector in the world frame, metres.
+pub type Vec3 = [f64; 3];
+/// A rotation matrix, row-major; columns are the rotated frame's axes.
+pub type Mat3 = [[f64; 3]; 3];
+
+pub const IDENTITY: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// The whole validated scenario.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Scenario {
+    pub name: String,
+    /// Paths of the files the scenario was read from (the main file first,
+    /// then every `use`d file); `Span::file` indexes this list.
+    #[serde(skip)]
+    pub files: Vec<String>,
+    pub workcell: Workcell,
+    pub obstacles: Vec<Obstacle>,
+    pub occupancy: Vec<Occupancy>,
+    pub robot: Option<Robot>,
+    pub sensors: Vec<Sensor>,
+    pub params: Vec<Param>,
+    pub constraints: Vec<Constraint>,
+    pub objective: Objective,
+    pub solver: SolverSettings,
+}
+
+// ---------------------------------------------------------------------------
+// Work cell and grid
+// ---------------------------------------------------------------------------
+
+/// The axis-aligned work cell and its cubic cells of side `cell_m`.
+///
+/// Cells are centred on grid nodes `min_m[a] + i * cell_m` for
+/// `i = 0..=round((max_m[a] - min_m[a]) / cell_m)`, so the paper's
+/// 270 x 270 x 300 cm cell at 3 cm has 91 x 91 x 101 = 836,381 cells.
+/// Cell order everywhere: x fastest, then y, then z.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Workcell {
+    pub min_m: Vec3,
+    pub max_m: Vec3,
+    pub cell_m: f64,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+impl Workcell {
+    /// Number of cells along each axis.
+    pub fn dims(&self) -> [usize; 3] {
+        let mut d = [0usize; 3];
+        for a in 0..3 {
+            d[a] = ((self.max_m[a] - self.min_m[a]) / self.cell_m).round() as usize + 1;
+        }
+        d
+    }
+
+    /// Total number of cells N.
+    pub fn n_cells(&self) -> usize {
+        let d = self.dims();
+        d[0] * d[1] * d[2]
+    }
+
+    /// Centre of the cell with integer coordinates `(ix, iy, iz)`.
+    pub fn centre(&self, ix: usize, iy: usize, iz: usize) -> Vec3 {
+        [
+            self.min_m[0] + ix as f64 * self.cell_m,
+            self.min_m[1] + iy as f64 * self.cell_m,
+            self.min_m[2] + iz as f64 * self.cell_m,
+        ]
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Shapes (static obstacles, occupancy regions, robot links)
+// ---------------------------------------------------------------------------
+
+/// A solid in some frame (the world for obstacles, a link frame for robot
+/// bodies). Membership is "the point is inside or on the boundary".
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Shape {
+    /// A box with centre, half extents along its own axes, and the rotation
+    /// whose columns are the box axes in the parent frame.
+    Box {
+        centre_m: Vec3,
+        half_extent_m: Vec3,
+        rotation: Mat3,
+    },
+    /// A solid cylinder from `base_m` along `axis` (unit) for `length_m`.
+    Cylinder {
+        base_m: Vec3,
+        axis: Vec3,
+        length_m: f64,
+        radius_m: f64,
+    },
+    Sphere {
+        centre_m: Vec3,
+        radius_m: f64,
+    },
+    /// All points within `radius_m` of the segment from `a_m` to `b_m`.
+    Capsule {
+        a_m: Vec3,
+        b_m: Vec3,
+        radius_m: f64,
+    },
+}
+
+/// A static obstacle (wall, table, pillar): P_O = 1 for every cell whose
+/// centre lies inside it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Obstacle {
+    pub name: String,
+    pub shape: Shape,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+// ---------------------------------------------------------------------------
+// Occupancy (the human operator's prior)
+// ---------------------------------------------------------------------------
+
+/// One source of obstacle probability per cell centre. Several sources
+/// combine as independent events: `1 - prod(1 - p)`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Occupancy {
+    pub name: String,
+    pub peak: f64,
+    pub distribution: Distribution,
+    /// Only cells whose centre z lies in `[lo, hi]` get a value.
+    pub height_m: Option<(f64, f64)>,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+/// The shape of an occupancy source; every variant yields a value in
+/// `[0, peak]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Distribution {
+    /// `peak` everywhere in the work cell.
+    Uniform,
+    /// `peak` inside the shape, 0 outside.
+    Inside { shape: Shape },
+    /// `peak` on the peak region (an axis-aligned box, possibly a single
+    /// point), falling linearly to 0 at the work-cell boundary along the ray
+    /// from the nearest peak point through the cell centre. Only the axes
+    /// with `axes[a] == true` take part (the paper's human: x and y).
+    Linear {
+        peak_min_m: Vec3,
+        peak_max_m: Vec3,
+        axes: [bool; 3],
+    },
+    /// `peak * exp(-0.5 * sum(((x - mean) / sigma)^2))` over the axes whose
+    /// sigma is given.
+    Gaussian {
+        mean_m: Vec3,
+        sigma_m: [Option<f64>; 3],
+    },
+}
+
+// ---------------------------------------------------------------------------
+// Robot
+// ---------------------------------------------------------------------------
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointKind {
+    Revolute,
+    Prismatic,
+}
+
+/// One elementary transform of a kinematic chain. The checker lowers DH
+/// tables (standard or modified) to this form, so lowering knows only one
+/// representation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Elementary {
+    Translate { axis: Axis, m: f64 },
+    Rotate { axis: Axis, rad: f64 },
+    /// The joint variable `q[joint]` (plus `offset`): a rotation about
+    /// `axis` for a revolute joint (radians), a translation along it for a
+    /// prismatic one (metres).
+    Joint { joint: usize, axis: Axis, offset: f64 },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    /// Inclusive range, radians or metres.
+    pub range: (f64, f64),
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+/// The body attached to the chain.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Body {
+    /// A capsule or cylinder from the origin of `from_frame` to the origin
+    /// of `to_frame` (frames are numbered 0 = base, i = after joint i).
+    Segment {
+        from_frame: usize,
+        to_frame: usize,
+        radius_m: f64,
+        capsule: bool,
+    },
+    /// A shape given in the coordinates of `frame`.
+    Attached { frame: usize, shape: Shape },
+}
+
+/// How configurations are sampled to estimate P_R.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Sampling {
+    /// `counts[j]` values per joint at the centres of equal sub-ranges:
+    /// `lo + (i + 0.5) * (hi - lo) / counts[j]`.
+    Grid { counts: Vec<usize> },
+    /// The first `n` points of the Halton sequence (bases 2, 3, 5, ...),
+    /// skipping the point at the origin, scaled to the joint ranges.
+    Halton { n: usize },
+    /// Explicit task configurations, one value per joint each.
+    List { configs: Vec<Vec<f64>> },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Robot {
+    pub name: String,
+    /// Pose of the base frame in the world.
+    pub base_position_m: Vec3,
+    pub base_rotation: Mat3,
+    pub joints: Vec<Joint>,
+    /// Frame `i` (i >= 1) is the product of `frames[0..i]`: `frames[i - 1]`
+    /// is the list of elementary transforms from frame i-1 to frame i.
+    pub frames: Vec<Vec<Elementary>>,
+    pub bodies: Vec<Body>,
+    /// Every body is inflated by this much.
+    pub padding_m: f64,
+    pub sampling: Sampling,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+// ---------------------------------------------------------------------------
+// Placement parameters and linear expressions
+// ---------------------------------------------------------------------------
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Dimension {
+    /// A pure number (for example a position in [0, 1] along a circle).
+    None,
+    /// Metres.
+    Length,
+    /// Radians.
+    Angle,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Param {
+    pub name: String,
+    pub dimension: Dimension,
+    /// SI bounds and start value.
+    pub lower: f64,
+    pub upper: f64,
+    pub start: f64,
+    /// The unit the user wrote the bounds in ("cm", "deg", "" for none);
+    /// results are reported in it.
+    pub display_unit: String,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+/// An affine function of the parameters, in SI units: `constant + sum(coef * s[param])`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct Affine {
+    pub constant: f64,
+    pub terms: Vec<(usize, f64)>,
+}
+
+impl Affine {
+    pub fn constant(c: f64) -> Self {
+        Affine { constant: c, terms: Vec::new() }
+    }
+    pub fn param(index: usize) -> Self {
+        Affine { constant: 0.0, terms: vec![(index, 1.0)] }
+    }
+    pub fn eval(&self, s: &[f64]) -> f64 {
+        self.terms.iter().fold(self.constant, |acc, &(i, c)| acc + c * s[i])
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConstraintKind {
+    /// `coeffs . s <= rhs`
+    LessEq,
+    /// `coeffs . s == rhs`
+    Equal,
+}
+
+/// A linear constraint over the parameters, SI units, dense coefficients
+/// (one per parameter, in declaration order).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Constraint {
+    pub coeffs: Vec<f64>,
+    pub rhs: f64,
+    pub kind: ConstraintKind,
+    /// The constraint as written, for messages.
+    pub text: String,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+// ---------------------------------------------------------------------------
+// Sensors
+// ---------------------------------------------------------------------------
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorKind {
+    Depth,
+    Presence,
+}
+
+/// Where the focal centre is, as a function of the parameters.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Mount {
+    /// A point whose coordinates are affine in s (a fixed point, or a point
+    /// on a rectangle of a wall with two parameter coordinates).
+    Point { coords: [Affine; 3] },
+    /// A point on a circle or arc: `centre + radius * (cos t * u + sin t * v)`
+    /// with `t = from + at * (to - from)`, `u` the start direction, `v =
+    /// normal x u`. `at` is normally a parameter in [0, 1].
+    Circle {
+        centre_m: Vec3,
+        radius_m: f64,
+        normal: Vec3,
+        start_dir: Vec3,
+        from_rad: f64,
+        to_rad: f64,
+        at: Affine,
+    },
+    /// A point `origin + a * u + b * v` on a rectangle spanned by the unit
+    /// vectors `u`, `v`; `a` and `b` are lengths (affine in s).
+    Rectangle {
+        origin_m: Vec3,
+        u: Vec3,
+        v: Vec3,
+        a: Affine,
+        b: Affine,
+    },
+}
+
+/// How the optical axis (+z of the sensor frame) is chosen.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Orientation {
+    /// Optical axis towards `target_m`; image x to the right of `up`.
+    LookAt { target_m: Vec3, up: Vec3 },
+    /// A fixed optical axis direction (unit) and up hint.
+    Direction { dir: Vec3, up: Vec3 },
+    /// Pan about world z from +x, tilt up from the horizontal (radians,
+    /// affine in s).
+    PanTilt { pan: Affine, tilt: Affine },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sensor {
+    pub name: String,
+    pub kind: SensorKind,
+    pub width_px: u32,
+    pub height_px: u32,
+    /// Full horizontal and vertical fields of view, each in (0, pi).
+    pub fov_h_rad: f64,
+    pub fov_v_rad: f64,
+    /// [rho_min, rho_max): required for depth sensors, optional for presence.
+    pub range_m: Option<(f64, f64)>,
+    /// Depth resolution (depth sensors).
+    pub resolution_m: Option<f64>,
+    /// Width of a depth slice: the resolution for a depth sensor, the cell
+    /// side for a presence sensor unless declared.
+    pub slice_m: f64,
+    /// k x k sub-rays per pixel (1 = the central ray only).
+    pub subrays: u32,
+    pub mount: Mount,
+    pub orientation: Orientation,
+    /// The preset the sensor was declared from, if any.
+    pub preset: Option<String>,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+// ---------------------------------------------------------------------------
+// Objective and solver
+// ---------------------------------------------------------------------------
+
+/// How a sensor's slice probabilities return to a cell crossed by several
+/// rays (MODEL.md section 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Aggregate {
+    /// The paper's [19]: `1 - prod(1 - P(S))` over every slice holding the cell.
+    Union,
+    /// The mean of `P(S)` over the slices holding the cell.
+    Mean,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Objective {
+    /// Weight of the unobserved-obstacle term (paper: 14).
+    pub k: f64,
+    /// Cells with P_R > 1 - eps get weight 0.
+    pub eps: f64,
+    /// Divide J by N.
+    pub scale_by_n: bool,
+    /// Focal centres closer than this are penalised (0 = no penalty).
+    pub separation_m: f64,
+    pub separation_weight: f64,
+    pub aggregate: Aggregate,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+impl Default for Objective {
+    fn default() -> Self {
+        Objective {
+            k: 1.0,
+            eps: 0.01,
+            scale_by_n: true,
+            separation_m: 0.0,
+            separation_weight: 1.0,
+            aggregate: Aggregate::Union,
+            span: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SolverSettings {
+    /// Stop when the mesh size (in parameter units scaled by their bounds)
+    /// falls below this.
+    pub mesh_tolerance: f64,
+    /// Evaluation budget (cache hits apart).
+    pub max_evaluations: usize,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings { mesh_tolerance: 0.01, max_evaluations: 2000, span: None }
+    }
+}
+
+impl Scenario {
+    /// Start values of the parameters, in declaration order.
+    pub fn start(&self) -> Vec<f64> {
+        self.params.iter().map(|p| p.start).collect()
+    }
+
+    /// Index of a parameter by name.
+    pub fn param_index(&self, name: &str) -> Option<usize> {
+        self.params.iter().position(|p| p.name == name)
+    }
+
+    /// Index of a sensor by name.
+    pub fn sensor_index(&self, name: &str) -> Option<usize> {
+        self.sensors.iter().position(|s| s.name == name)
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Overrides for quick coarse runs
+// ---------------------------------------------------------------------------
+
+impl Scenario {
+    /// The same scenario with another cell side (`--cell-size`). Presence
+    /// sensors whose slice width defaulted to the cell side follow it.
+    pub fn with_cell_size(mut self, cell_m: f64) -> Self {
+        let old = self.workcell.cell_m;
+        self.workcell.cell_m = cell_m;
+        for sensor in &mut self.sensors {
+            if sensor.kind == SensorKind::Presence && sensor.slice_m == old {
+                sensor.slice_m = cell_m;
+            }
+        }
+        self
+    }
+
+    /// The same scenario with every sensor's image resized (`--image-size`),
+    /// the fields of view kept.
+    pub fn with_image_size(mut self, width_px: u32, height_px: u32) -> Self {
+        for sensor in &mut self.sensors {
+            sensor.width_px = width_px;
+            sensor.height_px = height_px;
+        }
+        self
+    }
+}
+
+impl Sensor {
+    /// Indices of the parameters this sensor's pose depends on, sorted.
+    /// Two evaluations that agree on these give the same sensor pose, which
+    /// is what the per-sensor cache relies on.
+    pub fn params_used(&self) -> Vec<usize> {
+        let mut used = Vec::new();
+        let mut add = |a: &Affine| used.extend(a.terms.iter().map(|t| t.0));
+        match &self.mount {
+            Mount::Point { coords } => coords.iter().for_each(&mut add),
+            Mount::Circle { at, .. } => add(at),
+            Mount::Rectangle { a, b, .. } => {
+                add(a);
+                add(b);
+            }
+        }
+        if let Orientation::PanTilt { pan, tilt } = &self.orientation {
+            add(pan);
+            add(tilt);
+        }
+        used.sort_unstable();
+        used.dedup();
+        used
+    }
+}

@@ -1,0 +1,1 @@
+//! Output: JSON results, tables, file exports.

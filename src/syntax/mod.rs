@@ -1,0 +1,1 @@
+//! Stage 1: source text -> spanned AST. The only module that knows the pest grammar.

@@ -1,0 +1,107 @@
+//! Units of the `.cell` language: lengths (mm, cm, m) and angles (deg, rad),
+//! converted to SI. Shared by the checker and by command-line overrides such
+//! as `--cell-size 6cm`.
+
+use crate::ir::Dimension;
+
+/// A unit the language knows, with its dimension and its factor to SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unit {
+    pub name: &'static str,
+    pub dimension: Dimension,
+    pub to_si: f64,
+}
+
+pub const UNITS: &[Unit] = &[
+    Unit { name: "mm", dimension: Dimension::Length, to_si: 1e-3 },
+    Unit { name: "cm", dimension: Dimension::Length, to_si: 1e-2 },
+    Unit { name: "m", dimension: Dimension::Length, to_si: 1.0 },
+    Unit { name: "deg", dimension: Dimension::Angle, to_si: std::f64::consts::PI / 180.0 },
+    Unit { name: "rad", dimension: Dimension::Angle, to_si: 1.0 },
+];
+
+/// Looks a unit up by its name.
+pub fn unit(name: &str) -> Option<Unit> {
+    UNITS.iter().copied().find(|u| u.name == name)
+}
+
+/// The unit suggested when a bare number stands where a quantity of this
+/// dimension is expected.
+pub fn suggested_unit(dimension: Dimension) -> &'static str {
+    match dimension {
+        Dimension::Length => "cm",
+        Dimension::Angle => "deg",
+        Dimension::None => "",
+    }
+}
+
+/// Parses a quantity written on a command line, such as `6cm`, `6 cm`,
+/// `0.06m` or `45deg`, into SI. A bare number is accepted only for
+/// dimensionless quantities.
+pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, String> {
+    let text = text.trim();
+    let split = text
+        .find(|c: char| c.is_ascii_alphabetic())
+        .unwrap_or(text.len());
+    let (number, unit_name) = (text[..split].trim(), text[split..].trim());
+    let value: f64 = number
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number followed by a unit"))?;
+    if !value.is_finite() {
+        return Err(format!("`{text}` is not a finite number"));
+    }
+    if unit_name.is_empty() {
+        return if dimension == Dimension::None {
+            Ok(value)
+        } else {
+            Err(format!(
+                "`{text}` needs a unit, for example `{value}{}`",
+                suggested_unit(dimension)
+            ))
+        };
+    }
+    match unit(unit_name) {
+        Some(u) if u.dimension == dimension => Ok(value * u.to_si),
+        Some(u) => Err(format!(
+            "`{text}`: the unit `{}` is {}, but {} is expected",
+            u.name,
+            dimension_name(u.dimension),
+            dimension_name(dimension)
+        )),
+        None => Err(format!("`{unit_name}` is not a unit cellc knows (mm, cm, m, deg, rad)")),
+    }
+}
+
+pub fn dimension_name(dimension: Dimension) -> &'static str {
+    match dimension {
+        Dimension::None => "a pure number",
+        Dimension::Length => "a length",
+        Dimension::Angle => "an angle",
+    }
+}
+
+/// Converts an SI value back to a display unit (`""` = none).
+pub fn from_si(value: f64, unit_name: &str) -> f64 {
+    unit(unit_name).map_or(value, |u| value / u.to_si)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_lengths_and_angles() {
+        assert!((parse_quantity("6cm", Dimension::Length).unwrap() - 0.06).abs() < 1e-15);
+        assert!((parse_quantity("6 cm", Dimension::Length).unwrap() - 0.06).abs() < 1e-15);
+        assert!((parse_quantity("180deg", Dimension::Angle).unwrap() - std::f64::consts::PI).abs() < 1e-15);
+        assert_eq!(parse_quantity("0.5", Dimension::None).unwrap(), 0.5);
+    }
+
+    #[test]
+    fn rejects_missing_or_wrong_units() {
+        assert!(parse_quantity("6", Dimension::Length).unwrap_err().contains("needs a unit"));
+        assert!(parse_quantity("6deg", Dimension::Length).unwrap_err().contains("an angle"));
+        assert!(parse_quantity("6 furlong", Dimension::Length).is_err());
+        assert!(parse_quantity("cm", Dimension::Length).is_err());
+    }
+}
