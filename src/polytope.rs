@@ -116,7 +116,7 @@ impl Polytope {
         let q = vec![0.0; self.dim];
         match self.solve_over(&zero_hessian, &q, &[]) {
             Outcome::Solved(x) => Feasibility::Feasible(x),
-            Outcome::Infeasible(_) => Feasibility::Infeasible { involved: self.irreducible_infeasible_rows() },
+            Outcome::Infeasible => Feasibility::Infeasible { involved: self.irreducible_infeasible_rows() },
             Outcome::Other(status) => Feasibility::Unknown(status),
         }
     }
@@ -137,7 +137,7 @@ impl Polytope {
             }
             let zero_hessian = CscMatrix::<f64>::zeros((self.dim, self.dim));
             match trial.solve_over(&zero_hessian, &vec![0.0; self.dim], &[]) {
-                Outcome::Infeasible(_) => kept = trial,
+                Outcome::Infeasible => kept = trial,
                 _ => i += 1,
             }
         }
@@ -225,16 +225,7 @@ impl Polytope {
         let status = solver.solution.status;
         match status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => Outcome::Solved(solver.solution.x.clone()),
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                // z is the certificate in the order [equalities, inequalities];
-                // report it in the order [inequalities, equalities].
-                let z = &solver.solution.z;
-                let n_eq = self.equalities.len();
-                let n_ineq = self.inequalities.len();
-                let mut cert: Vec<f64> = z[n_eq..n_eq + n_ineq].to_vec();
-                cert.extend_from_slice(&z[..n_eq]);
-                Outcome::Infeasible(cert)
-            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Outcome::Infeasible,
             other => Outcome::Other(format!("{other:?}")),
         }
     }
@@ -242,7 +233,7 @@ impl Polytope {
 
 enum Outcome {
     Solved(Vec<f64>),
-    Infeasible(Vec<f64>),
+    Infeasible,
     Other(String),
 }
 
