@@ -10,7 +10,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus, SupportedConeT,
     ZeroConeT,
 };
 
@@ -114,7 +114,7 @@ impl Polytope {
     pub fn feasibility(&self) -> Feasibility {
         let zero_hessian = CscMatrix::<f64>::zeros((self.dim, self.dim));
         let q = vec![0.0; self.dim];
-        match self.solve_over(&zero_hessian, &q, &[]) {
+        match self.solve_over(&zero_hessian, &q, &[], None) {
             Outcome::Solved(x) => Feasibility::Feasible(x),
             Outcome::Infeasible => Feasibility::Infeasible { involved: self.irreducible_infeasible_rows() },
             Outcome::Other(status) => Feasibility::Unknown(status),
@@ -136,7 +136,7 @@ impl Polytope {
                 trial.equalities.remove(i - trial.inequalities.len());
             }
             let zero_hessian = CscMatrix::<f64>::zeros((self.dim, self.dim));
-            match trial.solve_over(&zero_hessian, &vec![0.0; self.dim], &[]) {
+            match trial.solve_over(&zero_hessian, &vec![0.0; self.dim], &[], None) {
                 Outcome::Infeasible => kept = trial,
                 _ => i += 1,
             }
@@ -163,6 +163,24 @@ impl Polytope {
     /// semidefinite (the caller regularises a model's Hessian). `None` when
     /// the feasible set is empty or clarabel fails.
     pub fn minimize_quadratic(&self, h: &[Vec<f64>], g: &[f64], extra: &[Row]) -> Option<Vec<f64>> {
+        self.minimize_quadratic_over(h, g, extra, None)
+    }
+
+    /// As `minimize_quadratic`, over the polytope intersected with the
+    /// Euclidean ball `|x - centre| <= radius` (a second-order cone): the
+    /// trust region of a model step, whose steps should not grow with the
+    /// dimension as a box's corners do.
+    pub fn minimize_quadratic_in_ball(&self, h: &[Vec<f64>], g: &[f64], centre: &[f64], radius: f64) -> Option<Vec<f64>> {
+        self.minimize_quadratic_over(h, g, &[], Some((centre, radius)))
+    }
+
+    fn minimize_quadratic_over(
+        &self,
+        h: &[Vec<f64>],
+        g: &[f64],
+        extra: &[Row],
+        ball: Option<(&[f64], f64)>,
+    ) -> Option<Vec<f64>> {
         let n = self.dim;
         // clarabel takes the upper triangle of P, column by column.
         let mut colptr = vec![0usize];
@@ -179,19 +197,21 @@ impl Polytope {
             colptr.push(rowval.len());
         }
         let p = CscMatrix::new(n, n, colptr, rowval, nzval);
-        match self.solve_over(&p, g, extra) {
+        match self.solve_over(&p, g, extra, ball) {
             Outcome::Solved(x) => Some(x),
             _ => None,
         }
     }
 
-    fn solve_over(&self, p: &CscMatrix<f64>, q: &[f64], extra: &[Row]) -> Outcome {
+    fn solve_over(&self, p: &CscMatrix<f64>, q: &[f64], extra: &[Row], ball: Option<(&[f64], f64)>) -> Outcome {
         let n = self.dim;
         // Equalities first (zero cone), then inequalities (nonnegative cone),
         // as clarabel reads the cones in order: A x + slack = b.
         let ineq: Vec<&Row> = self.inequalities.iter().chain(extra).collect();
         let rows: Vec<&Row> = self.equalities.iter().chain(ineq.iter().copied()).collect();
-        let m = rows.len();
+        // A ball adds the rows (radius; x - centre) of a second-order cone:
+        // slack = b - A x with A = (0; -I) and b = (radius; -centre).
+        let m = rows.len() + ball.map_or(0, |_| n + 1);
         let mut colptr = vec![0usize];
         let mut rowval = Vec::new();
         let mut nzval = Vec::new();
@@ -202,16 +222,27 @@ impl Polytope {
                     nzval.push(row.coeffs[j]);
                 }
             }
+            if ball.is_some() {
+                rowval.push(rows.len() + 1 + j);
+                nzval.push(-1.0);
+            }
             colptr.push(rowval.len());
         }
         let a = CscMatrix::new(m, n, colptr, rowval, nzval);
-        let b: Vec<f64> = rows.iter().map(|r| r.rhs).collect();
+        let mut b: Vec<f64> = rows.iter().map(|r| r.rhs).collect();
+        if let Some((centre, radius)) = ball {
+            b.push(radius);
+            b.extend(centre.iter().map(|c| -c));
+        }
         let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
         if !self.equalities.is_empty() {
             cones.push(ZeroConeT(self.equalities.len()));
         }
         if !ineq.is_empty() {
             cones.push(NonnegativeConeT(ineq.len()));
+        }
+        if ball.is_some() {
+            cones.push(SecondOrderConeT(n + 1));
         }
         let settings = match DefaultSettingsBuilder::default().verbose(false).max_iter(200).build() {
             Ok(s) => s,
@@ -282,6 +313,16 @@ mod tests {
         let p = unit_square();
         let x = p.project(&[2.0, 0.5], &[1.0, 1.0]).unwrap();
         assert!((x[0] - 1.0).abs() < 1e-6 && (x[1] - 0.5).abs() < 1e-6, "{x:?}");
+    }
+
+    #[test]
+    fn ball_limits_the_step() {
+        // Minimise |x - (2, 2)|^2 over the unit square within 0.5 of (0.5, 0.5).
+        let p = unit_square();
+        let h = vec![vec![2.0, 0.0], vec![0.0, 2.0]];
+        let x = p.minimize_quadratic_in_ball(&h, &[-4.0, -4.0], &[0.5, 0.5], 0.5).unwrap();
+        let expected = 0.5 + 0.5 / 2f64.sqrt();
+        assert!((x[0] - expected).abs() < 1e-6 && (x[1] - expected).abs() < 1e-6, "{x:?}");
     }
 
     #[test]

@@ -29,8 +29,11 @@ use super::{
 const GUARD_TOLERANCE: f64 = 1e-9;
 /// Points evaluated but outside a row by more than this are counted.
 const STRICT_TOLERANCE: f64 = 1e-12;
-/// The mesh never grows beyond the whole scaled range.
-const MAX_MESH: f64 = 1.0;
+/// The trust radius never grows beyond the whole scaled range.
+const MAX_RADIUS: f64 = 1.0;
+/// Model steps tried per iteration before polling (each failure shrinks the
+/// trust radius and adds a point to the model).
+const SEARCH_TRIES: usize = 3;
 /// Cached points within this many trust radii feed the model.
 const MODEL_REACH: f64 = 2.0;
 
@@ -44,6 +47,10 @@ pub(crate) struct Run {
     pub radius: f64,
     pub iterations: usize,
     pub last_step: Option<Vec<f64>>,
+    /// The last model's Hessian: the next minimum-Frobenius-norm fit
+    /// changes it least (Powell's least-change update) instead of starting
+    /// from zero, so curvature accumulates over iterations.
+    pub hessian: Option<Vec<Vec<f64>>>,
 }
 
 /// Everything a checkpoint holds.
@@ -209,6 +216,7 @@ impl<'a> Engine<'a> {
             radius: mesh,
             iterations: 0,
             last_step: None,
+            hessian: None,
         });
         Ok(())
     }
@@ -231,7 +239,20 @@ impl<'a> Engine<'a> {
 
     fn iterate(&mut self) -> Result<StepKind, StopReason> {
         let mut run = self.state.run.clone().expect("a start is running");
-        let step = if self.options.model_search && self.search(&mut run)? {
+        let mut searched = false;
+        if self.options.model_search {
+            for _ in 0..SEARCH_TRIES {
+                let radius = run.radius;
+                if self.search(&mut run)? {
+                    searched = true;
+                    break;
+                }
+                if run.radius >= radius {
+                    break;
+                }
+            }
+        }
+        let step = if searched {
             StepKind::Search
         } else if self.poll(&mut run)? {
             StepKind::Poll
@@ -245,12 +266,13 @@ impl<'a> Engine<'a> {
     }
 
     /// The model step: fit, minimise over polytope and trust box, evaluate.
+    /// A failure halves the trust radius (down to a tenth of the tolerance).
     fn search(&mut self, run: &mut Run) -> Result<bool, StopReason> {
         let Some(f_incumbent) = run.value else {
             return Ok(false);
         };
         let m = self.space.dim();
-        let reach = MODEL_REACH * run.radius;
+        let reach = MODEL_REACH * run.radius.max(run.mesh);
         let mut near: Vec<(f64, usize)> = (0..self.state.cache.len())
             .filter_map(|i| {
                 self.state.cache.values[i]?;
@@ -282,9 +304,10 @@ impl<'a> Engine<'a> {
             .iter()
             .map(|&(_, i)| self.state.cache.values[i].unwrap_or(0.0) - f_incumbent)
             .collect();
-        let Some(quadratic) = model::fit(&displacements, &values) else {
+        let Some(quadratic) = model::fit(&displacements, &values, run.hessian.as_deref()) else {
             return Ok(false);
         };
+        run.hessian = Some(quadratic.hessian.clone());
         let polytope = self.space.polytope_around(&run.y, run.radius);
         let Some((step, predicted)) = model::minimise(&quadratic, &polytope, run.radius) else {
             return Ok(false);
@@ -292,27 +315,33 @@ impl<'a> Engine<'a> {
         let length = dot(&step, &step).sqrt();
         let min_length = 0.1 * self.options.mesh_tolerance.min(run.mesh);
         if !(predicted > 0.0) || length < min_length {
-            run.radius = (0.5 * run.radius).max(run.mesh);
+            run.radius = (0.5 * run.radius).max(0.1 * self.options.mesh_tolerance);
             return Ok(false);
         }
         let Some(candidate) = self.space.clipped_step(&run.y, &step, length, min_length) else {
             return Ok(false);
         };
         let value = self.evaluate(std::slice::from_ref(&candidate))?[0];
+        if std::env::var("SOLVE_DEBUG").is_ok() {
+            eprintln!("  search: {} pts, R {:.4}, |d| {:.4}, pred {:.3e}, actual {:.3e}", near.len(), run.radius, length, predicted, f_incumbent - value.unwrap_or(f64::INFINITY));
+        }
         let success = better(value, run.value);
         let step_inf = step.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         if success {
             let ratio = (f_incumbent - value.unwrap_or(f_incumbent)) / predicted;
             if ratio >= 0.75 && step_inf >= 0.5 * run.radius {
-                run.radius = (2.0 * run.radius).min(MAX_MESH);
+                run.radius = (2.0 * run.radius).min(MAX_RADIUS);
             } else if ratio < 0.1 {
-                run.radius = (0.5 * run.radius).max(run.mesh);
+                run.radius = (0.5 * run.radius).max(0.1 * self.options.mesh_tolerance);
+            }
+            if step_inf >= run.mesh {
+                run.mesh = (2.0 * run.mesh).min(self.options.initial_mesh);
             }
             run.last_step = Some(candidate.iter().zip(&run.y).map(|(a, b)| a - b).collect());
             run.y = candidate;
             run.value = value;
         } else {
-            run.radius = (0.5 * run.radius).max(run.mesh);
+            run.radius = (0.5 * run.radius).max(0.1 * self.options.mesh_tolerance);
         }
         Ok(success)
     }
@@ -352,7 +381,7 @@ impl<'a> Engine<'a> {
                 run.last_step = Some(point.iter().zip(&run.y).map(|(a, b)| a - b).collect());
                 run.y = point;
                 run.value = value;
-                run.mesh = (2.0 * run.mesh).min(MAX_MESH);
+                run.mesh = (2.0 * run.mesh).min(self.options.initial_mesh);
                 run.radius = run.radius.max(run.mesh);
                 Ok(true)
             }

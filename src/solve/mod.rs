@@ -19,6 +19,7 @@
 //! clipped to the polytope by an exact ratio test, and a guard re-checks each
 //! point against the original rows before it is evaluated.
 
+pub mod analytic;
 mod cache;
 pub mod checkpoint;
 mod directions;

@@ -42,7 +42,9 @@ pub(crate) fn full_size(m: usize) -> usize {
 }
 
 /// Fits a model to `(displacement, value)` pairs; `None` with too few points.
-pub(crate) fn fit(displacements: &[Vec<f64>], values: &[f64]) -> Option<Quadratic> {
+/// Below a full quadratic's worth of points, the Hessian is the one nearest
+/// to `prior` (Frobenius norm) among the interpolants, when a prior is given.
+pub(crate) fn fit(displacements: &[Vec<f64>], values: &[f64], prior: Option<&[Vec<f64>]>) -> Option<Quadratic> {
     let p = displacements.len();
     let m = displacements.first()?.len();
     if p < m + 1 {
@@ -60,17 +62,33 @@ pub(crate) fn fit(displacements: &[Vec<f64>], values: &[f64]) -> Option<Quadrati
         .iter()
         .map(|d| d.iter().map(|v| v / radius).collect())
         .collect();
-    let model = if p >= full_size(m) {
-        regression(&scaled, values)
+    let full = p >= full_size(m);
+    let prior = prior.filter(|h| !full && h.len() == m);
+    // With a prior, fit the residual f - 0.5 d' H_prior d and add H_prior back.
+    let residual: Vec<f64> = match prior {
+        Some(h) => displacements
+            .iter()
+            .zip(values)
+            .map(|(d, f)| {
+                let hd: Vec<f64> = h.iter().map(|row| dot(row, d)).collect();
+                f - 0.5 * dot(d, &hd)
+            })
+            .collect(),
+        None => values.to_vec(),
+    };
+    let model = if full {
+        regression(&scaled, &residual)
     } else {
-        minimum_frobenius(&scaled, values)
+        minimum_frobenius(&scaled, &residual)
     }?;
     // Back to unscaled displacements.
     let gradient = model.gradient.iter().map(|g| g / radius).collect();
-    let hessian = model
-        .hessian
-        .iter()
-        .map(|row| row.iter().map(|h| h / (radius * radius)).collect())
+    let hessian = (0..m)
+        .map(|i| {
+            (0..m)
+                .map(|j| model.hessian[i][j] / (radius * radius) + prior.map_or(0.0, |h| h[i][j]))
+                .collect()
+        })
         .collect();
     let quadratic = Quadratic {
         constant: model.constant,
@@ -193,6 +211,7 @@ pub(crate) fn minimise(
     let hessian: Vec<Vec<f64>> = (0..m)
         .map(|i| (0..m).map(|j| convex[(i, j)]).collect())
         .collect();
+    let step = if std::env::var("SOLVE_BOX").is_ok() {
     let mut trust_box = Vec::with_capacity(2 * m);
     for i in 0..m {
         for sign in [1.0, -1.0] {
@@ -205,7 +224,10 @@ pub(crate) fn minimise(
             });
         }
     }
-    let step = polytope.minimize_quadratic(&hessian, &model.gradient, &trust_box)?;
+    polytope.minimize_quadratic(&hessian, &model.gradient, &trust_box)?
+    } else {
+        polytope.minimize_quadratic_in_ball(&hessian, &model.gradient, &vec![0.0; m], radius)?
+    };
     if step.iter().any(|v| !v.is_finite()) {
         return None;
     }
@@ -244,7 +266,7 @@ mod tests {
                 + 0.5 * d[1] * d[1]
                 + d[0] * d[2]
         };
-        let model = fit(&points, &quadratic_values(&points, f)).unwrap();
+        let model = fit(&points, &quadratic_values(&points, f), None).unwrap();
         for (k, expected) in [1.0, -3.0, 0.5].iter().enumerate() {
             assert!(
                 (model.gradient[k] - expected).abs() < 1e-9,
@@ -276,7 +298,7 @@ mod tests {
         let f = |d: &[f64]| {
             1.0 - d[0] + 2.0 * d[1] + 1.5 * d[0] * d[0] + 0.7 * d[0] * d[1] + 0.4 * d[1] * d[1]
         };
-        let model = fit(&points, &quadratic_values(&points, f)).unwrap();
+        let model = fit(&points, &quadratic_values(&points, f), None).unwrap();
         assert!(
             (model.hessian[0][1] - 0.7).abs() < 1e-8 && (model.hessian[1][1] - 0.8).abs() < 1e-8
         );
@@ -285,7 +307,7 @@ mod tests {
 
     #[test]
     fn too_few_points_give_no_model() {
-        assert!(fit(&[vec![0.0, 0.0], vec![1.0, 0.0]], &[0.0, 1.0]).is_none());
+        assert!(fit(&[vec![0.0, 0.0], vec![1.0, 0.0]], &[0.0, 1.0], None).is_none());
     }
 
     #[test]

@@ -1,0 +1,98 @@
+//! Bench for stage 5 (solve): evaluations to reach `f <= f_L + 1e-3 (f0 - f_L)`
+//! (Moré and Wild's test) on the analytic problems with an active linear
+//! constraint, and infeasible evaluations, for the model-based search and
+//! for plain tangent-cone compass search. Run: `cargo bench --bench solver`.
+
+use std::sync::Mutex;
+use std::time::Instant;
+
+use cellc::solve::analytic::{Analytic, Family};
+use cellc::solve::{Objective, Options, Silent, solve};
+
+/// The LINCOA figures for the same test (quadratic n = 4, 8, 12;
+/// Rosenbrock n = 2, 4).
+fn lincoa(family: Family, n: usize) -> Option<usize> {
+    match (family, n) {
+        (Family::Quadratic, 4) => Some(13),
+        (Family::Quadratic, 8) => Some(21),
+        (Family::Quadratic, 12) => Some(29),
+        (Family::Rosenbrock, 2) => Some(76),
+        (Family::Rosenbrock, 4) => Some(102),
+        _ => None,
+    }
+}
+
+/// Records every value in call order and every point outside the polytope.
+struct Recorder<'a> {
+    analytic: &'a Analytic,
+    values: Mutex<Vec<f64>>,
+    infeasible: Mutex<usize>,
+}
+
+impl Objective for Recorder<'_> {
+    fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
+        if !self.analytic.problem.polytope.contains(s, 1e-12) {
+            *self.infeasible.lock().unwrap() += 1;
+        }
+        let v = self.analytic.value(s);
+        self.values.lock().unwrap().push(v);
+        Ok(v)
+    }
+}
+
+fn main() {
+    println!("solver benchmark (threads = 1 so that call order is evaluation order)");
+    println!(
+        "{:<18} {:>3} {:>8} {:>7} {:>7} {:>9} {:>6} {:>6} {:>10} {:>8}",
+        "problem", "n", "search", "LINCOA", "compass", "total", "iters", "infeas", "f - f_L", "ms"
+    );
+    for family in Family::ALL {
+        for n in [1, 2, 4, 8, 12] {
+            if family == Family::Rosenbrock && n < 2 {
+                continue;
+            }
+            let analytic = Analytic::new(family, n);
+            let f_l = analytic.reference_value();
+            let mut reached = [None, None];
+            let mut totals = [0usize; 2];
+            let mut figures = (0, 0, 0.0, 0.0);
+            for (k, model_search) in [true, false].into_iter().enumerate() {
+                let recorder = Recorder { analytic: &analytic, values: Mutex::new(Vec::new()), infeasible: Mutex::new(0) };
+                let options = Options { model_search, threads: 1, max_evaluations: 5000, ..Options::default() };
+                let clock = Instant::now();
+                let result = match solve(&analytic.problem, &recorder, &options, &mut Silent) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        println!("{:<18} {n:>3} error: {e}", family.name());
+                        continue;
+                    }
+                };
+                let elapsed_ms = clock.elapsed().as_secs_f64() * 1e3;
+                let values = recorder.values.lock().unwrap().clone();
+                let f0 = values[0];
+                let target = f_l + 1e-3 * (f0 - f_l);
+                reached[k] = values.iter().position(|v| *v <= target).map(|i| i + 1);
+                totals[k] = result.evaluations;
+                if model_search {
+                    let infeasible = *recorder.infeasible.lock().unwrap() + result.infeasible_evaluations;
+                    figures = (result.iterations, infeasible, result.best_value.unwrap_or(f64::NAN) - f_l, elapsed_ms);
+                }
+            }
+            let show = |v: Option<usize>| v.map_or("-".to_string(), |v| v.to_string());
+            println!(
+                "{:<18} {n:>3} {:>8} {:>7} {:>7} {:>9} {:>6} {:>6} {:>10.2e} {:>8.1}",
+                family.name(),
+                show(reached[0]),
+                show(lincoa(family, n)),
+                show(reached[1]),
+                format!("{}/{}", totals[0], totals[1]),
+                figures.0,
+                figures.1,
+                figures.2,
+                figures.3
+            );
+        }
+    }
+    println!("search/compass: evaluations to reach f_L + 1e-3 (f0 - f_L) ('-': not within the run)");
+    println!("total: distinct evaluations until the mesh fell below 0.01 (search/compass)");
+}
