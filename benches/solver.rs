@@ -57,8 +57,17 @@ fn main() {
             let mut totals = [0usize; 2];
             let mut figures = (0, 0, 0.0, 0.0);
             for (k, model_search) in [true, false].into_iter().enumerate() {
-                let recorder = Recorder { analytic: &analytic, values: Mutex::new(Vec::new()), infeasible: Mutex::new(0) };
-                let options = Options { model_search, threads: 1, max_evaluations: 5000, ..Options::default() };
+                let recorder = Recorder {
+                    analytic: &analytic,
+                    values: Mutex::new(Vec::new()),
+                    infeasible: Mutex::new(0),
+                };
+                let options = Options {
+                    model_search,
+                    threads: 1,
+                    max_evaluations: 5000,
+                    ..Options::default()
+                };
                 let clock = Instant::now();
                 let result = match solve(&analytic.problem, &recorder, &options, &mut Silent) {
                     Ok(r) => r,
@@ -74,8 +83,14 @@ fn main() {
                 reached[k] = values.iter().position(|v| *v <= target).map(|i| i + 1);
                 totals[k] = result.evaluations;
                 if model_search {
-                    let infeasible = *recorder.infeasible.lock().unwrap() + result.infeasible_evaluations;
-                    figures = (result.iterations, infeasible, result.best_value.unwrap_or(f64::NAN) - f_l, elapsed_ms);
+                    let infeasible =
+                        *recorder.infeasible.lock().unwrap() + result.infeasible_evaluations;
+                    figures = (
+                        result.iterations,
+                        infeasible,
+                        result.best_value.unwrap_or(f64::NAN) - f_l,
+                        elapsed_ms,
+                    );
                 }
             }
             let show = |v: Option<usize>| v.map_or("-".to_string(), |v| v.to_string());
@@ -93,6 +108,8 @@ fn main() {
             );
         }
     }
-    println!("search/compass: evaluations to reach f_L + 1e-3 (f0 - f_L) ('-': not within the run)");
+    println!(
+        "search/compass: evaluations to reach f_L + 1e-3 (f0 - f_L) ('-': not within the run)"
+    );
     println!("total: distinct evaluations until the mesh fell below 0.01 (search/compass)");
 }

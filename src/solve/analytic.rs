@@ -23,7 +23,12 @@ pub enum Family {
 }
 
 impl Family {
-    pub const ALL: [Family; 4] = [Family::Quadratic, Family::AbsoluteSum, Family::FlooredQuadratic, Family::Rosenbrock];
+    pub const ALL: [Family; 4] = [
+        Family::Quadratic,
+        Family::AbsoluteSum,
+        Family::FlooredQuadratic,
+        Family::Rosenbrock,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -50,7 +55,9 @@ impl Analytic {
     pub fn new(family: Family, n: usize) -> Self {
         let (lower, upper, start, rhs) = match family {
             Family::Rosenbrock => {
-                let start = (0..n).map(|i| if i % 2 == 0 { -1.2 } else { 1.0 }).collect();
+                let start = (0..n)
+                    .map(|i| if i % 2 == 0 { -1.2 } else { 1.0 })
+                    .collect();
                 (vec![-2.0; n], vec![2.0; n], start, 0.75 * n as f64)
             }
             _ => {
@@ -60,7 +67,12 @@ impl Analytic {
             }
         };
         let problem = Problem::in_box(lower, upper, start, &[(vec![1.0; n], rhs)]);
-        Analytic { family, n, problem, centre: vec![CENTRE; n] }
+        Analytic {
+            family,
+            n,
+            problem,
+            centre: vec![CENTRE; n],
+        }
     }
 
     pub fn value(&self, s: &[f64]) -> f64 {
@@ -91,14 +103,22 @@ impl Analytic {
         match self.family {
             Family::Quadratic => self.value(&self.quadratic_minimiser()),
             Family::FlooredQuadratic => {
-                let q = Analytic { family: Family::Quadratic, ..self.clone() };
+                let q = Analytic {
+                    family: Family::Quadratic,
+                    ..self.clone()
+                };
                 (q.value(&self.quadratic_minimiser()) / 0.01).floor() * 0.01
             }
             // Feasible points have sum(c - s) >= n (c_i = 1.5, sum(s) <= n/2),
             // and s = 0.5 attains it.
             Family::AbsoluteSum => (CENTRE - 0.5) * self.n as f64,
             Family::Rosenbrock => {
-                let options = Options { mesh_tolerance: 1e-9, max_evaluations: 200_000, threads: 1, ..Options::default() };
+                let options = Options {
+                    mesh_tolerance: 1e-9,
+                    max_evaluations: 200_000,
+                    threads: 1,
+                    ..Options::default()
+                };
                 let objective = |s: &[f64]| self.value(s);
                 solve(&self.problem, &objective, &options, &mut Silent)
                     .ok()
@@ -120,7 +140,12 @@ impl Analytic {
                 q[i + 1][i] = 0.5;
             }
         }
-        let g: Vec<f64> = (0..n).map(|i| -(0..n).map(|j| q[i][j] * self.centre[j]).sum::<f64>()).collect();
-        self.problem.polytope.minimize_quadratic(&q, &g, &[]).unwrap_or_else(|| vec![0.5; n])
+        let g: Vec<f64> = (0..n)
+            .map(|i| -(0..n).map(|j| q[i][j] * self.centre[j]).sum::<f64>())
+            .collect();
+        self.problem
+            .polytope
+            .minimize_quadratic(&q, &g, &[])
+            .unwrap_or_else(|| vec![0.5; n])
     }
 }

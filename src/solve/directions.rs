@@ -27,13 +27,18 @@ use nalgebra::DMatrix;
 pub(crate) fn poll_directions(space: &Space, y: &[f64], delta: f64) -> Vec<Vec<f64>> {
     let m = space.dim();
     let active = space.nearly_active(y, delta);
-    if active.is_empty() {
-        return coordinate_directions(m);
-    }
     let normals: Vec<Vec<f64>> = active
         .iter()
         .map(|&i| space.rows[i].normal.clone())
         .collect();
+    // Axis-aligned rows (bounds): their cone generators are coordinate
+    // directions, so the whole compass set is a superset of them; the
+    // outward steps are clipped at the bound rather than dropped, which
+    // keeps a two-sided stencil for the model.
+    let axis_aligned = |n: &Vec<f64>| n.iter().any(|v| v.abs() > 1.0 - 1e-12);
+    if normals.iter().all(axis_aligned) {
+        return coordinate_directions(m);
+    }
     // Greedy independent subset, nearest rows first.
     let mut kept: Vec<usize> = Vec::new();
     let mut dropped: Vec<usize> = Vec::new();

@@ -314,7 +314,7 @@ impl<'a> Engine<'a> {
         };
         let length = dot(&step, &step).sqrt();
         let min_length = 0.1 * self.options.mesh_tolerance.min(run.mesh);
-        if !(predicted > 0.0) || length < min_length {
+        if predicted.is_nan() || predicted <= 0.0 || length < min_length {
             run.radius = (0.5 * run.radius).max(0.1 * self.options.mesh_tolerance);
             return Ok(false);
         }
@@ -322,9 +322,6 @@ impl<'a> Engine<'a> {
             return Ok(false);
         };
         let value = self.evaluate(std::slice::from_ref(&candidate))?[0];
-        if std::env::var("SOLVE_DEBUG").is_ok() {
-            eprintln!("  search: {} pts, R {:.4}, |d| {:.4}, pred {:.3e}, actual {:.3e}", near.len(), run.radius, length, predicted, f_incumbent - value.unwrap_or(f64::INFINITY));
-        }
         let success = better(value, run.value);
         let step_inf = step.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         if success {

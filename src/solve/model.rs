@@ -16,7 +16,9 @@
 //! that badly poised point sets give a least-norm answer instead of noise.
 
 use super::space::dot;
-use crate::polytope::{Polytope, Row, RowOrigin};
+use crate::polytope::Polytope;
+#[cfg(test)]
+use crate::polytope::{Row, RowOrigin};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 /// A quadratic in displacements `d` from its centre.
@@ -44,7 +46,11 @@ pub(crate) fn full_size(m: usize) -> usize {
 /// Fits a model to `(displacement, value)` pairs; `None` with too few points.
 /// Below a full quadratic's worth of points, the Hessian is the one nearest
 /// to `prior` (Frobenius norm) among the interpolants, when a prior is given.
-pub(crate) fn fit(displacements: &[Vec<f64>], values: &[f64], prior: Option<&[Vec<f64>]>) -> Option<Quadratic> {
+pub(crate) fn fit(
+    displacements: &[Vec<f64>],
+    values: &[f64],
+    prior: Option<&[Vec<f64>]>,
+) -> Option<Quadratic> {
     let p = displacements.len();
     let m = displacements.first()?.len();
     if p < m + 1 {
@@ -105,6 +111,7 @@ pub(crate) fn fit(displacements: &[Vec<f64>], values: &[f64], prior: Option<&[Ve
     finite.then_some(quadratic)
 }
 
+#[allow(clippy::needless_range_loop)] // index arithmetic over the quadratic basis
 fn regression(points: &[Vec<f64>], values: &[f64]) -> Option<Quadratic> {
     let m = points[0].len();
     let columns = full_size(m);
@@ -142,6 +149,7 @@ fn regression(points: &[Vec<f64>], values: &[f64]) -> Option<Quadratic> {
     })
 }
 
+#[allow(clippy::needless_range_loop)] // the KKT system reads best with indices
 fn minimum_frobenius(points: &[Vec<f64>], values: &[f64]) -> Option<Quadratic> {
     let p = points.len();
     let m = points[0].len();
@@ -190,8 +198,12 @@ fn solve_least_norm(a: DMatrix<f64>, b: DVector<f64>) -> Option<DVector<f64>> {
 }
 
 /// Minimises the convexified model over `polytope` (in displacements from
-/// the incumbent) intersected with the box `|d_i| <= radius`. Negative
-/// curvature is set to zero: the step then runs to the trust box along it.
+/// the incumbent) intersected with the trust ball `|d| <= radius` (a
+/// second-order cone for clarabel). A ball rather than a box: a box's
+/// corners lie `sqrt(m)` radii away, and on the benchmark the box let linear
+/// models overshoot (quadratic, n = 12: 84 evaluations to the target with a
+/// box, 69 with the ball, same code otherwise). Negative curvature is set to
+/// zero: the step then runs to the boundary along it.
 /// Returns the step and the reduction the convexified model predicts.
 pub(crate) fn minimise(
     model: &Quadratic,
@@ -211,23 +223,8 @@ pub(crate) fn minimise(
     let hessian: Vec<Vec<f64>> = (0..m)
         .map(|i| (0..m).map(|j| convex[(i, j)]).collect())
         .collect();
-    let step = if std::env::var("SOLVE_BOX").is_ok() {
-    let mut trust_box = Vec::with_capacity(2 * m);
-    for i in 0..m {
-        for sign in [1.0, -1.0] {
-            let mut coeffs = vec![0.0; m];
-            coeffs[i] = sign;
-            trust_box.push(Row {
-                coeffs,
-                rhs: radius,
-                origin: RowOrigin::Constraint(usize::MAX),
-            });
-        }
-    }
-    polytope.minimize_quadratic(&hessian, &model.gradient, &trust_box)?
-    } else {
-        polytope.minimize_quadratic_in_ball(&hessian, &model.gradient, &vec![0.0; m], radius)?
-    };
+    let centre = vec![0.0; m];
+    let step = polytope.minimize_quadratic_in_ball(&hessian, &model.gradient, &centre, radius)?;
     if step.iter().any(|v| !v.is_finite()) {
         return None;
     }
@@ -311,8 +308,8 @@ mod tests {
     }
 
     #[test]
-    fn minimiser_respects_box_and_rows() {
-        // q(d) = |d - (2, 2)|^2 over d0 + d1 <= 1, |d| <= 0.8.
+    fn minimiser_respects_ball_and_rows() {
+        // q(d) = |d - (2, 2)|^2 over d0 + d1 <= 1, |d| <= 0.8: the row binds.
         let model = Quadratic {
             constant: 8.0,
             gradient: vec![-4.0, -4.0],
@@ -333,5 +330,12 @@ mod tests {
             "{step:?}"
         );
         assert!((predicted - (model.value(&[0.0, 0.0]) - model.value(&step))).abs() < 1e-6);
+        // With radius 0.5 the ball binds instead: the step is (0.5, 0.5) / sqrt(2).
+        let (step, _) = minimise(&model, &polytope, 0.5).unwrap();
+        let expected = 0.5 / 2f64.sqrt();
+        assert!(
+            (step[0] - expected).abs() < 1e-6 && (step[1] - expected).abs() < 1e-6,
+            "{step:?}"
+        );
     }
 }

@@ -259,7 +259,7 @@ pub(crate) fn feasible_start(
     }
     for i in 0..n {
         let (lo, hi, s0) = (problem.lower[i], problem.upper[i], problem.start[i]);
-        if !(lo.is_finite() && hi.is_finite() && lo <= hi) || !s0.is_finite() {
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi && s0.is_finite()) {
             return Err(SolveError::Malformed(format!(
                 "parameter {}: bounds [{lo}, {hi}] and start {s0} must be finite with lower <= upper",
                 name(problem, i)
