@@ -11,14 +11,16 @@
 //! instead of stalling against them.
 //!
 //! **Degenerate case (choice).** When the nearly active normals are linearly
-//! dependent (more rows than dimensions meet near `y`), the exact generators
-//! need a vertex enumeration. cellc instead keeps the greedy maximal
-//! independent subset of the nearest rows (by slack, then index), takes the
-//! generators of *its* cone, and adds the coordinate directions `+-e_i` and
-//! the inward normals of the dropped rows. Every step is clipped to the
-//! polytope anyway, so a direction that leaves through a dropped row is only
-//! shortened; the set still contains the generators for the rows that are
-//! closest, which is what Lewis and Torczon's epsilon-reduction would keep.
+//! dependent (more rows than dimensions meet near `y`, as at the apex of a
+//! cone cut by several faces), `-V (V^T V)^-1` does not exist. cellc then
+//! enumerates the extreme rays of the cone exactly: within the span of the
+//! normals (rank r), every ray is orthogonal to r - 1 independent normals and
+//! satisfies the others, so all subsets of r - 1 rows are examined, plus
+//! `+-Z` for the lineality space. When there are more than 4096 subsets, it
+//! falls back to a safe set: the coordinate directions and the inward
+//! normals (steps are clipped to the polytope, so none is infeasible, but
+//! the set may then miss a feasible descent direction; this is the one case
+//! where the convergence theory is not honoured).
 
 use super::space::{Space, dot, orthonormalise};
 use nalgebra::DMatrix;
@@ -53,7 +55,7 @@ pub(crate) fn poll_directions(space: &Space, y: &[f64], delta: f64) -> Vec<Vec<f
         }
     }
     let mut directions = Vec::new();
-    // +-Z: the complement of the kept normals, built from the coordinate
+    // +-Z: the complement of the normals' span, built from the coordinate
     // axes so that bound constraints leave the other axes unchanged.
     let units = coordinate_directions(m)
         .into_iter()
@@ -63,33 +65,122 @@ pub(crate) fn poll_directions(space: &Space, y: &[f64], delta: f64) -> Vec<Vec<f
         directions.push(z.iter().map(|v| -v).collect());
         directions.push(z);
     }
-    // -V (V^T V)^-1, one column per kept row.
-    let v = DMatrix::from_fn(m, kept.len(), |i, j| normals[kept[j]][i]);
-    let gram = v.transpose() * &v;
-    if let Some(inverse) = gram.try_inverse() {
-        let b = &v * inverse;
-        for j in 0..kept.len() {
-            let column: Vec<f64> = (0..m).map(|i| -b[(i, j)]).collect();
-            let norm = dot(&column, &column).sqrt();
-            if norm > 0.0 && norm.is_finite() {
-                directions.push(column.iter().map(|c| c / norm).collect());
+    if dropped.is_empty() {
+        // -V (V^T V)^-1, one column per row.
+        let v = DMatrix::from_fn(m, kept.len(), |i, j| normals[kept[j]][i]);
+        let gram = v.transpose() * &v;
+        if let Some(inverse) = gram.try_inverse() {
+            let b = &v * inverse;
+            for j in 0..kept.len() {
+                let column: Vec<f64> = (0..m).map(|i| -b[(i, j)]).collect();
+                push_unit(&mut directions, column);
             }
         }
+        return directions;
     }
-    if !dropped.is_empty() {
-        for d in coordinate_directions(m) {
-            if !contains_direction(&directions, &d) {
-                directions.push(d);
+    match extreme_rays(&normals, &orthonormal) {
+        Some(rays) => rays.into_iter().for_each(|r| push_unit(&mut directions, r)),
+        None => {
+            // Too many rows meet for an enumeration: the safe set.
+            for d in coordinate_directions(m) {
+                push_unit(&mut directions, d);
             }
-        }
-        for &k in &dropped {
-            let inward: Vec<f64> = normals[k].iter().map(|v| -v).collect();
-            if !contains_direction(&directions, &inward) {
-                directions.push(inward);
+            for n in &normals {
+                push_unit(&mut directions, n.iter().map(|v| -v).collect());
             }
         }
     }
     directions
+}
+
+/// Subsets examined at most by `extreme_rays`.
+const MAX_SUBSETS: usize = 4096;
+
+/// The extreme rays of the pointed cone `{ d in span(V) : V^T d <= 0 }`
+/// when the normals are dependent: each ray is orthogonal to `r - 1`
+/// independent normals (`r` the rank) and satisfies the others. `None` when
+/// there are more than `MAX_SUBSETS` subsets to examine.
+fn extreme_rays(normals: &[Vec<f64>], span: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
+    let rank = span.len();
+    let k = normals.len();
+    if binomial(k, rank.saturating_sub(1)) > MAX_SUBSETS {
+        return None;
+    }
+    // Work in coordinates of the span.
+    let local: Vec<Vec<f64>> = normals
+        .iter()
+        .map(|n| span.iter().map(|q| dot(n, q)).collect())
+        .collect();
+    let units: Vec<Vec<f64>> = (0..rank)
+        .map(|i| {
+            let mut e = vec![0.0; rank];
+            e[i] = 1.0;
+            e
+        })
+        .collect();
+    let mut rays: Vec<Vec<f64>> = Vec::new();
+    let mut subset: Vec<usize> = Vec::new();
+    let mut visit = |subset: &[usize]| {
+        let chosen: Vec<Vec<f64>> = subset.iter().map(|&i| local[i].clone()).collect();
+        if orthonormalise(&chosen, &[]).len() != subset.len() {
+            return;
+        }
+        let complement = orthonormalise(&units, &orthonormalise(&chosen, &[]));
+        if complement.len() != 1 {
+            return;
+        }
+        for sign in [1.0, -1.0] {
+            let c: Vec<f64> = complement[0].iter().map(|v| sign * v).collect();
+            if local.iter().all(|n| dot(n, &c) <= 1e-12) {
+                let mut d = vec![0.0; span[0].len()];
+                for (q, cj) in span.iter().zip(&c) {
+                    d.iter_mut().zip(q).for_each(|(a, b)| *a += cj * b);
+                }
+                if !contains_direction(&rays, &d) {
+                    rays.push(d);
+                }
+            }
+        }
+    };
+    combinations(k, rank.saturating_sub(1), 0, &mut subset, &mut visit);
+    Some(rays)
+}
+
+fn combinations(
+    k: usize,
+    size: usize,
+    from: usize,
+    subset: &mut Vec<usize>,
+    visit: &mut dyn FnMut(&[usize]),
+) {
+    if subset.len() == size {
+        visit(subset);
+        return;
+    }
+    for i in from..k {
+        subset.push(i);
+        combinations(k, size, i + 1, subset, visit);
+        subset.pop();
+    }
+}
+
+fn binomial(n: usize, k: usize) -> usize {
+    let mut value: usize = 1;
+    for i in 0..k.min(n) {
+        value = value.saturating_mul(n - i) / (i + 1);
+    }
+    if k > n { 0 } else { value }
+}
+
+/// Appends `d / |d|` unless it is zero or already in the set.
+fn push_unit(set: &mut Vec<Vec<f64>>, d: Vec<f64>) {
+    let norm = dot(&d, &d).sqrt();
+    if norm > 0.0 && norm.is_finite() {
+        let unit: Vec<f64> = d.iter().map(|v| v / norm).collect();
+        if !contains_direction(set, &unit) {
+            set.push(unit);
+        }
+    }
 }
 
 /// `+e_1, -e_1, +e_2, -e_2, ...`
@@ -231,6 +322,42 @@ mod tests {
         let space = Space::new(&problem, &problem.start);
         let y = space.to_y(&problem.start);
         check_cone(&space, &y, 0.1, &probes(4));
+    }
+
+    #[test]
+    fn degenerate_apex_gives_the_edges_of_its_cone() {
+        // At the origin, s0 >= 0, s1 >= 0, s0 >= s1 / 2 and s1 >= s0 / 2
+        // meet; the feasible cone is spanned by (1, 0.5) and (0.5, 1).
+        let rows = vec![(vec![-1.0, 0.5], 0.0), (vec![0.5, -1.0], 0.0)];
+        let problem = Problem::in_box(vec![0.0; 2], vec![1.0; 2], vec![0.0, 0.0], &rows);
+        let space = Space::new(&problem, &problem.start);
+        let y = space.to_y(&problem.start);
+        let directions = poll_directions(&space, &y, 0.1);
+        let norm = 1.25f64.sqrt();
+        for edge in [[1.0 / norm, 0.5 / norm], [0.5 / norm, 1.0 / norm]] {
+            assert!(
+                directions.iter().any(|d| dot(d, &edge) > 1.0 - 1e-9),
+                "{directions:?}"
+            );
+        }
+        assert!(
+            directions.iter().all(|d| space.max_step(&y, d) > 0.0),
+            "{directions:?}"
+        );
+        check_cone(&space, &y, 0.1, &probes(2));
+    }
+
+    #[test]
+    fn binomials() {
+        assert_eq!(
+            (
+                binomial(5, 2),
+                binomial(4, 0),
+                binomial(2, 3),
+                binomial(12, 6)
+            ),
+            (10, 1, 0, 924)
+        );
     }
 
     #[test]
