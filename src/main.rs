@@ -12,7 +12,10 @@ struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {}
+enum Command {
+    /// Check scenario files and report every problem at once.
+    Check(cellc::cli::check::Args),
+}
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -23,5 +26,7 @@ fn main() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
-    match cli.command {}
+    match cli.command {
+        Command::Check(args) => cellc::cli::check::run(args),
+    }
 }

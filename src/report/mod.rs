@@ -1,1 +1,3 @@
 //! Output: JSON results, tables, file exports.
+
+pub mod diagnostics;

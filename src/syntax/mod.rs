@@ -1,1 +1,367 @@
 //! Stage 1: source text -> spanned AST. The only module that knows the pest grammar.
+//!
+//! Parsing never fails: `parse` returns the items it could read and a
+//! diagnostic for each item it could not. The text is first split into
+//! top-level items (see `split_items`), then each item is parsed on its own,
+//! so that one error does not hide the next ones and every error points at
+//! the place pest gave up.
+
+pub mod ast;
+mod build;
+
+use crate::diag::Diagnostic;
+use crate::ir::Span;
+use pest::Parser;
+use std::sync::Once;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "../grammar/cell.pest"]
+struct CellParser;
+
+/// The words that open a top-level item.
+pub const TOP_LEVEL_KEYWORDS: &[&str] = &[
+    "use",
+    "workcell",
+    "wall",
+    "obstacle",
+    "occupancy",
+    "robot",
+    "param",
+    "constraint",
+    "sensor",
+    "objective",
+    "solver",
+];
+
+/// The stable code of every syntax error.
+pub const PARSE_ERROR: &str = "cell::syntax::unexpected";
+
+/// Parses one file. `file` is the index spans will carry.
+pub fn parse(file: u32, text: &str) -> (ast::File, Vec<Diagnostic>) {
+    static DETAIL: Once = Once::new();
+    // Collect the expected literals at the failure point, for "expected one
+    // of" messages. A global switch of pest; setting it twice is harmless.
+    DETAIL.call_once(|| pest::set_error_detail(true));
+    let mut items = Vec::new();
+    let mut diagnostics = Vec::new();
+    for (start, end) in split_items(text) {
+        let chunk = &text[start..end];
+        match CellParser::parse(Rule::item, chunk) {
+            Ok(mut pairs) => {
+                let builder = build::Builder { file, base: start };
+                if let Some(item) = pairs.next().and_then(|p| builder.item(p)) {
+                    items.push(item);
+                }
+            }
+            Err(error) => diagnostics.push(parse_error(file, text, start, chunk, &error)),
+        }
+    }
+    (ast::File { items }, diagnostics)
+}
+
+/// Splits the text into byte ranges of top-level items. An item starts at
+/// its first non-blank character and ends at a line break after which the
+/// next line opens another item: a top-level keyword either outside every
+/// brace, or at the very start of a line (so that a missing `}` costs one
+/// item, not the rest of the file). Comments and strings are skipped while
+/// counting braces.
+fn split_items(text: &str) -> Vec<(usize, usize)> {
+    let bytes = text.as_bytes();
+    let mut ranges = Vec::new();
+    let mut depth: usize = 0;
+    let mut start: Option<usize> = None;
+    let mut i = 0;
+    while i < bytes.len() {
+        let b = bytes[i];
+        match b {
+            b'#' => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    i += 1;
+                }
+                continue;
+            }
+            b'\n' => {
+                if let Some(s) = start
+                    && let Some(next) = next_item_start(bytes, i + 1, depth == 0)
+                {
+                    ranges.push((s, trim_end(bytes, s, i)));
+                    start = None;
+                    depth = 0;
+                    i = next;
+                    continue;
+                }
+            }
+            b' ' | b'\t' | b'\r' => {}
+            _ => {
+                if start.is_none() {
+                    start = Some(i);
+                }
+                match b {
+                    b'{' => depth += 1,
+                    b'}' => depth = depth.saturating_sub(1),
+                    b'"' => {
+                        i += 1;
+                        while i < bytes.len() && bytes[i] != b'"' && bytes[i] != b'\n' {
+                            i += 1;
+                        }
+                        if i < bytes.len() && bytes[i] == b'\n' {
+                            continue;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        i += 1;
+    }
+    if let Some(s) = start {
+        ranges.push((s, trim_end(bytes, s, bytes.len())));
+    }
+    ranges
+}
+
+/// Where the next item starts after a line break at `from`, if the next
+/// non-blank, non-comment text opens one. With `indented_ok` false, only a
+/// keyword in the first column counts.
+fn next_item_start(bytes: &[u8], from: usize, indented_ok: bool) -> Option<usize> {
+    let mut i = from;
+    let mut line_start = from;
+    loop {
+        while i < bytes.len() && matches!(bytes[i], b' ' | b'\t' | b'\r') {
+            i += 1;
+        }
+        if i >= bytes.len() {
+            return Some(bytes.len());
+        }
+        match bytes[i] {
+            b'\n' => {
+                i += 1;
+                line_start = i;
+            }
+            b'#' => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            _ => {
+                if !indented_ok && i != line_start {
+                    return None;
+                }
+                let rest = &bytes[i..];
+                let opens = TOP_LEVEL_KEYWORDS.iter().any(|k| {
+                    rest.starts_with(k.as_bytes())
+                        && rest
+                            .get(k.len())
+                            .is_none_or(|c| !(c.is_ascii_alphanumeric() || *c == b'_'))
+                });
+                return opens.then_some(i);
+            }
+        }
+    }
+}
+
+/// The end of `bytes[start..end]` without trailing blanks and comments.
+fn trim_end(bytes: &[u8], start: usize, end: usize) -> usize {
+    let mut e = end;
+    while e > start && matches!(bytes[e - 1], b' ' | b'\t' | b'\r' | b'\n') {
+        e -= 1;
+    }
+    e
+}
+
+/// Human words for the rules pest may name in "expected" lists.
+fn rule_words(rule: Rule) -> Option<&'static str> {
+    Some(match rule {
+        Rule::ident => "a name",
+        Rule::quantity | Rule::uquantity | Rule::number | Rule::unsigned => "a number",
+        Rule::integer => "a whole number",
+        Rule::string => "a quoted string",
+        Rule::vec3 | Rule::vec23 | Rule::config => "a tuple `(.., .., ..)`",
+        Rule::axis | Rule::signed_axis => "an axis `x`, `y` or `z`",
+        Rule::direction => "a direction (an axis or a vector)",
+        Rule::expr | Rule::term => "an expression",
+        Rule::cmp => "`<=`, `>=` or `==`",
+        Rule::sign => "`+` or `-`",
+        Rule::EOI => "the end of the item",
+        _ => return None,
+    })
+}
+
+fn parse_error(
+    file: u32,
+    text: &str,
+    base: usize,
+    chunk: &str,
+    error: &pest::error::Error<Rule>,
+) -> Diagnostic {
+    let mut offset = match error.location {
+        pest::error::InputLocation::Pos(p) => p,
+        pest::error::InputLocation::Span((s, _)) => s,
+    };
+    let mut expected: Vec<String> = Vec::new();
+    let attempts = error.parse_attempts();
+    // pest's own location tracks rules only; the farthest literal attempt
+    // is where the item truly went wrong.
+    let farthest = attempts.as_ref().map_or(0, |a| a.max_position);
+    let use_rules = farthest <= offset;
+    offset = offset.max(farthest);
+    if let Some(attempts) = attempts {
+        for token in attempts.expected_tokens() {
+            // `ParsingToken` is not exported by pest; its display is the
+            // literal for the tokens we want, `a..z` for character ranges.
+            let token = token.to_string();
+            let is_char_range = token.chars().count() == 4 && token.get(1..3) == Some("..");
+            if !is_char_range && token != "BUILTIN_RULE" && !token.trim().is_empty() {
+                expected.push(format!("`{token}`"));
+            }
+        }
+    }
+    if let (true, pest::error::ErrorVariant::ParsingError { positives, .. }) =
+        (use_rules, &error.variant)
+    {
+        for rule in positives {
+            if let Some(words) = rule_words(*rule) {
+                expected.push(words.to_string());
+            }
+        }
+    }
+    expected.sort();
+    expected.dedup();
+    // Keep the list readable: the first few, alphabetically.
+    let shown = if expected.len() > 10 {
+        format!("{}, ...", expected[..10].join(", "))
+    } else {
+        expected.join(", ")
+    };
+    let found = found_text(&chunk[offset.min(chunk.len())..]);
+    let start = base + offset.min(chunk.len());
+    let len = found.len().max(if start < text.len() { 1 } else { 0 });
+    let mut end = (start + len).min(text.len());
+    while !text.is_char_boundary(end) {
+        end += 1;
+    }
+    let span = Span {
+        file,
+        start: start as u32,
+        end: end as u32,
+    };
+    let (message, label) = if found.is_empty() {
+        (
+            "unexpected end of item".to_string(),
+            "the item ends here".to_string(),
+        )
+    } else {
+        (
+            format!("unexpected `{found}`"),
+            "not expected here".to_string(),
+        )
+    };
+    let mut diagnostic = Diagnostic::error(PARSE_ERROR, message, span, label);
+    if !shown.is_empty() {
+        diagnostic = diagnostic.with_help(format!("expected {shown}"));
+    }
+    if offset == 0 {
+        diagnostic = diagnostic.with_help(format!(
+            "expected {}; a top-level item starts with one of {}",
+            if shown.is_empty() {
+                "an item".to_string()
+            } else {
+                shown
+            },
+            TOP_LEVEL_KEYWORDS
+                .iter()
+                .map(|k| format!("`{k}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    diagnostic
+}
+
+/// The word (or single character) at the start of `rest`, at most 40 bytes.
+fn found_text(rest: &str) -> &str {
+    let mut end = 0;
+    for (i, c) in rest.char_indices() {
+        if c.is_alphanumeric() || c == '_' || c == '.' {
+            end = i + c.len_utf8();
+            if end >= 40 {
+                break;
+            }
+        } else {
+            if i == 0 {
+                end = c.len_utf8();
+            }
+            break;
+        }
+    }
+    &rest[..end]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splits_items_at_top_level_keywords() {
+        let text = "param a in 0 .. 1\n  # c\nparam b in 0 .. 1 start\n  0.5\nsensor s: depth {\n  range 1 m .. 2 m\n}\n";
+        let ranges = split_items(text);
+        let items: Vec<&str> = ranges.iter().map(|&(s, e)| &text[s..e]).collect();
+        assert_eq!(
+            items,
+            vec![
+                "param a in 0 .. 1",
+                "param b in 0 .. 1 start\n  0.5",
+                "sensor s: depth {\n  range 1 m .. 2 m\n}"
+            ]
+        );
+    }
+
+    #[test]
+    fn a_missing_brace_costs_one_item() {
+        let text = "sensor s: depth {\n  range 1 m .. 2 m\nparam a in 0 .. 1\n";
+        let (file, diagnostics) = parse(0, text);
+        assert_eq!(diagnostics.len(), 1);
+        assert_eq!(file.items.len(), 1);
+    }
+
+    #[test]
+    fn keeps_going_after_errors() {
+        let text = "param a in 0 .. \nparam b in 0 .. 1\nparam c ni 0 .. 1\n";
+        let (file, diagnostics) = parse(0, text);
+        assert_eq!(file.items.len(), 1);
+        assert_eq!(diagnostics.len(), 2);
+        assert!(diagnostics.iter().all(|d| d.code == PARSE_ERROR));
+        assert_eq!(
+            &text[diagnostics[1].primary.span.start as usize
+                ..diagnostics[1].primary.span.end as usize],
+            "ni"
+        );
+    }
+
+    #[test]
+    fn units_do_not_swallow_keywords() {
+        let (file, diagnostics) = parse(
+            0,
+            "sensor s: depth { mount circle centre (0 m, 0 m, 1 m) radius 170 normal z at s }",
+        );
+        assert!(diagnostics.is_empty(), "{diagnostics:?}");
+        let ast::Item::Sensor(sensor) = &file.items[0] else {
+            panic!("not a sensor")
+        };
+        let ast::SensorStmt::Mount(ast::Mount::Circle { radius, .. }, _) = &sensor.stmts[0] else {
+            panic!("not a circle")
+        };
+        assert!(radius.unit.is_none());
+        assert_eq!(radius.number, 170.0);
+    }
+
+    #[test]
+    fn ranges_without_spaces() {
+        let (file, diagnostics) = parse(0, "param a in 0..1 start 0.5");
+        assert!(diagnostics.is_empty(), "{diagnostics:?}");
+        let ast::Item::Param(p) = &file.items[0] else {
+            panic!("not a param")
+        };
+        assert_eq!((p.range.lo.number, p.range.hi.number), (0.0, 1.0));
+    }
+}

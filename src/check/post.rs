@@ -1,0 +1,408 @@
+//! Stage 2: checks over the assembled IR: feasibility of the constraints
+//! (clarabel), the start point against the constraints, sensor mounts inside
+//! static obstacles, and the memory the lowering would need.
+
+use super::params::fmt_in;
+use super::{Checker, codes};
+use crate::diag::Diagnostic;
+use crate::ir::{self, ConstraintKind, Scenario, Shape, Vec3};
+use crate::polytope::{Feasibility, Polytope};
+
+/// The lowering is refused above this estimate of its memory.
+pub const MAX_LOWERING_BYTES: f64 = 16.0 * (1u64 << 30) as f64;
+
+/// Values per parameter when sampling a mount for the obstacle check.
+const MOUNT_SAMPLES_ONE: usize = 129;
+const MOUNT_SAMPLES_MANY: usize = 17;
+
+impl Checker {
+    pub(super) fn post_checks(&mut self, scenario: &Scenario) {
+        self.check_feasibility(scenario);
+        self.check_start(scenario);
+        self.check_mounts(scenario);
+        self.check_memory(scenario);
+    }
+
+    fn check_feasibility(&mut self, scenario: &Scenario) {
+        if scenario.constraints.is_empty() {
+            return;
+        }
+        let polytope = Polytope::from_scenario(scenario);
+        match polytope.feasibility() {
+            Feasibility::Feasible(_) => {}
+            Feasibility::Infeasible { involved } => {
+                // The primary label goes on a constraint when one is involved.
+                let mut rows = involved.clone();
+                rows.sort_by_key(|o| !matches!(o, crate::polytope::RowOrigin::Constraint(_)));
+                let Some((&first, rest)) = rows.split_first() else {
+                    return;
+                };
+                let (span, what) = self.row_span(scenario, first);
+                let mut d = Diagnostic::error(
+                    codes::INFEASIBLE_CONSTRAINTS,
+                    "no parameter values satisfy these constraints together",
+                    span,
+                    format!("{what} conflicts with the rows labelled below"),
+                )
+                .with_help("relax one of the labelled constraints or bounds");
+                for &origin in rest {
+                    let (s, w) = self.row_span(scenario, origin);
+                    d = d.with_secondary(s, format!("{w} takes part"));
+                }
+                self.push(d);
+            }
+            Feasibility::Unknown(status) => self.push(
+                Diagnostic::warning(
+                    codes::INFEASIBLE_CONSTRAINTS,
+                    format!(
+                        "could not decide whether the constraints can hold together ({status})"
+                    ),
+                    scenario.constraints[0].span.unwrap_or_default(),
+                    "these constraints",
+                )
+                .with_help("check the constraints for very large or very small coefficients"),
+            ),
+        }
+    }
+
+    fn check_start(&mut self, scenario: &Scenario) {
+        let s = scenario.start();
+        for c in &scenario.constraints {
+            let lhs: f64 = c.coeffs.iter().zip(&s).map(|(a, x)| a * x).sum();
+            let scale = 1.0 + c.rhs.abs() + c.coeffs.iter().map(|a| a.abs()).sum::<f64>();
+            let excess = match c.kind {
+                ConstraintKind::LessEq => lhs - c.rhs,
+                ConstraintKind::Equal => (lhs - c.rhs).abs(),
+            };
+            if excess <= 1e-9 * scale {
+                continue;
+            }
+            // Report in the unit of the constraint's first parameter.
+            let first = c.coeffs.iter().position(|&a| a != 0.0).unwrap_or(0);
+            let unit = scenario
+                .params
+                .get(first)
+                .map_or("", |p| p.display_unit.as_str());
+            let values: Vec<String> = c
+                .coeffs
+                .iter()
+                .enumerate()
+                .filter(|(_, a)| **a != 0.0)
+                .map(|(i, _)| {
+                    format!(
+                        "{} = {}",
+                        scenario.params[i].name,
+                        fmt_in(s[i], &scenario.params[i].display_unit)
+                    )
+                })
+                .collect();
+            let mut d = Diagnostic::error(
+                codes::START_VIOLATES_CONSTRAINT,
+                format!("the start point violates `{}`", c.text),
+                c.span.unwrap_or_default(),
+                format!("violated by {} at the start", fmt_in(excess, unit)),
+            )
+            .with_help(format!(
+                "at the start {}; change the start values so that the constraint holds",
+                values.join(", ")
+            ));
+            for (i, a) in c.coeffs.iter().enumerate() {
+                if *a != 0.0 {
+                    let span = self.param_spans[i]
+                        .start
+                        .unwrap_or(self.param_spans[i].name);
+                    d = d.with_secondary(span, format!("start of `{}`", scenario.params[i].name));
+                }
+            }
+            self.push(d);
+        }
+    }
+
+    fn check_mounts(&mut self, scenario: &Scenario) {
+        if scenario.obstacles.is_empty() {
+            return;
+        }
+        let polytope = Polytope::from_scenario(scenario);
+        for sensor in &scenario.sensors {
+            let used = mount_params(&sensor.mount);
+            let per = if used.len() <= 1 {
+                MOUNT_SAMPLES_ONE
+            } else {
+                MOUNT_SAMPLES_MANY
+            };
+            let total = per.pow(used.len() as u32);
+            let mut hits: Vec<Option<Vec<f64>>> = vec![None; scenario.obstacles.len()];
+            for k in 0..total {
+                let mut s = scenario.start();
+                let mut rest = k;
+                for &i in &used {
+                    let p = &scenario.params[i];
+                    let t = (rest % per) as f64 / (per - 1) as f64;
+                    rest /= per;
+                    s[i] = p.lower + t * (p.upper - p.lower);
+                }
+                if !polytope.contains(&s, 1e-9) {
+                    continue;
+                }
+                let position = mount_position(&sensor.mount, &s);
+                for (o, obstacle) in scenario.obstacles.iter().enumerate() {
+                    if hits[o].is_none() && inside(&obstacle.shape, position) {
+                        hits[o] = Some(s.clone());
+                    }
+                }
+            }
+            for (o, hit) in hits.iter().enumerate() {
+                let Some(s) = hit else { continue };
+                let obstacle = &scenario.obstacles[o];
+                let at: Vec<String> = used
+                    .iter()
+                    .map(|&i| {
+                        format!(
+                            "{} = {}",
+                            scenario.params[i].name,
+                            fmt_in(s[i], &scenario.params[i].display_unit)
+                        )
+                    })
+                    .collect();
+                let at = if at.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (for example at {})", at.join(", "))
+                };
+                let mut d = Diagnostic::warning(
+                    codes::MOUNT_IN_OBSTACLE,
+                    format!("sensor `{}` can be placed inside obstacle `{}`{at}", sensor.name, obstacle.name),
+                    self.mount_spans.get(&sensor.name).copied().or(sensor.span).unwrap_or_default(),
+                    "this mount",
+                )
+                .with_help("move the mount, narrow its parameters' bounds, or add a constraint that keeps it out");
+                if let Some(span) = obstacle.span {
+                    d = d.with_secondary(span, "the obstacle");
+                }
+                self.push(d);
+            }
+        }
+    }
+
+    fn check_memory(&mut self, scenario: &Scenario) {
+        let w = &scenario.workcell;
+        let bytes = lowering_bytes(scenario, w.cell_m);
+        if bytes <= MAX_LOWERING_BYTES {
+            return;
+        }
+        // The smallest cell (to the millimetre) whose estimate fits.
+        let mut lo = w.cell_m;
+        let mut hi = w.cell_m.max(1e-3);
+        while lowering_bytes(scenario, hi) > MAX_LOWERING_BYTES && hi < 1e6 {
+            hi *= 2.0;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if lowering_bytes(scenario, mid) > MAX_LOWERING_BYTES {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let fits_mm = (hi * 1000.0).ceil();
+        let help = if lowering_bytes(scenario, fits_mm / 1000.0) <= MAX_LOWERING_BYTES
+            && fits_mm < 1e9
+        {
+            format!(
+                "a cell of {} mm or more fits; or use smaller images or fewer sub-rays",
+                fits_mm
+            )
+        } else {
+            "no cell size fits with these images: use smaller images or fewer sub-rays".to_string()
+        };
+        self.push(
+            Diagnostic::error(
+                codes::GRID_TOO_LARGE,
+                format!(
+                    "lowering would need about {:.1} GiB, more than the limit of {:.0} GiB",
+                    bytes / (1u64 << 30) as f64,
+                    MAX_LOWERING_BYTES / (1u64 << 30) as f64
+                ),
+                w.span.unwrap_or_default(),
+                format!(
+                    "{:.0} cells of {} mm",
+                    n_cells_f64(w, w.cell_m),
+                    w.cell_m * 1000.0
+                ),
+            )
+            .with_help(help),
+        );
+    }
+}
+
+/// N as a float, without overflow for absurd grids.
+fn n_cells_f64(w: &ir::Workcell, cell_m: f64) -> f64 {
+    (0..3)
+        .map(|a| ((w.max_m[a] - w.min_m[a]) / cell_m).round() + 1.0)
+        .product()
+}
+
+/// The estimate of the lowering's memory: N * 64 bytes of per-cell vectors,
+/// plus per sensor `w * h * k^2 * ceil(diagonal / cell) * 8` bytes of
+/// incidence entries (every ray crossing the whole work cell).
+pub fn lowering_bytes(scenario: &Scenario, cell_m: f64) -> f64 {
+    let w = &scenario.workcell;
+    let diagonal: f64 = (0..3)
+        .map(|a| (w.max_m[a] - w.min_m[a]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let steps = (diagonal / cell_m).ceil();
+    let per_sensor: f64 = scenario
+        .sensors
+        .iter()
+        .map(|s| s.width_px as f64 * s.height_px as f64 * (s.subrays as f64).powi(2) * steps * 8.0)
+        .sum();
+    n_cells_f64(w, cell_m) * 64.0 + per_sensor
+}
+
+fn mount_params(mount: &ir::Mount) -> Vec<usize> {
+    let mut used = Vec::new();
+    let mut add = |a: &ir::Affine| used.extend(a.terms.iter().map(|t| t.0));
+    match mount {
+        ir::Mount::Point { coords } => coords.iter().for_each(&mut add),
+        ir::Mount::Circle { at, .. } => add(at),
+        ir::Mount::Rectangle { a, b, .. } => {
+            add(a);
+            add(b);
+        }
+    }
+    used.sort_unstable();
+    used.dedup();
+    used
+}
+
+/// The focal centre of a mount at `s` (the formula of `ir::Mount`).
+pub fn mount_position(mount: &ir::Mount, s: &[f64]) -> Vec3 {
+    match mount {
+        ir::Mount::Point { coords } => [coords[0].eval(s), coords[1].eval(s), coords[2].eval(s)],
+        ir::Mount::Circle {
+            centre_m,
+            radius_m,
+            normal,
+            start_dir,
+            from_rad,
+            to_rad,
+            at,
+        } => {
+            let t = from_rad + at.eval(s) * (to_rad - from_rad);
+            let v = super::values::cross(*normal, *start_dir);
+            let (sin, cos) = t.sin_cos();
+            let mut p = *centre_m;
+            for k in 0..3 {
+                p[k] += radius_m * (cos * start_dir[k] + sin * v[k]);
+            }
+            p
+        }
+        ir::Mount::Rectangle {
+            origin_m,
+            u,
+            v,
+            a,
+            b,
+        } => {
+            let (a, b) = (a.eval(s), b.eval(s));
+            [
+                origin_m[0] + a * u[0] + b * v[0],
+                origin_m[1] + a * u[1] + b * v[1],
+                origin_m[2] + a * u[2] + b * v[2],
+            ]
+        }
+    }
+}
+
+/// True when `p` is inside `shape` or on its boundary.
+pub fn inside(shape: &Shape, p: Vec3) -> bool {
+    let sub = |a: Vec3, b: Vec3| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = super::values::dot;
+    match shape {
+        Shape::Box {
+            centre_m,
+            half_extent_m,
+            rotation,
+        } => {
+            let d = sub(p, *centre_m);
+            // Local coordinate k is d . (column k of the rotation).
+            (0..3).all(|k| {
+                let local = d[0] * rotation[0][k] + d[1] * rotation[1][k] + d[2] * rotation[2][k];
+                local.abs() <= half_extent_m[k]
+            })
+        }
+        Shape::Sphere { centre_m, radius_m } => {
+            let d = sub(p, *centre_m);
+            dot(d, d) <= radius_m * radius_m
+        }
+        Shape::Cylinder {
+            base_m,
+            axis,
+            length_m,
+            radius_m,
+        } => {
+            let d = sub(p, *base_m);
+            let along = dot(d, *axis);
+            let radial2 = dot(d, d) - along * along;
+            (0.0..=*length_m).contains(&along) && radial2 <= radius_m * radius_m
+        }
+        Shape::Capsule { a_m, b_m, radius_m } => {
+            let ab = sub(*b_m, *a_m);
+            let ap = sub(p, *a_m);
+            let len2 = dot(ab, ab);
+            let t = if len2 > 0.0 {
+                (dot(ap, ab) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let closest = [a_m[0] + t * ab[0], a_m[1] + t * ab[1], a_m[2] + t * ab[2]];
+            let d = sub(p, closest);
+            dot(d, d) <= radius_m * radius_m
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn point_in_shapes() {
+        let rotation = super::super::values::rotation_matrix(&[(
+            crate::syntax::ast::Axis::Z,
+            std::f64::consts::FRAC_PI_4,
+        )]);
+        let b = Shape::Box {
+            centre_m: [0.0; 3],
+            half_extent_m: [1.0, 0.1, 1.0],
+            rotation,
+        };
+        // The long side runs along (1, 1, 0) / sqrt 2 after the rotation.
+        assert!(inside(&b, [0.6, 0.6, 0.0]));
+        assert!(!inside(&b, [0.6, -0.6, 0.0]));
+        let c = Shape::Cylinder {
+            base_m: [0.0; 3],
+            axis: [0.0, 0.0, 1.0],
+            length_m: 2.0,
+            radius_m: 0.5,
+        };
+        assert!(inside(&c, [0.4, 0.0, 1.9]));
+        assert!(!inside(&c, [0.4, 0.0, 2.1]));
+        assert!(!inside(&c, [0.6, 0.0, 1.0]));
+        let k = Shape::Capsule {
+            a_m: [0.0; 3],
+            b_m: [1.0, 0.0, 0.0],
+            radius_m: 0.2,
+        };
+        assert!(inside(&k, [1.15, 0.0, 0.0]));
+        assert!(!inside(&k, [1.25, 0.0, 0.0]));
+        assert!(inside(
+            &Shape::Sphere {
+                centre_m: [1.0; 3],
+                radius_m: 0.1
+            },
+            [1.0, 1.0, 1.1]
+        ));
+    }
+}

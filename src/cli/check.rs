@@ -1,0 +1,145 @@
+//! The `cellc check` command: parses and checks scenario files and reports
+//! every diagnostic, then a summary of each clean file.
+
+use crate::check::{Checked, check_file};
+use crate::report::diagnostics::{Style, render_human, render_json};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// miette's graphical report and a summary.
+    Human,
+    /// One JSON object per line: each diagnostic, then a summary per file.
+    Json,
+}
+
+/// Check scenario files: report every problem at once, or a summary.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The `.cell` files to check.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Human)]
+    pub format: Format,
+    /// Width of the graphical report in columns.
+    #[arg(long, default_value_t = 100)]
+    pub width: usize,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let mut any_error = false;
+    let style = Style::for_stdout(Some(args.width));
+    let mut out = String::new();
+    for path in &args.files {
+        let checked = check_file(path);
+        any_error |= checked.has_errors();
+        for d in &checked.diagnostics {
+            match args.format {
+                Format::Human => out.push_str(&render_human(d, &checked.sources, style)),
+                Format::Json => {
+                    out.push_str(&render_json(d, &checked.sources));
+                    out.push('\n');
+                }
+            }
+        }
+        match args.format {
+            Format::Human => out.push_str(&summary_text(&path.display().to_string(), &checked)),
+            Format::Json => {
+                out.push_str(&summary_json(&path.display().to_string(), &checked));
+                out.push('\n');
+            }
+        }
+        print!("{out}");
+        out.clear();
+    }
+    if any_error {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+/// Counts of a checked scenario, for the summary.
+fn counts(checked: &Checked) -> (usize, usize) {
+    let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
+    (errors, checked.diagnostics.len() - errors)
+}
+
+/// `1,234,567`.
+pub fn thousands(n: usize) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+fn plural(n: usize, word: &str) -> String {
+    format!("{n} {word}{}", if n == 1 { "" } else { "s" })
+}
+
+/// The human summary of one file.
+pub fn summary_text(path: &str, checked: &Checked) -> String {
+    let (errors, warnings) = counts(checked);
+    let Some(s) = &checked.scenario else {
+        return format!(
+            "{path}: {} and {}\n",
+            plural(errors, "error"),
+            plural(warnings, "warning")
+        );
+    };
+    let d = s.workcell.dims();
+    let robot = match &s.robot {
+        Some(r) => format!("robot `{}` ({})", r.name, plural(r.joints.len(), "joint")),
+        None => "no robot".to_string(),
+    };
+    format!(
+        "{path}: ok{}\n  \"{}\": {} cells ({} x {} x {} of {} cm)\n  {}, {}, {}, {}, {}, {}\n",
+        if warnings > 0 {
+            format!(" with {}", plural(warnings, "warning"))
+        } else {
+            String::new()
+        },
+        s.name,
+        thousands(s.workcell.n_cells()),
+        d[0],
+        d[1],
+        d[2],
+        crate::check::format_number(s.workcell.cell_m * 100.0),
+        plural(s.obstacles.len(), "obstacle"),
+        plural(s.occupancy.len(), "occupancy source"),
+        robot,
+        plural(s.sensors.len(), "sensor"),
+        plural(s.params.len(), "parameter"),
+        plural(s.constraints.len(), "constraint"),
+    )
+}
+
+/// The JSON summary of one file (`type` "summary").
+pub fn summary_json(path: &str, checked: &Checked) -> String {
+    let (errors, warnings) = counts(checked);
+    let mut v = serde_json::json!({
+        "type": "summary",
+        "file": path,
+        "ok": checked.scenario.is_some(),
+        "errors": errors,
+        "warnings": warnings,
+    });
+    if let Some(s) = &checked.scenario {
+        v["name"] = s.name.clone().into();
+        v["cells"] = s.workcell.n_cells().into();
+        v["dims"] = serde_json::json!(s.workcell.dims());
+        v["obstacles"] = s.obstacles.len().into();
+        v["occupancy"] = s.occupancy.len().into();
+        v["sensors"] = s.sensors.len().into();
+        v["parameters"] = s.params.len().into();
+        v["constraints"] = s.constraints.len().into();
+    }
+    v.to_string()
+}

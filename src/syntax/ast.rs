@@ -1,0 +1,477 @@
+//! Stage 1 output: the spanned AST of one `.cell` file.
+//!
+//! The AST mirrors what was written, not what it means: numbers keep their
+//! written unit (or its absence), names are plain strings, and nothing is
+//! resolved or defaulted. Every node carries the byte span it came from so
+//! that the checker can point at it. Blocks keep their statements in a list
+//! in source order, so that the checker can report a field written twice.
+
+use crate::ir::Span;
+
+/// A value with the span of the source text it was read from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spanned<T> {
+    pub value: T,
+    pub span: Span,
+}
+
+/// A number with its optional unit, as written: `170 cm`, `0.5`, `90deg`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Quantity {
+    /// The number as parsed; may be infinite for huge literals (the checker
+    /// rejects those).
+    pub number: f64,
+    /// The number's text, for messages.
+    pub number_text: String,
+    pub unit: Option<Spanned<String>>,
+    pub span: Span,
+}
+
+/// `(x, y, z)` or `(x, y)` where two coordinates are allowed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tuple {
+    pub items: Vec<Quantity>,
+    pub span: Span,
+}
+
+/// `lo .. hi`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Range {
+    pub lo: Quantity,
+    pub hi: Quantity,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+/// A direction: a signed axis (`z`, `-x`) or a vector of pure numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Direction {
+    Axis {
+        negative: bool,
+        axis: Axis,
+        span: Span,
+    },
+    Vector(Tuple),
+}
+
+impl Direction {
+    pub fn span(&self) -> Span {
+        match self {
+            Direction::Axis { span, .. } => *span,
+            Direction::Vector(t) => t.span,
+        }
+    }
+}
+
+/// One term of an affine expression.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Term {
+    /// `2*a`: a pure coefficient times a parameter.
+    Scaled {
+        coef: Quantity,
+        name: Spanned<String>,
+    },
+    /// `a`.
+    Param(Spanned<String>),
+    /// `10 cm`, `0.5`.
+    Constant(Quantity),
+}
+
+/// `[+-] term ([+-] term)*`; each term with its sign (+1 or -1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Expr {
+    pub terms: Vec<(f64, Term)>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Comparison {
+    LessEq,
+    GreaterEq,
+    Equal,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct File {
+    pub items: Vec<Item>,
+}
+
+// The AST is built once per file and read once: variant sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub enum Item {
+    Use(Spanned<String>),
+    Workcell(Workcell),
+    Obstacle(Obstacle),
+    Occupancy(Occupancy),
+    Robot(Robot),
+    Param(Param),
+    Constraint(Constraint),
+    Sensor(Sensor),
+    Objective(Objective),
+    Solver(Solver),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Workcell {
+    pub name: Option<Spanned<String>>,
+    pub stmts: Vec<WorkcellStmt>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum WorkcellStmt {
+    Extent {
+        axes: Vec<(Spanned<Axis>, Range)>,
+        span: Span,
+    },
+    Cell(Quantity, Span),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Shape {
+    BoxFromTo {
+        from: Tuple,
+        to: Tuple,
+        span: Span,
+    },
+    BoxCentre {
+        centre: Tuple,
+        size: Tuple,
+        rotations: Vec<Rotation>,
+        span: Span,
+    },
+    Cylinder {
+        from: Tuple,
+        to: Tuple,
+        radius: Quantity,
+        span: Span,
+    },
+    Sphere {
+        centre: Tuple,
+        radius: Quantity,
+        span: Span,
+    },
+    Capsule {
+        from: Tuple,
+        to: Tuple,
+        radius: Quantity,
+        span: Span,
+    },
+}
+
+impl Shape {
+    pub fn span(&self) -> Span {
+        match self {
+            Shape::BoxFromTo { span, .. }
+            | Shape::BoxCentre { span, .. }
+            | Shape::Cylinder { span, .. }
+            | Shape::Sphere { span, .. }
+            | Shape::Capsule { span, .. } => *span,
+        }
+    }
+}
+
+/// `rotate z 30 deg`: rotations compose in the order written (each about
+/// the parent frame's axis, applied after the previous ones).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rotation {
+    pub axis: Axis,
+    pub angle: Quantity,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Obstacle {
+    pub name: Spanned<String>,
+    pub shapes: Vec<Shape>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Occupancy {
+    pub name: Spanned<String>,
+    pub stmts: Vec<OccupancyStmt>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum OccupancyStmt {
+    Uniform {
+        peak: Quantity,
+        span: Span,
+    },
+    Inside {
+        shape: Shape,
+        peak: Quantity,
+        span: Span,
+    },
+    LinearPoint {
+        peak: Quantity,
+        at: Tuple,
+        span: Span,
+    },
+    LinearRegion {
+        peak: Quantity,
+        from: Tuple,
+        to: Tuple,
+        span: Span,
+    },
+    Gaussian {
+        peak: Quantity,
+        mean: Tuple,
+        sigma: Tuple,
+        span: Span,
+    },
+    Height(Range, Span),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DhConvention {
+    Standard,
+    Modified,
+}
+
+/// `q1: a alpha d theta`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DhRow {
+    pub joint: Spanned<String>,
+    pub a: Quantity,
+    pub alpha: Quantity,
+    pub d: Quantity,
+    pub theta: Quantity,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum ElementaryValue {
+    /// A joint variable, with an optional constant offset (`q1 + 90 deg`).
+    Joint {
+        name: Spanned<String>,
+        offset: Option<(f64, Quantity)>,
+    },
+    Constant(Quantity),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Elementary {
+    pub rotate: bool,
+    pub axis: Axis,
+    pub value: ElementaryValue,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainRow {
+    pub frame: Spanned<String>,
+    pub transforms: Vec<Elementary>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinkBody {
+    Segment {
+        capsule: bool,
+        radius: Quantity,
+    },
+    Sphere {
+        radius: Quantity,
+        centre: Option<Tuple>,
+    },
+    Box {
+        size: Tuple,
+        centre: Option<Tuple>,
+        rotations: Vec<Rotation>,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Link {
+    pub frame: Spanned<String>,
+    pub body: LinkBody,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointDecl {
+    pub name: Spanned<String>,
+    pub range: Range,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Sample {
+    Grid(Vec<Spanned<String>>),
+    Halton(Spanned<String>),
+    List(Vec<Tuple>),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum RobotStmt {
+    Base {
+        at: Tuple,
+        rotations: Vec<Rotation>,
+        span: Span,
+    },
+    Dh {
+        convention: DhConvention,
+        rows: Vec<DhRow>,
+        span: Span,
+    },
+    Chain {
+        rows: Vec<ChainRow>,
+        span: Span,
+    },
+    Links {
+        links: Vec<Link>,
+        span: Span,
+    },
+    Joints {
+        joints: Vec<JointDecl>,
+        span: Span,
+    },
+    Padding(Quantity, Span),
+    Sample(Sample, Span),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    pub name: Spanned<String>,
+    pub stmts: Vec<RobotStmt>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Param {
+    pub name: Spanned<String>,
+    pub range: Range,
+    pub start: Option<Quantity>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Constraint {
+    pub lhs: Expr,
+    pub cmp: Comparison,
+    pub rhs: Expr,
+    pub text: String,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SensorKind {
+    Depth,
+    Presence,
+}
+
+// The AST is built once per file and read once: variant sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub enum Mount {
+    Circle {
+        centre: Tuple,
+        radius: Quantity,
+        normal: Direction,
+        start: Option<Direction>,
+        span_angles: Option<(Quantity, Quantity)>,
+        at: Expr,
+    },
+    Point([Expr; 3]),
+    Rectangle {
+        origin: Tuple,
+        u: Direction,
+        v: Direction,
+        a: Expr,
+        b: Expr,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Look {
+    At {
+        target: Tuple,
+        up: Option<Direction>,
+    },
+    Along {
+        dir: Direction,
+        up: Option<Direction>,
+    },
+    PanTilt {
+        pan: Expr,
+        tilt: Expr,
+    },
+}
+
+// The AST is built once per file and read once: variant sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub enum SensorStmt {
+    Preset(Spanned<String>, Span),
+    Image {
+        width: Spanned<String>,
+        height: Spanned<String>,
+        span: Span,
+    },
+    Fov {
+        h: Quantity,
+        v: Quantity,
+        span: Span,
+    },
+    Range(Range, Span),
+    Resolution(Quantity, Span),
+    Slice(Quantity, Span),
+    Subrays(Spanned<String>, Span),
+    Mount(Mount, Span),
+    Look(Look, Span),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensor {
+    pub name: Spanned<String>,
+    pub kind: Spanned<SensorKind>,
+    pub stmts: Vec<SensorStmt>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum ObjectiveStmt {
+    K(Quantity, Span),
+    Eps(Quantity, Span),
+    Scale {
+        by_n: bool,
+        span: Span,
+    },
+    Separation {
+        distance: Quantity,
+        weight: Option<Quantity>,
+        span: Span,
+    },
+    Aggregate {
+        mean: bool,
+        span: Span,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Objective {
+    pub stmts: Vec<ObjectiveStmt>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolverStmt {
+    MeshTolerance(Quantity, Span),
+    Evaluations(Spanned<String>, Span),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solver {
+    pub stmts: Vec<SolverStmt>,
+    pub span: Span,
+}
