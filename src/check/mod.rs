@@ -258,6 +258,8 @@ pub struct Checker {
     param_spans: Vec<ParamSpans>,
     param_index: HashMap<String, usize>,
     param_used: Vec<bool>,
+    /// Parameters whose declaration was wrong (and reported).
+    poisoned_params: std::collections::HashSet<String>,
     /// The span of each sensor's `mount` statement, by sensor name.
     mount_spans: HashMap<String, Span>,
     /// A missing item may only have failed to parse: do not report it again.

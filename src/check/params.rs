@@ -16,7 +16,11 @@ impl Checker {
             if self.param_index.contains_key(&p.name.value) {
                 continue; // reported as a duplicate
             }
-            let Some(param) = self.param(p) else { continue };
+            let Some(param) = self.param(p) else {
+                // Its bounds are wrong (reported): its uses are not unknown.
+                self.poisoned_params.insert(p.name.value.clone());
+                continue;
+            };
             self.param_index
                 .insert(p.name.value.clone(), self.params.len());
             self.param_spans.push(ParamSpans {
@@ -60,43 +64,17 @@ impl Checker {
         let start = match &p.start {
             None => lower,
             Some(q) => {
-                let s = self.value(
-                    q,
-                    dimension,
-                    &format!("the start value of `{}`", p.name.value),
-                )?;
-                if s < lower || s > upper {
-                    let unit = p
-                        .range
-                        .lo
-                        .unit
-                        .as_ref()
-                        .map_or(String::new(), |u| u.value.clone());
-                    let by = if s < lower { lower - s } else { s - upper };
-                    self.push(
-                        Diagnostic::error(
-                            codes::START_OUT_OF_BOUNDS,
-                            format!(
-                                "the start value of `{}` lies outside its bounds",
-                                p.name.value
-                            ),
-                            q.span,
-                            if s < lower {
-                                format!("{} below the lower bound", fmt_in(by, &unit))
-                            } else {
-                                format!("{} above the upper bound", fmt_in(by, &unit))
-                            },
-                        )
-                        .with_secondary(p.range.span, "the bounds")
-                        .with_help(format!(
-                            "choose a start from {} to {}",
-                            written(&p.range.lo),
-                            written(&p.range.hi)
-                        )),
-                    );
-                    return None;
+                let what = format!("the start value of `{}`", p.name.value);
+                match self.value(q, dimension, &what) {
+                    Some(s) if s < lower || s > upper => {
+                        self.start_out_of_bounds(p, q, s, lower, upper);
+                        lower
+                    }
+                    Some(s) => s,
+                    // Reported; the parameter is still declared, so that its
+                    // uses do not report it as unknown.
+                    None => lower,
                 }
-                s
             }
         };
         let display_unit = p
@@ -117,11 +95,53 @@ impl Checker {
         })
     }
 
+    fn start_out_of_bounds(
+        &mut self,
+        p: &ast::Param,
+        q: &ast::Quantity,
+        s: f64,
+        lower: f64,
+        upper: f64,
+    ) {
+        let unit = p
+            .range
+            .lo
+            .unit
+            .as_ref()
+            .map_or(String::new(), |u| u.value.clone());
+        let by = if s < lower { lower - s } else { s - upper };
+        let label = if s < lower {
+            format!("{} below the lower bound", fmt_in(by, &unit))
+        } else {
+            format!("{} above the upper bound", fmt_in(by, &unit))
+        };
+        self.push(
+            Diagnostic::error(
+                codes::START_OUT_OF_BOUNDS,
+                format!(
+                    "the start value of `{}` lies outside its bounds",
+                    p.name.value
+                ),
+                q.span,
+                label,
+            )
+            .with_secondary(p.range.span, "the bounds")
+            .with_help(format!(
+                "choose a start from {} to {}",
+                written(&p.range.lo),
+                written(&p.range.hi)
+            )),
+        );
+    }
+
     /// Resolves a parameter name, marking it used; reports undeclared ones.
     fn lookup_param(&mut self, name: &ast::Spanned<String>) -> Option<usize> {
         if let Some(&i) = self.param_index.get(&name.value) {
             self.param_used[i] = true;
             return Some(i);
+        }
+        if self.poisoned_params.contains(&name.value) {
+            return None;
         }
         let names: Vec<&str> = self.params.iter().map(|p| p.name.as_str()).collect();
         let help = match super::closest(&name.value, names.iter().copied()) {

@@ -17,25 +17,28 @@ const MOUNT_SAMPLES_MANY: usize = 17;
 
 impl Checker {
     pub(super) fn post_checks(&mut self, scenario: &Scenario) {
-        self.check_feasibility(scenario);
-        self.check_start(scenario);
+        // The start cannot satisfy constraints that nothing satisfies.
+        if self.check_feasibility(scenario) {
+            self.check_start(scenario);
+        }
         self.check_mounts(scenario);
         self.check_memory(scenario);
     }
 
-    fn check_feasibility(&mut self, scenario: &Scenario) {
+    /// False when the constraints are infeasible (reported).
+    fn check_feasibility(&mut self, scenario: &Scenario) -> bool {
         if scenario.constraints.is_empty() {
-            return;
+            return true;
         }
         let polytope = Polytope::from_scenario(scenario);
         match polytope.feasibility() {
-            Feasibility::Feasible(_) => {}
+            Feasibility::Feasible(_) => true,
             Feasibility::Infeasible { involved } => {
                 // The primary label goes on a constraint when one is involved.
                 let mut rows = involved.clone();
                 rows.sort_by_key(|o| !matches!(o, crate::polytope::RowOrigin::Constraint(_)));
                 let Some((&first, rest)) = rows.split_first() else {
-                    return;
+                    return false;
                 };
                 let (span, what) = self.row_span(scenario, first);
                 let mut d = Diagnostic::error(
@@ -50,18 +53,22 @@ impl Checker {
                     d = d.with_secondary(s, format!("{w} takes part"));
                 }
                 self.push(d);
+                false
             }
-            Feasibility::Unknown(status) => self.push(
-                Diagnostic::warning(
-                    codes::INFEASIBLE_CONSTRAINTS,
-                    format!(
-                        "could not decide whether the constraints can hold together ({status})"
-                    ),
-                    scenario.constraints[0].span.unwrap_or_default(),
-                    "these constraints",
-                )
-                .with_help("check the constraints for very large or very small coefficients"),
-            ),
+            Feasibility::Unknown(status) => {
+                self.push(
+                    Diagnostic::warning(
+                        codes::INFEASIBLE_CONSTRAINTS,
+                        format!(
+                            "could not decide whether the constraints can hold together ({status})"
+                        ),
+                        scenario.constraints[0].span.unwrap_or_default(),
+                        "these constraints",
+                    )
+                    .with_help("check the constraints for very large or very small coefficients"),
+                );
+                true
+            }
         }
     }
 
@@ -225,13 +232,22 @@ impl Checker {
                 ),
                 w.span.unwrap_or_default(),
                 format!(
-                    "{:.0} cells of {} mm",
-                    n_cells_f64(w, w.cell_m),
-                    w.cell_m * 1000.0
+                    "{} cells of {} mm",
+                    thousands_f64(n_cells_f64(w, w.cell_m)),
+                    super::format_number(w.cell_m * 1000.0)
                 ),
             )
             .with_help(help),
         );
+    }
+}
+
+/// `4,008,005,001` for a float count.
+fn thousands_f64(n: f64) -> String {
+    if n < 1e18 {
+        crate::cli::check::thousands(n as usize)
+    } else {
+        format!("{n:.3e}")
     }
 }
 

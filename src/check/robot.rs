@@ -138,7 +138,8 @@ impl Checker {
                         Diagnostic::error(codes::MISSING_UNIT, format!("{what} needs a unit"), d.range.lo.span, "an angle or a length expected")
                             .with_help(format!(
                                 "a revolute joint's range is in angles (`{} deg`), a prismatic joint's in lengths (`{} cm`)",
-                                d.range.lo.number_text, d.range.lo.number_text
+                                super::values::short(&d.range.lo.number_text),
+                                super::values::short(&d.range.lo.number_text)
                             )),
                     );
                     ok = false;
@@ -175,7 +176,13 @@ impl Checker {
                      driven: &mut Vec<Option<Span>>|
          -> Option<usize> {
             let Some(&j) = index.get(name.value.as_str()) else {
-                let names: Vec<&str> = joints.iter().map(|j| j.joint.name.as_str()).collect();
+                // Suggest only joints that no row drives yet.
+                let names: Vec<&str> = joints
+                    .iter()
+                    .zip(driven.iter())
+                    .filter(|(_, d)| d.is_none())
+                    .map(|(j, _)| j.joint.name.as_str())
+                    .collect();
                 this.push(
                     Diagnostic::error(
                         codes::DH_JOINT_MISMATCH,

@@ -28,7 +28,7 @@ impl Checker {
                     )
                     .with_help(format!(
                         "write it with a unit, for example `{} {unit}`",
-                        q.number_text
+                        short(&q.number_text)
                     )),
                 );
             }
@@ -36,7 +36,7 @@ impl Checker {
                 let help = match dimension {
                     Dimension::None => format!(
                         "{what} is a pure number: write `{}` without a unit",
-                        q.number_text
+                        short(&q.number_text)
                     ),
                     _ => format!(
                         "use a unit of {}, for example `{}`",
@@ -71,7 +71,7 @@ impl Checker {
             self.push(
                 Diagnostic::error(
                     codes::BAD_NUMBER,
-                    format!("{what} `{}` is not a finite number", q.number_text),
+                    format!("{what} `{}` is not a finite number", short(&q.number_text)),
                     q.span,
                     "too large",
                 )
@@ -98,7 +98,7 @@ impl Checker {
                 None if unit.value.len() == 1 => diagnostic.with_help(format!(
                     "units are {}; to multiply a parameter write `{}*{}`",
                     names.join(", "),
-                    q.number_text,
+                    short(&q.number_text),
                     unit.value
                 )),
                 None => diagnostic.with_help(format!("units are {}", names.join(", "))),
@@ -166,7 +166,7 @@ impl Checker {
                 codes::PROBABILITY_RANGE,
                 format!("{what} must lie in [0, 1]"),
                 q.span,
-                format!("{} is not a probability", q.number_text),
+                format!("{} is not a probability", short(&q.number_text)),
             )
             .with_help("a probability is a pure number from 0 to 1, for example `0.1`"),
         );
@@ -307,8 +307,17 @@ impl Checker {
 /// The quantity as the user wrote it, for labels.
 pub fn written(q: &Quantity) -> String {
     match &q.unit {
-        Some(u) => format!("{} {}", q.number_text, u.value),
-        None => q.number_text.clone(),
+        Some(u) => format!("{} {}", short(&q.number_text), u.value),
+        None => short(&q.number_text),
+    }
+}
+
+/// A number's text for a message: at most 24 characters.
+pub fn short(text: &str) -> String {
+    if text.chars().count() <= 24 {
+        text.to_string()
+    } else {
+        format!("{}...", text.chars().take(21).collect::<String>())
     }
 }
 

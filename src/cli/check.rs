@@ -51,7 +51,8 @@ pub fn run(args: Args) -> ExitCode {
                 out.push('\n');
             }
         }
-        print!("{out}");
+        // A closed pipe (`cellc check f | head`) is not an error of ours.
+        let _ = std::io::Write::write_all(&mut std::io::stdout(), out.as_bytes());
         out.clear();
     }
     if any_error {

@@ -18,6 +18,20 @@ pub(super) struct Builder {
 
 type P<'i> = Pair<'i, Rule>;
 
+/// The length of `text` without trailing blanks and trailing `#` comments.
+fn trimmed_len(text: &str) -> usize {
+    let mut t = text;
+    loop {
+        let trimmed = t.trim_end();
+        let line_start = trimmed.rfind('\n').map_or(0, |i| i + 1);
+        let line = &trimmed[line_start..];
+        match line.find('#') {
+            Some(hash) if !line[..hash].contains('"') => t = &trimmed[..line_start + hash],
+            _ => return trimmed.len(),
+        }
+    }
+}
+
 /// The next child; the grammar guarantees it exists. A missing child is a
 /// disagreement between grammar and builder, caught by the tests.
 fn next<'i>(pairs: &mut Pairs<'i, Rule>) -> P<'i> {
@@ -25,12 +39,15 @@ fn next<'i>(pairs: &mut Pairs<'i, Rule>) -> P<'i> {
 }
 
 impl Builder {
+    /// The pair's span, without the blanks and comments pest's implicit
+    /// whitespace may leave at its end.
     fn span(&self, pair: &P) -> Span {
         let s = pair.as_span();
+        let end = s.start() + trimmed_len(pair.as_str());
         Span {
             file: self.file,
             start: (self.base + s.start()) as u32,
-            end: (self.base + s.end()) as u32,
+            end: (self.base + end) as u32,
         }
     }
 

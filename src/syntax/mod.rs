@@ -211,7 +211,9 @@ fn parse_error(
             // literal for the tokens we want, `a..z` for character ranges.
             let token = token.to_string();
             let is_char_range = token.chars().count() == 4 && token.get(1..3) == Some("..");
-            if !is_char_range && token != "BUILTIN_RULE" && !token.trim().is_empty() {
+            // Characters inside numbers, names and comments are noise here.
+            let inner = ["#", "_", ".", "e", "E", "\"", "\n"].contains(&token.as_str());
+            if !is_char_range && !inner && token != "BUILTIN_RULE" && !token.trim().is_empty() {
                 expected.push(format!("`{token}`"));
             }
         }
