@@ -18,5 +18,9 @@ pub struct Checked {
 pub fn check_file(path: &Path) -> Checked {
     let _ = path;
     // Placeholder until the front end lands (issue 2).
-    Checked { scenario: None, diagnostics: Vec::new(), sources: Sources::default() }
+    Checked {
+        scenario: None,
+        diagnostics: Vec::new(),
+        sources: Sources::default(),
+    }
 }

@@ -19,7 +19,11 @@ pub struct Grid {
 
 impl Grid {
     pub fn from_workcell(workcell: &crate::ir::Workcell) -> Self {
-        Grid { origin_m: workcell.min_m, cell_m: workcell.cell_m, dims: workcell.dims() }
+        Grid {
+            origin_m: workcell.min_m,
+            cell_m: workcell.cell_m,
+            dims: workcell.dims(),
+        }
     }
 
     pub fn n_cells(&self) -> usize {
@@ -101,5 +105,61 @@ impl Incidence {
     /// The entry range of pixel `p`.
     pub fn pixel_entries(&self, p: usize) -> std::ops::Range<usize> {
         self.pixel_ptr[p] as usize..self.pixel_ptr[p + 1] as usize
+    }
+}
+
+pub mod geom;
+pub mod incidence;
+pub mod matrix;
+pub mod obstacle;
+pub mod pose;
+pub mod robot;
+pub mod shape;
+pub mod testing;
+pub mod traverse;
+
+pub use incidence::{lower_sensor, ray_direction};
+pub use matrix::SliceRow;
+pub use pose::{PoseError, sensor_pose, separation_penalty};
+
+/// The priors of a scenario on its grid: P_O from the obstacles and
+/// occupancy, P_R by sampling the robot (0 everywhere without a robot). Both
+/// have the same bits for any number of threads. With `progress`, a bar on
+/// stderr shows the robot sampling once it has run for more than half a
+/// second.
+pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Priors {
+    let p_obstacle = obstacle::obstacle_prior(scenario, grid);
+    let p_robot = match &scenario.robot {
+        None => vec![0.0; grid.n_cells()],
+        Some(robot) => {
+            let n_samples = robot::sample_configurations(robot).len() as u64;
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(n_samples),
+                indicatif::ProgressDrawTarget::hidden(),
+            );
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "sampling the robot {bar:40} {pos}/{len} configurations ({eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            let shown = std::sync::atomic::AtomicBool::new(false);
+            let on_sample = || {
+                bar.inc(1);
+                if progress
+                    && bar.elapsed() > std::time::Duration::from_millis(500)
+                    && !shown.swap(true, std::sync::atomic::Ordering::Relaxed)
+                {
+                    bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                }
+            };
+            let p_robot = robot::robot_prior(robot, grid, &on_sample);
+            bar.finish_and_clear();
+            p_robot
+        }
+    };
+    Priors {
+        p_obstacle,
+        p_robot,
     }
 }

@@ -1,0 +1,91 @@
+//! Stage 3 (lower): the reference forms of an `Incidence`: its rows (depth
+//! slices), the faer sparse matrix A, the row labels and the seen vector E
+//! (MODEL.md section 4).
+
+use super::Incidence;
+use faer::sparse::{SparseRowMat, SymbolicSparseRowMat};
+
+/// One row of A: the entries `start..end` of pixel `pixel`, all in depth bin
+/// `bin` (a maximal run).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SliceRow {
+    pub pixel: u32,
+    pub bin: u32,
+    pub start: u64,
+    pub end: u64,
+}
+
+impl Incidence {
+    /// The rows of A in order: pixel-major, then increasing depth.
+    pub fn rows(&self) -> Vec<SliceRow> {
+        let mut rows = Vec::new();
+        for p in 0..self.n_pixels() {
+            let range = self.pixel_entries(p);
+            let mut start = range.start;
+            for e in range.clone() {
+                if e + 1 == range.end || self.bins[e + 1] != self.bins[start] {
+                    rows.push(SliceRow {
+                        pixel: p as u32,
+                        bin: self.bins[start],
+                        start: start as u64,
+                        end: e as u64 + 1,
+                    });
+                    start = e + 1;
+                }
+            }
+        }
+        rows
+    }
+
+    /// The number of rows of A (slices).
+    pub fn n_rows(&self) -> usize {
+        let mut n = 0;
+        for p in 0..self.n_pixels() {
+            let range = self.pixel_entries(p);
+            n += range
+                .clone()
+                .filter(|&e| e == range.start || self.bins[e] != self.bins[e - 1])
+                .count();
+        }
+        n
+    }
+
+    /// Per row of A: the pixel index `v * width + u` and the depth bin.
+    pub fn row_pixels_and_bins(&self) -> Vec<(u32, u32)> {
+        self.rows().into_iter().map(|r| (r.pixel, r.bin)).collect()
+    }
+
+    /// E: whether each cell is in some slice (column of A not empty).
+    pub fn seen(&self) -> Vec<bool> {
+        let mut seen = vec![false; self.n_cells];
+        for &c in &self.cells {
+            if let Some(s) = seen.get_mut(c as usize) {
+                *s = true;
+            }
+        }
+        seen
+    }
+
+    /// The reference matrix A: one row per slice (pixel-major, then
+    /// increasing depth), one column per cell, value 1.0 where the cell is in
+    /// the slice. Column indices are sorted within each row, as faer expects.
+    /// Indices are u32: an incidence must have fewer than 2^32 entries.
+    pub fn to_faer(&self) -> SparseRowMat<u32, f64> {
+        let rows = self.rows();
+        let mut row_ptr = Vec::with_capacity(rows.len() + 1);
+        row_ptr.push(0u32);
+        let mut col_idx = Vec::with_capacity(self.cells.len());
+        for row in &rows {
+            let start = col_idx.len();
+            col_idx.extend_from_slice(&self.cells[row.start as usize..row.end as usize]);
+            col_idx[start..].sort_unstable();
+            row_ptr.push(
+                u32::try_from(col_idx.len()).expect("an incidence has fewer than 2^32 entries"),
+            );
+        }
+        let values = vec![1.0; col_idx.len()];
+        let symbolic =
+            SymbolicSparseRowMat::new_checked(rows.len(), self.n_cells, row_ptr, None, col_idx);
+        SparseRowMat::new(symbolic, values)
+    }
+}

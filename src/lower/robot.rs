@@ -1,0 +1,317 @@
+//! Stage 3 (lower): the robot prior P_R per cell (MODEL.md section 2, paper
+//! section III-C): forward kinematics, the padded link shapes in the world,
+//! configuration sampling, and the fraction of samples whose body holds each
+//! cell centre.
+
+use super::Grid;
+use super::geom::{add, mat_mul, mat_vec, sub};
+use super::shape::{bounding_box, contains, inflate};
+use crate::ir::{Axis, Body, Elementary, JointKind, Robot, Sampling, Shape, Vec3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+
+/// World poses of the frames 0..=n: frame 0 is the base (its pose in the
+/// world), frame i applies `robot.frames[i - 1]` to frame i-1. A joint whose
+/// value is missing from `q` takes 0, so a short `q` never panics.
+pub fn forward_kinematics(robot: &Robot, q: &[f64]) -> Vec<Isometry3<f64>> {
+    let base_rotation = Rotation3::from_matrix(&Matrix3::from_fn(|r, c| robot.base_rotation[r][c]));
+    let mut pose = Isometry3::from_parts(
+        Translation3::from(Vector3::from(robot.base_position_m)),
+        UnitQuaternion::from_rotation_matrix(&base_rotation),
+    );
+    let mut poses = Vec::with_capacity(robot.frames.len() + 1);
+    poses.push(pose);
+    for transforms in &robot.frames {
+        for elementary in transforms {
+            pose *= elementary_transform(robot, elementary, q);
+        }
+        poses.push(pose);
+    }
+    poses
+}
+
+fn axis_vector(axis: Axis) -> Vector3<f64> {
+    match axis {
+        Axis::X => Vector3::x(),
+        Axis::Y => Vector3::y(),
+        Axis::Z => Vector3::z(),
+    }
+}
+
+fn elementary_transform(robot: &Robot, elementary: &Elementary, q: &[f64]) -> Isometry3<f64> {
+    let rotation = |axis: Axis, rad: f64| {
+        Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_scaled_axis(axis_vector(axis) * rad),
+        )
+    };
+    let translation = |axis: Axis, m: f64| {
+        Isometry3::from_parts(
+            Translation3::from(axis_vector(axis) * m),
+            UnitQuaternion::identity(),
+        )
+    };
+    match *elementary {
+        Elementary::Translate { axis, m } => translation(axis, m),
+        Elementary::Rotate { axis, rad } => rotation(axis, rad),
+        Elementary::Joint {
+            joint,
+            axis,
+            offset,
+        } => {
+            let value = q.get(joint).copied().unwrap_or(0.0) + offset;
+            match robot.joints.get(joint).map(|j| j.kind) {
+                Some(JointKind::Prismatic) => translation(axis, value),
+                _ => rotation(axis, value),
+            }
+        }
+    }
+}
+
+fn point(pose: &Isometry3<f64>, local_m: Vec3) -> Vec3 {
+    let p = pose * nalgebra::Point3::from(local_m);
+    [p.x, p.y, p.z]
+}
+
+fn rotation_of(pose: &Isometry3<f64>) -> crate::ir::Mat3 {
+    let m = pose.rotation.to_rotation_matrix();
+    let m = m.matrix();
+    [
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+    ]
+}
+
+/// A shape given in a frame, expressed in the world.
+pub fn shape_in_world(pose: &Isometry3<f64>, shape: &Shape) -> Shape {
+    let rotation = rotation_of(pose);
+    match shape {
+        Shape::Box {
+            centre_m,
+            half_extent_m,
+            rotation: local,
+        } => Shape::Box {
+            centre_m: point(pose, *centre_m),
+            half_extent_m: *half_extent_m,
+            rotation: mat_mul(&rotation, local),
+        },
+        Shape::Cylinder {
+            base_m,
+            axis,
+            length_m,
+            radius_m,
+        } => Shape::Cylinder {
+            base_m: point(pose, *base_m),
+            axis: mat_vec(&rotation, *axis),
+            length_m: *length_m,
+            radius_m: *radius_m,
+        },
+        Shape::Sphere { centre_m, radius_m } => Shape::Sphere {
+            centre_m: point(pose, *centre_m),
+            radius_m: *radius_m,
+        },
+        Shape::Capsule { a_m, b_m, radius_m } => Shape::Capsule {
+            a_m: point(pose, *a_m),
+            b_m: point(pose, *b_m),
+            radius_m: *radius_m,
+        },
+    }
+}
+
+/// The robot's bodies at configuration `q`, in world coordinates, inflated by
+/// `robot.padding_m` (see `shape::inflate`). A segment body between frames
+/// that coincide becomes a ball (capsule) or a disc of the frame's z axis
+/// (cylinder); a body naming a frame that does not exist is skipped.
+pub fn bodies_in_world(robot: &Robot, q: &[f64]) -> Vec<Shape> {
+    let poses = forward_kinematics(robot, q);
+    let mut shapes = Vec::with_capacity(robot.bodies.len());
+    for body in &robot.bodies {
+        let shape = match body {
+            Body::Segment {
+                from_frame,
+                to_frame,
+                radius_m,
+                capsule,
+            } => {
+                let (Some(from), Some(to)) = (poses.get(*from_frame), poses.get(*to_frame)) else {
+                    continue;
+                };
+                let a_m = point(from, [0.0; 3]);
+                let b_m = point(to, [0.0; 3]);
+                if *capsule {
+                    Shape::Capsule {
+                        a_m,
+                        b_m,
+                        radius_m: *radius_m,
+                    }
+                } else {
+                    let along = sub(b_m, a_m);
+                    let length_m = super::geom::norm(along);
+                    let axis = super::geom::normalize(along)
+                        .unwrap_or_else(|| mat_vec(&rotation_of(from), [0.0, 0.0, 1.0]));
+                    Shape::Cylinder {
+                        base_m: a_m,
+                        axis,
+                        length_m,
+                        radius_m: *radius_m,
+                    }
+                }
+            }
+            Body::Attached { frame, shape } => {
+                let Some(pose) = poses.get(*frame) else {
+                    continue;
+                };
+                shape_in_world(pose, shape)
+            }
+        };
+        shapes.push(inflate(&shape, robot.padding_m));
+    }
+    shapes
+}
+
+/// The configurations P_R is estimated from (see `ir::Sampling`).
+pub fn sample_configurations(robot: &Robot) -> Vec<Vec<f64>> {
+    let ranges: Vec<(f64, f64)> = robot.joints.iter().map(|j| j.range).collect();
+    match &robot.sampling {
+        Sampling::Grid { counts } => {
+            let counts: Vec<usize> = (0..ranges.len())
+                .map(|j| counts.get(j).copied().unwrap_or(1).max(1))
+                .collect();
+            let total: usize = counts.iter().product();
+            (0..total)
+                .map(|mut flat| {
+                    // The first joint varies fastest.
+                    ranges
+                        .iter()
+                        .zip(&counts)
+                        .map(|(&(lo, hi), &count)| {
+                            let i = flat % count;
+                            flat /= count;
+                            lo + (i as f64 + 0.5) * (hi - lo) / count as f64
+                        })
+                        .collect()
+                })
+                .collect()
+        }
+        Sampling::Halton { n } => (1..=*n)
+            .map(|index| {
+                ranges
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &(lo, hi))| lo + radical_inverse(index, nth_prime(j)) * (hi - lo))
+                    .collect()
+            })
+            .collect(),
+        Sampling::List { configs } => configs.clone(),
+    }
+}
+
+/// The van der Corput radical inverse of `index` in `base`, in [0, 1).
+pub fn radical_inverse(mut index: usize, base: usize) -> f64 {
+    let mut result = 0.0;
+    let mut scale = 1.0 / base as f64;
+    while index > 0 {
+        result += (index % base) as f64 * scale;
+        index /= base;
+        scale /= base as f64;
+    }
+    result
+}
+
+/// The `j`-th prime (0 -> 2, 1 -> 3, 2 -> 5, ...).
+pub fn nth_prime(j: usize) -> usize {
+    let mut found = 0;
+    let mut candidate = 1;
+    while found <= j {
+        candidate += 1;
+        if (2..candidate)
+            .take_while(|d| d * d <= candidate)
+            .all(|d| candidate % d != 0)
+        {
+            found += 1;
+        }
+    }
+    candidate
+}
+
+/// Calls `visit(cell)` once for every cell whose centre lies inside `shape`
+/// (only cells in the shape's bounding box are tested).
+pub fn for_each_cell_inside(grid: &Grid, shape: &Shape, mut visit: impl FnMut(usize)) {
+    let (lo, hi) = bounding_box(shape);
+    let mut first = [0usize; 3];
+    let mut last = [0usize; 3];
+    for a in 0..3 {
+        if grid.dims[a] == 0 || !(lo[a] <= hi[a]) {
+            return;
+        }
+        let lo_index = ((lo[a] - grid.origin_m[a]) / grid.cell_m).ceil();
+        let hi_index = ((hi[a] - grid.origin_m[a]) / grid.cell_m).floor();
+        // One cell of slack on each side keeps rounding at the bounds from
+        // dropping a centre that lies exactly on them; `contains` decides.
+        let lo_index = (lo_index - 1.0).max(0.0);
+        let hi_index = (hi_index + 1.0).min((grid.dims[a] - 1) as f64);
+        if !(lo_index <= hi_index) {
+            return;
+        }
+        first[a] = lo_index as usize;
+        last[a] = hi_index as usize;
+    }
+    for iz in first[2]..=last[2] {
+        for iy in first[1]..=last[1] {
+            for ix in first[0]..=last[0] {
+                let centre_m = add(
+                    grid.origin_m,
+                    [ix as f64, iy as f64, iz as f64].map(|i| i * grid.cell_m),
+                );
+                if contains(shape, centre_m) {
+                    visit(grid.index(ix, iy, iz));
+                }
+            }
+        }
+    }
+}
+
+/// P_R per cell: the fraction of the sampled configurations in which the
+/// cell centre lies inside some padded body. The samples are split in fixed
+/// chunks whose integer counts are summed, so the result has the same bits
+/// for any number of threads. `on_sample` is called once per finished sample
+/// (for a progress bar). No samples give P_R = 0 everywhere.
+pub fn robot_prior(robot: &Robot, grid: &Grid, on_sample: &(dyn Fn() + Sync)) -> Vec<f64> {
+    let samples = sample_configurations(robot);
+    let n_cells = grid.n_cells();
+    if samples.is_empty() || n_cells == 0 {
+        return vec![0.0; n_cells];
+    }
+    let chunk = samples
+        .len()
+        .div_ceil(rayon::current_num_threads().max(1) * 4)
+        .max(1);
+    let counts = samples
+        .par_chunks(chunk)
+        .map(|configs| {
+            let mut counts = vec![0u32; n_cells];
+            // The last sample that counted each cell, so a cell inside two
+            // bodies of one configuration counts once.
+            let mut stamp = vec![u32::MAX; n_cells];
+            for (k, q) in configs.iter().enumerate() {
+                for shape in bodies_in_world(robot, q) {
+                    for_each_cell_inside(grid, &shape, |cell| {
+                        if stamp[cell] != k as u32 {
+                            stamp[cell] = k as u32;
+                            counts[cell] += 1;
+                        }
+                    });
+                }
+                on_sample();
+            }
+            counts
+        })
+        .reduce_with(|mut a, b| {
+            a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+            a
+        })
+        .unwrap_or_else(|| vec![0; n_cells]);
+    let n = samples.len() as f64;
+    counts.into_iter().map(|c| c as f64 / n).collect()
+}

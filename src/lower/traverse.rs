@@ -1,0 +1,227 @@
+//! Stage 3 (lower): exact voxel traversal of one ray through the cell grid
+//! (Amanatides and Woo), the inner loop of `lower_sensor`.
+//!
+//! **Which cells a ray crosses.** Cells are node-centred: cell `i` along
+//! axis `a` spans `[b_a(i), b_a(i + 1))` with `b_a(j) = origin_m[a] - h/2 +
+//! j h`, so the grid box is `origin - h/2 .. origin + (dims - 1) h + h/2`. The
+//! ray `F + t d, t >= 0` crosses a cell when it meets the cell's half-open
+//! cube in a segment of positive length. Per axis with `d_a != 0` the ray is
+//! inside the slab of cell `i` for `t` between the crossing times
+//! `t_a(j) = (b_a(j) - F_a) * (1 / d_a)` of its two faces; with `d_a == 0`
+//! it is inside for every t when `b_a(i) <= F_a < b_a(i + 1)`, else never.
+//! A cell is crossed iff `max(t_lo, enter_x, enter_y, enter_z) <
+//! min(t_hi, exit_x, exit_y, exit_z)`.
+//!
+//! That definition settles the degenerate rays: a ray through an edge or a
+//! corner steps every tied axis at once and does not visit the cells it only
+//! touches in a point; a ray lying in a face plane belongs to the cell on the
+//! upper side of the face (half-open cubes); a ray that misses the box, or
+//! starts outside it looking away, crosses nothing; a focal centre inside the
+//! grid starts in its own cell. Because the traversal and
+//! `cell_interval` (the brute-force slab test the tests use) compute the
+//! same crossing times with the same operations, they agree exactly, ties
+//! included.
+
+use super::Grid;
+use crate::ir::Vec3;
+
+/// The face coordinates and cell centres of a grid along each axis,
+/// computed once so that every ray uses bit-identical values.
+#[derive(Debug, Clone)]
+pub struct GridAxes {
+    /// `faces[a][j] = origin_m[a] - h/2 + j h`, `j = 0..=dims[a]`.
+    pub faces: [Vec<f64>; 3],
+    /// `centres[a][i] = origin_m[a] + i h` (the same values as `Grid::centre`).
+    pub centres: [Vec<f64>; 3],
+    pub dims: [usize; 3],
+}
+
+impl GridAxes {
+    pub fn new(grid: &Grid) -> Self {
+        let h = grid.cell_m;
+        let faces = std::array::from_fn(|a| {
+            let first = grid.origin_m[a] - 0.5 * h;
+            (0..=grid.dims[a]).map(|j| first + j as f64 * h).collect()
+        });
+        let centres = std::array::from_fn(|a| {
+            (0..grid.dims[a])
+                .map(|i| grid.origin_m[a] + i as f64 * h)
+                .collect()
+        });
+        GridAxes {
+            faces,
+            centres,
+            dims: grid.dims,
+        }
+    }
+}
+
+/// A ray `origin + t dir`. `inv_dir[a]` is `1 / dir[a]` (unused when
+/// `dir[a] == 0`).
+#[derive(Debug, Clone, Copy)]
+pub struct Ray {
+    pub origin_m: Vec3,
+    pub dir: Vec3,
+    pub inv_dir: Vec3,
+}
+
+impl Ray {
+    pub fn new(origin_m: Vec3, dir: Vec3) -> Self {
+        let inv_dir = dir.map(|d| if d != 0.0 { 1.0 / d } else { 0.0 });
+        Ray {
+            origin_m,
+            dir,
+            inv_dir,
+        }
+    }
+
+    /// The parameter at which the ray crosses face `j` of axis `a`.
+    #[inline(always)]
+    fn face_time(&self, axes: &GridAxes, a: usize, j: usize) -> f64 {
+        (axes.faces[a][j] - self.origin_m[a]) * self.inv_dir[a]
+    }
+}
+
+/// The parameter interval `[enter, exit)` in which the ray is inside the
+/// slab of cell `i` along axis `a`, or `None` when it never is. This is the
+/// per-axis slab test of the definition above.
+pub fn axis_interval(axes: &GridAxes, ray: &Ray, a: usize, i: usize) -> Option<(f64, f64)> {
+    let d = ray.dir[a];
+    if d > 0.0 {
+        Some((ray.face_time(axes, a, i), ray.face_time(axes, a, i + 1)))
+    } else if d < 0.0 {
+        Some((ray.face_time(axes, a, i + 1), ray.face_time(axes, a, i)))
+    } else {
+        let o = ray.origin_m[a];
+        (axes.faces[a][i] <= o && o < axes.faces[a][i + 1])
+            .then_some((f64::NEG_INFINITY, f64::INFINITY))
+    }
+}
+
+/// The brute-force slab test for one cell: the interval of positive length
+/// in which the ray (restricted to `[t_lo, t_hi]`) is inside the cell, if any.
+pub fn cell_interval(
+    axes: &GridAxes,
+    ray: &Ray,
+    cell: [usize; 3],
+    t_lo: f64,
+    t_hi: f64,
+) -> Option<(f64, f64)> {
+    let mut enter = t_lo;
+    let mut exit = t_hi;
+    for (a, &i) in cell.iter().enumerate() {
+        let (e, x) = axis_interval(axes, ray, a, i)?;
+        enter = enter.max(e);
+        exit = exit.min(x);
+    }
+    (enter < exit).then_some((enter, exit))
+}
+
+/// Visits, in order of increasing t, every cell the ray crosses within
+/// `[t_lo, t_hi]` (see the module doc), calling `visit(ix, iy, iz)` once per
+/// cell. Non-finite origins or directions cross nothing.
+#[inline]
+pub fn traverse(
+    axes: &GridAxes,
+    ray: &Ray,
+    t_lo: f64,
+    t_hi: f64,
+    mut visit: impl FnMut(usize, usize, usize),
+) {
+    let finite = ray.origin_m.iter().chain(&ray.dir).all(|v| v.is_finite());
+    if !finite || axes.dims.contains(&0) || t_lo.is_nan() || t_hi.is_nan() {
+        return;
+    }
+    let mut index = [0usize; 3];
+    let mut t_start = t_lo;
+    let mut t_end = t_hi;
+    // The box entry and exit, and the cell of an axis the ray does not move along.
+    for a in 0..3 {
+        let n = axes.dims[a];
+        let d = ray.dir[a];
+        if d > 0.0 {
+            t_start = t_start.max(ray.face_time(axes, a, 0));
+            t_end = t_end.min(ray.face_time(axes, a, n));
+        } else if d < 0.0 {
+            t_start = t_start.max(ray.face_time(axes, a, n));
+            t_end = t_end.min(ray.face_time(axes, a, 0));
+        } else {
+            let o = ray.origin_m[a];
+            let faces = &axes.faces[a];
+            if !(faces[0] <= o && o < faces[n]) {
+                return;
+            }
+            // The first face above o, minus one: b(i) <= o < b(i + 1).
+            index[a] = faces.partition_point(|&f| f <= o) - 1;
+        }
+    }
+    if !(t_start < t_end) {
+        return;
+    }
+    // The cell of each moving axis at t_start: enter(i) <= t_start < exit(i).
+    let mut next_time = [f64::INFINITY; 3];
+    let mut step = [0isize; 3];
+    for a in 0..3 {
+        let n = axes.dims[a];
+        let d = ray.dir[a];
+        if d == 0.0 {
+            continue;
+        }
+        let position = ray.origin_m[a] + t_start * d;
+        let guess = ((position - axes.faces[a][0]) / (axes.faces[a][1] - axes.faces[a][0])).floor();
+        let mut i = if guess.is_finite() {
+            guess.clamp(0.0, (n - 1) as f64) as usize
+        } else {
+            0
+        };
+        if d > 0.0 {
+            while i + 1 < n && ray.face_time(axes, a, i + 1) <= t_start {
+                i += 1;
+            }
+            while i > 0 && ray.face_time(axes, a, i) > t_start {
+                i -= 1;
+            }
+            next_time[a] = ray.face_time(axes, a, i + 1);
+            step[a] = 1;
+        } else {
+            while i > 0 && ray.face_time(axes, a, i) <= t_start {
+                i -= 1;
+            }
+            while i + 1 < n && ray.face_time(axes, a, i + 1) > t_start {
+                i += 1;
+            }
+            next_time[a] = ray.face_time(axes, a, i);
+            step[a] = -1;
+        }
+        index[a] = i;
+    }
+    let mut t_current = t_start;
+    loop {
+        let t_next = next_time[0].min(next_time[1]).min(next_time[2]).min(t_end);
+        if t_next > t_current {
+            visit(index[0], index[1], index[2]);
+        }
+        if t_next >= t_end {
+            return;
+        }
+        // Step every axis whose face is crossed at t_next (ties together).
+        for a in 0..3 {
+            if next_time[a] == t_next {
+                if step[a] > 0 {
+                    if index[a] + 1 >= axes.dims[a] {
+                        return;
+                    }
+                    index[a] += 1;
+                    next_time[a] = ray.face_time(axes, a, index[a] + 1);
+                } else {
+                    if index[a] == 0 {
+                        return;
+                    }
+                    index[a] -= 1;
+                    next_time[a] = ray.face_time(axes, a, index[a]);
+                }
+            }
+        }
+        t_current = t_next;
+    }
+}
