@@ -1,0 +1,347 @@
+//! Tests of stage 3 (lower), sensor incidence: every row of A against a
+//! brute-force slab test over all cells, for random poses on small grids
+//! (focal centre inside and outside the grid), and the degenerate rays
+//! (edges, corners, face planes, misses, sensors looking away).
+
+use cellc::ir::{Sensor, SensorKind, Vec3};
+use cellc::lower::incidence::{RangeAndSlices, centre_depth_m, lower_with, subray_points};
+use cellc::lower::traverse::{GridAxes, Ray, cell_interval, traverse};
+use cellc::lower::{
+    Grid, Incidence, SensorPose, lower_sensor, ray_direction, sensor_pose, testing,
+};
+use proptest::prelude::*;
+
+/// Per pixel, the `(cell, bin)` entries by brute force: every cell of the
+/// grid is slab-tested against every sub-ray (from t = 0, no clipping), the
+/// cells in range are sorted by (depth, cell) and deduplicated.
+fn brute_force(
+    grid: &Grid,
+    width: u32,
+    height: u32,
+    range: &RangeAndSlices,
+    pose: &SensorPose,
+) -> Vec<Vec<(u32, u32)>> {
+    let axes = GridAxes::new(grid);
+    let mut pixels = Vec::new();
+    for v in 0..height {
+        for u in 0..width {
+            let mut entries: Vec<(f64, u32)> = Vec::new();
+            for (pu, pv) in subray_points(u, v, range.subrays) {
+                let Some(dir) = ray_direction(pose, pu, pv) else {
+                    continue;
+                };
+                let ray = Ray::new(pose.position_m, dir);
+                for cell in 0..grid.n_cells() {
+                    let c = grid.coords(cell);
+                    if cell_interval(&axes, &ray, c, 0.0, f64::INFINITY).is_some() {
+                        let depth = centre_depth_m(&axes, pose.position_m, c);
+                        if range.range_min_m <= depth && depth < range.range_max_m {
+                            entries.push((depth, cell as u32));
+                        }
+                    }
+                }
+            }
+            entries.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            entries.dedup_by_key(|e| e.1);
+            let bins: Vec<(u32, u32)> = entries
+                .iter()
+                .map(|&(d, c)| (c, ((d - range.range_min_m) / range.slice_m).floor() as u32))
+                .collect();
+            pixels.push(bins);
+        }
+    }
+    pixels
+}
+
+/// Checks the incidence against the brute force: the entries of every
+/// pixel, the rows of A (faer), their labels and E.
+fn assert_matches_brute_force(
+    grid: &Grid,
+    width: u32,
+    height: u32,
+    range: &RangeAndSlices,
+    pose: &SensorPose,
+) {
+    let incidence = lower_with(grid, width, height, range, pose);
+    let expected = brute_force(grid, width, height, range, pose);
+    assert_eq!(incidence.pixel_ptr.len(), expected.len() + 1);
+    let mut expected_rows: Vec<(u32, u32, Vec<u32>)> = Vec::new();
+    for (p, want) in expected.iter().enumerate() {
+        let got: Vec<(u32, u32)> = incidence
+            .pixel_entries(p)
+            .map(|e| (incidence.cells[e], incidence.bins[e]))
+            .collect();
+        assert_eq!(&got, want, "pixel {p}");
+        for &(cell, bin) in want {
+            match expected_rows.last_mut() {
+                Some(row) if row.0 == p as u32 && row.1 == bin => row.2.push(cell),
+                _ => expected_rows.push((p as u32, bin, vec![cell])),
+            }
+        }
+    }
+    let a = incidence.to_faer();
+    assert_eq!(a.nrows(), expected_rows.len());
+    assert_eq!(a.ncols(), grid.n_cells());
+    assert_eq!(incidence.n_rows(), expected_rows.len());
+    let labels = incidence.row_pixels_and_bins();
+    for (r, (pixel, bin, mut cells)) in expected_rows.into_iter().enumerate() {
+        cells.sort_unstable();
+        let got: Vec<u32> = a
+            .as_ref()
+            .symbolic()
+            .col_idx_of_row_raw(r)
+            .iter()
+            .copied()
+            .collect();
+        assert_eq!(got, cells, "row {r}");
+        assert!(a.as_ref().val_of_row(r).iter().all(|&v| v == 1.0));
+        assert_eq!(labels[r], (pixel, bin));
+    }
+    let seen = incidence.seen();
+    for (cell, &s) in seen.iter().enumerate() {
+        assert_eq!(
+            s,
+            expected
+                .iter()
+                .any(|px| px.iter().any(|e| e.0 == cell as u32)),
+            "E of cell {cell}"
+        );
+    }
+}
+
+fn small_grid(dims: [usize; 3], cell_m: f64, origin_m: Vec3) -> Grid {
+    Grid {
+        origin_m,
+        cell_m,
+        dims,
+    }
+}
+
+fn pose_looking_at(sensor: &Sensor, position_m: Vec3, target_m: Vec3) -> Option<SensorPose> {
+    let mut scenario = testing::scenario([0.0; 3], [1.0; 3], 0.5);
+    let mut sensor = sensor.clone();
+    sensor.mount = cellc::ir::Mount::Point {
+        coords: position_m.map(cellc::ir::Affine::constant),
+    };
+    sensor.orientation = cellc::ir::Orientation::LookAt {
+        target_m,
+        up: [0.0, 0.0, 1.0],
+    };
+    scenario.sensors.push(sensor);
+    sensor_pose(&scenario, 0, &[]).ok()
+}
+
+fn arb_point(lo: f64, hi: f64) -> impl Strategy<Value = Vec3> {
+    [lo..hi, lo..hi, lo..hi]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// Random poses, inside and outside the grid, depth and presence, with
+    /// and without sub-rays.
+    #[test]
+    fn every_row_matches_a_brute_force_slab_test(
+        dims in [2usize..6, 2usize..6, 2usize..6],
+        cell_m in 0.1f64..0.4,
+        position_m in arb_point(-1.0, 2.0),
+        target_m in arb_point(-0.5, 1.5),
+        depth in any::<bool>(),
+        range_min_m in 0.0f64..0.8,
+        range_len_m in 0.2f64..3.0,
+        slice_m in 0.05f64..0.4,
+        subrays in 1u32..4,
+        (width, height) in (1u32..7, 1u32..6),
+    ) {
+        let kind = if depth { SensorKind::Depth } else { SensorKind::Presence };
+        let mut sensor = testing::sensor("s", kind, width, height, position_m, target_m);
+        sensor.fov_h_rad = 1.2;
+        sensor.fov_v_rad = 0.9;
+        let grid = small_grid(dims, cell_m, [0.0, 0.1, -0.2]);
+        let Some(pose) = pose_looking_at(&sensor, position_m, target_m) else { return Ok(()) };
+        let range = if depth {
+            RangeAndSlices { range_min_m, range_max_m: range_min_m + range_len_m, slice_m, subrays }
+        } else {
+            RangeAndSlices { range_min_m: 0.0, range_max_m: f64::INFINITY, slice_m, subrays }
+        };
+        assert_matches_brute_force(&grid, width, height, &range, &pose);
+    }
+
+    /// The traversal against an independent slab test written with
+    /// divisions on the cube bounds (it may differ only on exact ties, which
+    /// random rays do not hit), so the shared crossing-time code is checked
+    /// too.
+    #[test]
+    fn traversal_visits_the_cubes_an_independent_slab_test_finds(
+        dims in [1usize..7, 1usize..7, 1usize..7],
+        origin_m in arb_point(-1.0, 3.0),
+        dir in arb_point(-1.0, 1.0),
+    ) {
+        let grid = small_grid(dims, 0.37, [0.2, -0.1, 0.3]);
+        let axes = GridAxes::new(&grid);
+        let Some(dir) = cellc::lower::geom::normalize(dir) else { return Ok(()) };
+        let ray = Ray::new(origin_m, dir);
+        let mut visited = Vec::new();
+        traverse(&axes, &ray, 0.0, f64::INFINITY, |x, y, z| visited.push(grid.index(x, y, z)));
+        let mut expected = Vec::new();
+        for cell in 0..grid.n_cells() {
+            let centre = grid.centre(cell);
+            let (mut enter, mut exit) = (0.0f64, f64::INFINITY);
+            for a in 0..3 {
+                let lo = (centre[a] - grid.cell_m / 2.0 - origin_m[a]) / dir[a];
+                let hi = (centre[a] + grid.cell_m / 2.0 - origin_m[a]) / dir[a];
+                enter = enter.max(lo.min(hi));
+                exit = exit.min(lo.max(hi));
+            }
+            if enter < exit {
+                expected.push((enter, cell));
+            }
+        }
+        expected.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let expected: Vec<usize> = expected.into_iter().map(|e| e.1).collect();
+        prop_assert_eq!(visited, expected);
+    }
+}
+
+/// The cells a ray visits, unclipped.
+fn visit(grid: &Grid, origin_m: Vec3, dir: Vec3) -> Vec<[usize; 3]> {
+    let axes = GridAxes::new(grid);
+    let mut cells = Vec::new();
+    traverse(
+        &axes,
+        &Ray::new(origin_m, dir),
+        0.0,
+        f64::INFINITY,
+        |x, y, z| cells.push([x, y, z]),
+    );
+    cells
+}
+
+#[test]
+fn a_ray_through_edges_steps_both_axes_at_once() {
+    let grid = small_grid([4, 4, 2], 1.0, [0.0; 3]);
+    let d = std::f64::consts::FRAC_1_SQRT_2;
+    // From (-1, -1, 0.2) along (1, 1, 0): through the edges at (i + 0.5, i + 0.5).
+    let cells = visit(&grid, [-1.0, -1.0, 0.2], [d, d, 0.0]);
+    assert_eq!(cells, vec![[0, 0, 0], [1, 1, 0], [2, 2, 0], [3, 3, 0]]);
+}
+
+#[test]
+fn a_ray_through_corners_visits_only_the_diagonal() {
+    let grid = small_grid([3, 3, 3], 1.0, [0.0; 3]);
+    let d = 1.0 / 3f64.sqrt();
+    let cells = visit(&grid, [-1.0, -1.0, -1.0], [d, d, d]);
+    assert_eq!(cells, vec![[0, 0, 0], [1, 1, 1], [2, 2, 2]]);
+    // And backwards from beyond the far corner.
+    let cells = visit(&grid, [3.0, 3.0, 3.0], [-d, -d, -d]);
+    assert_eq!(cells, vec![[2, 2, 2], [1, 1, 1], [0, 0, 0]]);
+}
+
+#[test]
+fn a_ray_in_a_face_plane_belongs_to_the_upper_cell() {
+    let grid = small_grid([3, 3, 3], 1.0, [0.0; 3]);
+    // y = 0.5 is the face between iy = 0 and iy = 1.
+    assert_eq!(
+        visit(&grid, [-1.0, 0.5, 0.0], [1.0, 0.0, 0.0]),
+        vec![[0, 1, 0], [1, 1, 0], [2, 1, 0]]
+    );
+    // Along an edge line: y = 0.5 and z = 1.5.
+    assert_eq!(
+        visit(&grid, [3.0, 0.5, 1.5], [-1.0, 0.0, 0.0]),
+        vec![[2, 1, 2], [1, 1, 2], [0, 1, 2]]
+    );
+    // The upper face of the grid box is outside (half-open cells).
+    assert!(visit(&grid, [-1.0, 2.5, 0.0], [1.0, 0.0, 0.0]).is_empty());
+    assert_eq!(visit(&grid, [-1.0, -0.5, 0.0], [1.0, 0.0, 0.0]).len(), 3);
+}
+
+#[test]
+fn rays_that_miss_or_look_away_cross_nothing() {
+    let grid = small_grid([3, 3, 3], 1.0, [0.0; 3]);
+    assert!(visit(&grid, [-5.0, -5.0, 0.0], [0.0, -1.0, 0.0]).is_empty());
+    assert!(visit(&grid, [-1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]).is_empty());
+    let d = std::f64::consts::FRAC_1_SQRT_2;
+    assert!(
+        visit(&grid, [-3.0, 0.0, 0.0], [d, 0.0, d]).is_empty(),
+        "passes above the box"
+    );
+    assert!(visit(&grid, [0.0, 0.0, 0.0], [f64::NAN, 0.0, 1.0]).is_empty());
+    // A whole sensor looking away from the grid has no entries.
+    let mut scenario = testing::scenario([0.0; 3], [1.0; 3], 0.25);
+    scenario.sensors.push(testing::sensor(
+        "away",
+        SensorKind::Presence,
+        8,
+        6,
+        [-1.0, 0.5, 0.5],
+        [-2.0, 0.5, 0.5],
+    ));
+    let grid = Grid::from_workcell(&scenario.workcell);
+    let pose = sensor_pose(&scenario, 0, &[]).unwrap();
+    let incidence = lower_sensor(&grid, &scenario.sensors[0], &pose);
+    assert_eq!(incidence.n_entries(), 0);
+    assert_eq!(incidence.to_faer().nrows(), 0);
+    assert!(incidence.seen().iter().all(|s| !s));
+}
+
+#[test]
+fn a_focal_centre_inside_the_grid_starts_in_its_own_cell() {
+    let grid = small_grid([5, 5, 5], 1.0, [0.0; 3]);
+    for dir in [
+        [1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.6, -0.48, 0.64],
+        [-0.36, 0.48, -0.8],
+    ] {
+        let cells = visit(&grid, [2.2, 1.7, 3.4], dir);
+        assert_eq!(cells[0], [2, 2, 3], "{dir:?}");
+        // Every consecutive pair of cells shares a face (no diagonal jumps
+        // for a generic ray).
+        for pair in cells.windows(2) {
+            let steps: usize = (0..3).map(|a| pair[0][a].abs_diff(pair[1][a])).sum();
+            assert_eq!(steps, 1);
+        }
+    }
+}
+
+#[test]
+fn the_range_clips_by_centre_depth_and_bins_start_at_range_min() {
+    // A single-pixel sensor looking down the x axis of a 10 x 1 x 1 row.
+    let grid = small_grid([10, 1, 1], 1.0, [0.0; 3]);
+    let pose = SensorPose {
+        position_m: [-0.5, 0.0, 0.0],
+        rotation: [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]],
+        k: [[1.0, 0.0, 0.5], [0.0, 1.0, 0.5], [0.0, 0.0, 1.0]],
+    };
+    // Centre depths are 0.5, 1.5, ..., 9.5.
+    let range = RangeAndSlices {
+        range_min_m: 1.5,
+        range_max_m: 5.5,
+        slice_m: 2.0,
+        subrays: 1,
+    };
+    let incidence = lower_with(&grid, 1, 1, &range, &pose);
+    assert_eq!(incidence.cells, vec![1, 2, 3, 4]);
+    assert_eq!(incidence.bins, vec![0, 0, 1, 1]);
+    assert_eq!(incidence.row_pixels_and_bins(), vec![(0, 0), (0, 1)]);
+}
+
+#[test]
+fn the_example_sensor_is_deterministic_across_thread_counts() {
+    let mut scenario = testing::paper_example_a()
+        .with_cell_size(0.09)
+        .with_image_size(40, 30);
+    scenario.robot = None;
+    let grid = Grid::from_workcell(&scenario.workcell);
+    let pose = sensor_pose(&scenario, 0, &[0.3]).unwrap();
+    let run = |threads: usize| -> Incidence {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| lower_sensor(&grid, &scenario.sensors[0], &pose))
+    };
+    let one = run(1);
+    assert!(one.n_entries() > 1000);
+    assert_eq!(one, run(3));
+}
