@@ -32,10 +32,13 @@ const STRICT_TOLERANCE: f64 = 1e-12;
 /// The trust radius never grows beyond the whole scaled range.
 const MAX_RADIUS: f64 = 1.0;
 /// Model steps tried per iteration before polling (each failure shrinks the
-/// trust radius and adds a point to the model).
-const SEARCH_TRIES: usize = 3;
-/// Cached points within this many trust radii feed the model.
-const MODEL_REACH: f64 = 2.0;
+/// trust radius and adds a point to the model); never more than the
+/// dimension, so that failed tries never cost more than half a poll.
+const SEARCH_TRIES: usize = 5;
+/// Cached points within this many trust radii (or mesh sizes) feed the
+/// model. Measured on the benchmark: 2 gave 50 evaluations to the target on
+/// the 12-D quadratic, 3 gives 32; 4 is no better and hurts Rosenbrock.
+const MODEL_REACH: f64 = 3.0;
 
 /// The state of the start being searched.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -241,7 +244,7 @@ impl<'a> Engine<'a> {
         let mut run = self.state.run.clone().expect("a start is running");
         let mut searched = false;
         if self.options.model_search {
-            for _ in 0..SEARCH_TRIES {
+            for _ in 0..SEARCH_TRIES.min(self.space.dim().max(1)) {
                 let radius = run.radius;
                 if self.search(&mut run)? {
                     searched = true;
