@@ -112,4 +112,49 @@ fn main() {
         "search/compass: evaluations to reach f_L + 1e-3 (f0 - f_L) ('-': not within the run)"
     );
     println!("total: distinct evaluations until the mesh fell below 0.01 (search/compass)");
+    parallel_polls();
+}
+
+/// An objective that waits about `micros` per call, as a stand-in for an
+/// expensive cost. It sleeps rather than burns CPU: the machine the figures
+/// come from has 2 cores shared by several sessions, so a CPU-bound stand-in
+/// measures the load, not whether a poll's evaluations overlap.
+struct Slow<'a> {
+    analytic: &'a Analytic,
+    micros: u64,
+}
+
+impl Objective for Slow<'_> {
+    fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
+        std::thread::sleep(std::time::Duration::from_micros(self.micros));
+        Ok(self.analytic.value(s))
+    }
+}
+
+fn parallel_polls() {
+    let analytic = Analytic::new(Family::Rosenbrock, 8);
+    let slow = Slow {
+        analytic: &analytic,
+        micros: 2000,
+    };
+    let mut results = Vec::new();
+    for threads in [1, 2, 4] {
+        let options = Options {
+            threads,
+            max_evaluations: 300,
+            ..Options::default()
+        };
+        let clock = Instant::now();
+        let result = solve(&analytic.problem, &slow, &options, &mut Silent).expect("feasible");
+        let seconds = clock.elapsed().as_secs_f64();
+        println!(
+            "parallel polls (compass only): rosenbrock n = 8, 2 ms per evaluation, {threads} thread(s): {} evaluations in {seconds:.2} s",
+            result.evaluations
+        );
+        results.push(result);
+    }
+    println!(
+        "same result and history on 1, 2 and 4 threads: {}",
+        results.iter().all(|r| *r == results[0])
+    );
 }
