@@ -10,7 +10,7 @@
 //! - poll directions that generate the tangent cone of the nearly active
 //!   constraints, so that the search slides along a face (`directions`);
 //! - a quadratic-model search step before each poll, minimised with clarabel
-//!   over the polytope intersected with a trust box (`model`);
+//!   over the polytope intersected with a trust ball (`model`);
 //! - a cache (no point is evaluated twice), complete polls evaluated in
 //!   parallel and reduced in a fixed order, multi-start, and checkpoints that
 //!   resume to the same continuation (`engine`, `cache`, `checkpoint`).
