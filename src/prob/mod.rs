@@ -1,1 +1,11 @@
 //! Stage 4: slice and cell probabilities, fusion over sensors, and the cost J(s).
+//!
+//! The pipeline per evaluation (MODEL.md sections 5 to 7):
+//! `slices` (per ray: slice priors and the depth or presence recurrences),
+//! `cells` (per sensor: back to cells [19] and the seen cells E),
+//! `cost` (all sensors: fusion, dark area, P_SO, P_UO, weights, J's sums),
+//! `engine` (the cached `Evaluator` that the solver and `cellc eval` call).
+
+pub mod cells;
+pub mod cost;
+pub mod slices;

@@ -1,0 +1,319 @@
+//! Stage 4, per sensor: from one sensor's incidence and the cell priors to
+//! its per-cell gray-area and variable-dark-area probabilities [19] and its
+//! seen-cell indicator E (MODEL.md sections 4 to 6).
+//!
+//! One pass per pixel does everything for that pixel: the slice priors, the
+//! recurrence along the ray, and the scatter of each slice's probabilities
+//! to its cells. The scatter is the only cross-pixel step. To keep its
+//! result bit-identical for any number of threads, pixels are cut into a
+//! fixed number of chunks (`CHUNKS`, balanced by entry count, independent of
+//! the thread pool); each chunk accumulates into its own buffer, covering
+//! only the range of cell indices it touches, and the buffers are merged
+//! per cell in chunk order.
+
+use crate::ir::{Aggregate, SensorKind};
+use crate::lower::Incidence;
+use crate::prob::slices::{DepthRay, presence_ray, slice_complements};
+use rayon::prelude::*;
+
+/// Number of pixel chunks of the scatter. A constant, so that results do not
+/// depend on the thread count; 4 keeps two cores busy despite uneven chunks
+/// (measured in `benches/eval.rs`).
+pub const CHUNKS: usize = 4;
+
+/// Cells merged per parallel task in the final per-cell pass.
+const MERGE_BLOCK: usize = 1 << 14;
+
+/// One sensor's view of every cell, in cell order.
+///
+/// Cells the sensor does not see hold the neutral values of the fusion [20]
+/// (`p_ga = 1`, `p_vda = 0`), so that the fusion can multiply over every
+/// sensor without consulting `seen`, and a cell no sensor sees ends up as
+/// fixed dark area [21] (`P_GA = 1`, `P_VDA = 0`) by construction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorCells {
+    /// P_GA^s(C) [19] for seen cells, 1 for unseen ones.
+    pub p_ga: Vec<f64>,
+    /// P_VDA^s(C) [19] for seen cells, 0 for unseen ones.
+    pub p_vda: Vec<f64>,
+    /// E^s(C): the cell is in at least one slice of this sensor.
+    pub seen: Vec<bool>,
+}
+
+impl SensorCells {
+    pub fn n_cells(&self) -> usize {
+        self.seen.len()
+    }
+
+    /// Bytes held, for the cache's accounting.
+    pub fn bytes(&self) -> usize {
+        self.seen.len() * (2 * std::mem::size_of::<f64>() + 1)
+    }
+}
+
+/// Per-cell cells-complements `[1 - P_O(C), 1 - P_R(C)]`, the form the hot
+/// loop gathers (one 16-byte load per entry).
+pub fn complements(p_obstacle: &[f64], p_robot: &[f64]) -> Vec<[f64; 2]> {
+    p_obstacle
+        .iter()
+        .zip(p_robot)
+        .map(|(o, r)| [1.0 - o, 1.0 - r])
+        .collect()
+}
+
+/// One cell's running aggregate within one chunk: products of `1 - P` for
+/// `Aggregate::Union`, sums of `P` for `Aggregate::Mean`, and the number
+/// of slices that hold the cell.
+#[derive(Debug, Clone, Copy)]
+struct Accumulator {
+    ga: f64,
+    vda: f64,
+    count: u32,
+}
+
+/// The accumulators of one chunk for cells `first_cell..first_cell + len`.
+struct ChunkAccumulators {
+    first_cell: usize,
+    cells: Vec<Accumulator>,
+}
+
+/// Computes one sensor's per-cell probabilities from its incidence.
+/// `complements` comes from `complements(...)` and must have
+/// `incidence.n_cells` entries.
+pub fn sensor_cells(
+    incidence: &Incidence,
+    kind: SensorKind,
+    complements: &[[f64; 2]],
+    aggregate: Aggregate,
+) -> SensorCells {
+    let union = aggregate == Aggregate::Union;
+    let bounds = chunk_bounds(incidence, CHUNKS);
+    let chunks: Vec<ChunkAccumulators> = bounds
+        .par_windows(2)
+        .map(|w| scatter_chunk(incidence, kind, complements, union, w[0]..w[1]))
+        .collect();
+    merge(&chunks, incidence.n_cells, union)
+}
+
+/// Pixel boundaries of `n_chunks` chunks with about equal entry counts.
+/// Depends only on the incidence, never on the thread pool.
+fn chunk_bounds(incidence: &Incidence, n_chunks: usize) -> Vec<usize> {
+    let n_pixels = incidence.n_pixels();
+    let total = incidence.n_entries() as u64;
+    let mut bounds = vec![0];
+    for c in 1..n_chunks {
+        let target = total * c as u64 / n_chunks as u64;
+        // First pixel whose entries start at or after the target.
+        let p = incidence.pixel_ptr[..=n_pixels].partition_point(|&ptr| ptr < target);
+        bounds.push(p.clamp(*bounds.last().unwrap(), n_pixels));
+    }
+    bounds.push(n_pixels);
+    bounds
+}
+
+/// Runs the per-pixel pass over `pixels` and accumulates into a buffer that
+/// covers the cells these pixels touch.
+fn scatter_chunk(
+    incidence: &Incidence,
+    kind: SensorKind,
+    complements: &[[f64; 2]],
+    union: bool,
+    pixels: std::ops::Range<usize>,
+) -> ChunkAccumulators {
+    let entries =
+        incidence.pixel_ptr[pixels.start] as usize..incidence.pixel_ptr[pixels.end] as usize;
+    let cells_in_chunk = &incidence.cells[entries];
+    let (first_cell, last_cell) = match (cells_in_chunk.iter().min(), cells_in_chunk.iter().max()) {
+        (Some(&lo), Some(&hi)) => (lo as usize, hi as usize),
+        _ => {
+            return ChunkAccumulators {
+                first_cell: 0,
+                cells: Vec::new(),
+            };
+        }
+    };
+    let neutral = if union { 1.0 } else { 0.0 };
+    let mut acc = ChunkAccumulators {
+        first_cell,
+        cells: vec![
+            Accumulator {
+                ga: neutral,
+                vda: neutral,
+                count: 0
+            };
+            last_cell - first_cell + 1
+        ],
+    };
+    let mut scratch = PresenceScratch::default();
+    for p in pixels {
+        let range = incidence.pixel_entries(p);
+        let cells = &incidence.cells[range.clone()];
+        let bins = &incidence.bins[range];
+        match kind {
+            SensorKind::Depth => depth_pixel(cells, bins, complements, union, &mut acc),
+            SensorKind::Presence => {
+                presence_pixel(cells, bins, complements, union, &mut acc, &mut scratch)
+            }
+        }
+    }
+    acc
+}
+
+/// The end of the slice that starts at entry `start`: the maximal run of
+/// equal bins.
+#[inline]
+fn slice_end(bins: &[u32], start: usize) -> usize {
+    let bin = bins[start];
+    let mut end = start + 1;
+    while end < bins.len() && bins[end] == bin {
+        end += 1;
+    }
+    end
+}
+
+#[inline]
+fn scatter(acc: &mut ChunkAccumulators, cells: &[u32], p_ga: f64, p_vda: f64, union: bool) {
+    let first = acc.first_cell;
+    if union {
+        let (keep_ga, keep_vda) = (1.0 - p_ga, 1.0 - p_vda);
+        for &cell in cells {
+            let a = &mut acc.cells[cell as usize - first];
+            a.ga *= keep_ga;
+            a.vda *= keep_vda;
+            a.count += 1;
+        }
+    } else {
+        for &cell in cells {
+            let a = &mut acc.cells[cell as usize - first];
+            a.ga += p_ga;
+            a.vda += p_vda;
+            a.count += 1;
+        }
+    }
+}
+
+/// Depth sensor: the recurrence is causal along the ray, so one streaming
+/// pass per pixel computes and scatters each slice in turn.
+fn depth_pixel(
+    cells: &[u32],
+    bins: &[u32],
+    complements: &[[f64; 2]],
+    union: bool,
+    acc: &mut ChunkAccumulators,
+) {
+    let mut ray = DepthRay::default();
+    let mut start = 0;
+    while start < cells.len() {
+        let end = slice_end(bins, start);
+        let slice = &cells[start..end];
+        let [clear_of_obstacle, clear_of_robot] = slice_complements(complements, slice);
+        let (p_ga, p_vda) = ray.next(clear_of_obstacle, clear_of_robot);
+        scatter(acc, slice, p_ga, p_vda, union);
+        start = end;
+    }
+}
+
+/// Reused per-chunk buffers of the presence pass (one entry per slice).
+#[derive(Default)]
+struct PresenceScratch {
+    slice_start: Vec<usize>,
+    clear_of_obstacle: Vec<f64>,
+    clear_of_robot: Vec<f64>,
+    suffix: Vec<[f64; 2]>,
+    p_ga: Vec<f64>,
+    p_vda: Vec<f64>,
+}
+
+/// Presence sensor: every slice depends on the whole ray (up to the first
+/// wall), so the slice priors are computed first, then the equations, then
+/// the scatter.
+fn presence_pixel(
+    cells: &[u32],
+    bins: &[u32],
+    complements: &[[f64; 2]],
+    union: bool,
+    acc: &mut ChunkAccumulators,
+    scratch: &mut PresenceScratch,
+) {
+    scratch.slice_start.clear();
+    scratch.clear_of_obstacle.clear();
+    scratch.clear_of_robot.clear();
+    let mut start = 0;
+    while start < cells.len() {
+        let end = slice_end(bins, start);
+        let [q_o, q_r] = slice_complements(complements, &cells[start..end]);
+        scratch.slice_start.push(start);
+        scratch.clear_of_obstacle.push(q_o);
+        scratch.clear_of_robot.push(q_r);
+        start = end;
+    }
+    let m = scratch.slice_start.len();
+    scratch.slice_start.push(cells.len());
+    scratch.suffix.resize(m, [1.0, 1.0]);
+    scratch.p_ga.resize(m, 0.0);
+    scratch.p_vda.resize(m, 0.0);
+    presence_ray(
+        &scratch.clear_of_obstacle,
+        &scratch.clear_of_robot,
+        &mut scratch.suffix[..m],
+        &mut scratch.p_ga[..m],
+        &mut scratch.p_vda[..m],
+    );
+    for j in 0..m {
+        let slice = &cells[scratch.slice_start[j]..scratch.slice_start[j + 1]];
+        scatter(acc, slice, scratch.p_ga[j], scratch.p_vda[j], union);
+    }
+}
+
+/// Merges the chunk buffers per cell, in chunk order, into the sensor's
+/// per-cell probabilities.
+fn merge(chunks: &[ChunkAccumulators], n_cells: usize, union: bool) -> SensorCells {
+    let mut p_ga = vec![1.0; n_cells];
+    let mut p_vda = vec![0.0; n_cells];
+    let mut seen = vec![false; n_cells];
+    p_ga.par_chunks_mut(MERGE_BLOCK)
+        .zip(p_vda.par_chunks_mut(MERGE_BLOCK))
+        .zip(seen.par_chunks_mut(MERGE_BLOCK))
+        .enumerate()
+        .for_each(|(block, ((ga_out, vda_out), seen_out))| {
+            let block_start = block * MERGE_BLOCK;
+            for (offset, ((ga, vda), seen)) in
+                ga_out.iter_mut().zip(vda_out).zip(seen_out).enumerate()
+            {
+                let cell = block_start + offset;
+                let neutral = if union { 1.0 } else { 0.0 };
+                let mut total = Accumulator {
+                    ga: neutral,
+                    vda: neutral,
+                    count: 0,
+                };
+                for chunk in chunks {
+                    if let Some(a) = cell
+                        .checked_sub(chunk.first_cell)
+                        .and_then(|i| chunk.cells.get(i))
+                    {
+                        if union {
+                            total.ga *= a.ga;
+                            total.vda *= a.vda;
+                        } else {
+                            total.ga += a.ga;
+                            total.vda += a.vda;
+                        }
+                        total.count += a.count;
+                    }
+                }
+                if total.count > 0 {
+                    *seen = true;
+                    if union {
+                        *ga = 1.0 - total.ga;
+                        *vda = 1.0 - total.vda;
+                    } else {
+                        let n = f64::from(total.count);
+                        *ga = total.ga / n;
+                        *vda = total.vda / n;
+                    }
+                }
+            }
+        });
+    SensorCells { p_ga, p_vda, seen }
+}
