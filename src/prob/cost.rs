@@ -60,6 +60,9 @@ pub struct CellFields {
 /// sums clear, shadowed, unobserved, unviewed, and the total weight.
 type Partial = [f64; 7];
 
+/// Where one block writes its fused fields: P_GA, P_VDA, P_SO, P_UO.
+type FieldSink<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [f64]);
+
 /// Fuses the sensors' cell vectors and evaluates the cost sums. With
 /// `fields`, also returns the fused per-cell fields.
 ///
@@ -79,9 +82,7 @@ pub fn fuse_and_cost(
         p_so: vec![0.0; n_cells],
         p_uo: vec![0.0; n_cells],
     });
-    let block_sum = |block: usize,
-                     mut sink: Option<(&mut [f64], &mut [f64], &mut [f64], &mut [f64])>|
-     -> Partial {
+    let block_sum = |block: usize, mut sink: Option<FieldSink>| -> Partial {
         let start = block * BLOCK;
         let end = (start + BLOCK).min(n_cells);
         let mut partial = [0.0; 7];

@@ -8,4 +8,9 @@
 
 pub mod cells;
 pub mod cost;
+pub mod engine;
 pub mod slices;
+
+pub use cells::SensorCells;
+pub use cost::{CellFields, Coverage};
+pub use engine::{EvalError, EvalStats, Evaluation, Evaluator, Lowering, SensorPlacement, Timings};

@@ -1,0 +1,431 @@
+//! Stage 4 entry point: the cached `Evaluator` of J(s), the API that the
+//! solver and `cellc eval` call (MODEL.md sections 5 to 7).
+//!
+//! An `Evaluator` lowers the grid and the priors once. Each evaluation
+//! checks s against the constraints, poses every sensor, takes each
+//! sensor's per-cell vectors from a small per-sensor cache keyed by the bits
+//! of the parameters that sensor uses (lowering and running the slice pass
+//! only on a miss), fuses them and sums the cost. A search that moves one
+//! sensor at a time thus pays for one sensor per step.
+
+use crate::ir::{Aggregate, Objective, Scenario, Sensor, Vec3};
+use crate::lower::{Grid, Incidence, Priors, SensorPose};
+use crate::polytope::{Polytope, RowOrigin};
+use crate::prob::cells::{SensorCells, complements, sensor_cells};
+use crate::prob::cost::{CellFields, Coverage, fuse_and_cost};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// Cached placements per sensor. Each entry holds about 17 bytes per cell
+/// (14 MB on the paper's grid); three cover a pattern search's poll around
+/// one point along one sensor's coordinates.
+pub const CACHE_ENTRIES_PER_SENSOR: usize = 3;
+
+/// Relative tolerance of the constraint check (see `Polytope::violations`).
+pub const FEASIBILITY_TOLERANCE: f64 = 1e-9;
+
+/// What the engine needs from stage 3 (`crate::lower`). `Evaluator::new`
+/// uses the real lowering; tests substitute hand-built incidences and count
+/// the calls.
+pub trait Lowering: Send + Sync {
+    fn priors(&self, scenario: &Scenario, grid: &Grid, progress: bool) -> Priors;
+    /// The pose of sensor `sensor_index` at s, or why there is none.
+    fn sensor_pose(
+        &self,
+        scenario: &Scenario,
+        sensor_index: usize,
+        s: &[f64],
+    ) -> Result<SensorPose, String>;
+    fn lower_sensor(&self, grid: &Grid, sensor: &Sensor, pose: &SensorPose) -> Incidence;
+    fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64;
+}
+
+/// A constraint or bound that a placement violates.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ViolatedConstraint {
+    /// The constraint as written, or the bound (`s_d >= 0`).
+    pub text: String,
+    /// By how much, in the SI units of the row.
+    pub amount: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
+#[serde(tag = "error", rename_all = "snake_case")]
+pub enum EvalError {
+    #[error("expected {expected} parameter values, got {got}")]
+    WrongLength { expected: usize, got: usize },
+    #[error("parameter `{name}` is not a finite number")]
+    NotFinite { name: String },
+    #[error("the placement violates {}", describe_violations(.violated))]
+    Infeasible { violated: Vec<ViolatedConstraint> },
+    #[error("sensor `{sensor}` has no pose here: {message}")]
+    Pose { sensor: String, message: String },
+    #[error("the scenario cannot be evaluated: {message}")]
+    Scenario { message: String },
+}
+
+fn describe_violations(violated: &[ViolatedConstraint]) -> String {
+    let texts: Vec<String> = violated
+        .iter()
+        .map(|v| format!("`{}` (by {:.3e})", v.text, v.amount))
+        .collect();
+    texts.join(", ")
+}
+
+/// Where a sensor ended up.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensorPlacement {
+    pub name: String,
+    /// Focal centre in the world frame.
+    pub position_m: Vec3,
+    /// Optical axis (+z of the sensor frame) in the world frame.
+    pub optical_axis: Vec3,
+    /// Cells this sensor sees (E^s = 1).
+    pub n_seen: usize,
+}
+
+/// Wall-clock seconds of the stages of one evaluation (not serialised:
+/// results must not depend on timing).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Timings {
+    /// Lowering of the sensors that missed the cache.
+    pub lower_s: f64,
+    /// Slice pass and return to cells [15]-[19] of those sensors.
+    pub cells_s: f64,
+    /// Fusion and cost [20]-[24], [6].
+    pub fuse_s: f64,
+    /// Sensors lowered in this evaluation (cache misses).
+    pub sensors_lowered: usize,
+}
+
+/// The value of one placement, with its parts.
+///
+/// `J = so + uo + penalty`, where `so` and `uo` are the two sums of [6]
+/// as they enter J (scaled by 1/N when `objective.scale_by_n`, `uo`
+/// including the factor k).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Evaluation {
+    #[serde(rename = "J")]
+    pub j: f64,
+    pub so: f64,
+    pub uo: f64,
+    pub penalty: f64,
+    pub coverage: Coverage,
+    pub aggregate: Aggregate,
+    /// The parameters, SI units, declaration order.
+    pub s: Vec<f64>,
+    pub sensors: Vec<SensorPlacement>,
+    #[serde(skip)]
+    pub timings: Timings,
+}
+
+/// Counters over an evaluator's life.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct EvalStats {
+    pub evaluations: usize,
+    /// Sensor lowerings (cache misses).
+    pub lowerings: usize,
+    pub cache_hits: usize,
+}
+
+/// One cached sensor placement.
+struct CachedSensor {
+    key: Vec<u64>,
+    cells: SensorCells,
+}
+
+/// A most-recently-used-first list of cached placements of one sensor.
+#[derive(Default)]
+struct SensorCache {
+    entries: Vec<Arc<CachedSensor>>,
+}
+
+impl SensorCache {
+    fn get(&mut self, key: &[u64]) -> Option<Arc<CachedSensor>> {
+        let i = self.entries.iter().position(|e| e.key == key)?;
+        let entry = self.entries.remove(i);
+        self.entries.insert(0, entry.clone());
+        Some(entry)
+    }
+
+    fn put(&mut self, entry: Arc<CachedSensor>) {
+        self.entries.retain(|e| e.key != entry.key);
+        self.entries.insert(0, entry);
+        self.entries.truncate(CACHE_ENTRIES_PER_SENSOR);
+    }
+}
+
+/// Evaluates J(s) for one scenario. Thread-safe: `evaluate` takes `&self`
+/// and may run on several threads at once (the caches are behind locks
+/// held only to look up and insert, never while computing).
+pub struct Evaluator {
+    scenario: Scenario,
+    grid: Grid,
+    priors: Priors,
+    /// `[1 - P_O(C), 1 - P_R(C)]` per cell, the hot loop's input.
+    complements: Vec<[f64; 2]>,
+    polytope: Polytope,
+    lowering: Arc<dyn Lowering>,
+    /// Per sensor: the indices of the parameters its pose depends on.
+    params_used: Vec<Vec<usize>>,
+    caches: Vec<Mutex<SensorCache>>,
+    evaluations: AtomicUsize,
+    lowerings: AtomicUsize,
+    cache_hits: AtomicUsize,
+}
+
+impl Evaluator {
+    /// Lowers the grid and the priors of `scenario` once, with the real
+    /// stage 3.
+    pub fn new(scenario: &Scenario, progress: bool) -> Result<Evaluator, EvalError> {
+        // Interim until `crate::lower` lands on main: the real stage 3 is
+        // wired in `prob::stage3` at the merge.
+        let _ = (scenario, progress);
+        Err(EvalError::Scenario {
+            message: "the lowering stage is not available in this build".into(),
+        })
+    }
+
+    /// As `new`, with another implementation of stage 3.
+    pub fn with_lowering(
+        scenario: &Scenario,
+        lowering: Arc<dyn Lowering>,
+        progress: bool,
+    ) -> Result<Evaluator, EvalError> {
+        if scenario.sensors.is_empty() {
+            return Err(EvalError::Scenario {
+                message: "it declares no sensor".into(),
+            });
+        }
+        let grid = Grid::from_workcell(&scenario.workcell);
+        let n_cells = grid.n_cells();
+        if n_cells == 0 || n_cells > u32::MAX as usize {
+            return Err(EvalError::Scenario {
+                message: format!("{n_cells} cells is outside 1 to 2^32 - 1"),
+            });
+        }
+        let priors = lowering.priors(scenario, &grid, progress);
+        if priors.p_obstacle.len() != n_cells || priors.p_robot.len() != n_cells {
+            return Err(EvalError::Scenario {
+                message: "the priors do not cover the grid".into(),
+            });
+        }
+        let complements = complements(&priors.p_obstacle, &priors.p_robot);
+        Ok(Evaluator {
+            polytope: Polytope::from_scenario(scenario),
+            params_used: scenario.sensors.iter().map(Sensor::params_used).collect(),
+            caches: scenario
+                .sensors
+                .iter()
+                .map(|_| Mutex::new(SensorCache::default()))
+                .collect(),
+            scenario: scenario.clone(),
+            grid,
+            priors,
+            complements,
+            lowering,
+            evaluations: AtomicUsize::new(0),
+            lowerings: AtomicUsize::new(0),
+            cache_hits: AtomicUsize::new(0),
+        })
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    pub fn priors(&self) -> &Priors {
+        &self.priors
+    }
+
+    pub fn stats(&self) -> EvalStats {
+        EvalStats {
+            evaluations: self.evaluations.load(Ordering::Relaxed),
+            lowerings: self.lowerings.load(Ordering::Relaxed),
+            cache_hits: self.cache_hits.load(Ordering::Relaxed),
+        }
+    }
+
+    /// J(s) and its parts. `s` is in SI units, in declaration order.
+    pub fn evaluate(&self, s: &[f64]) -> Result<Evaluation, EvalError> {
+        self.run(s, false).map(|(evaluation, _)| evaluation)
+    }
+
+    /// As `evaluate`, with the fused per-cell fields (for exports).
+    pub fn evaluate_with_fields(&self, s: &[f64]) -> Result<(Evaluation, CellFields), EvalError> {
+        self.run(s, true)
+            .map(|(evaluation, fields)| (evaluation, fields.unwrap_or_default()))
+    }
+
+    /// Checks that s has the right length, is finite and satisfies every
+    /// constraint and bound.
+    pub fn check_placement(&self, s: &[f64]) -> Result<(), EvalError> {
+        let params = &self.scenario.params;
+        if s.len() != params.len() {
+            return Err(EvalError::WrongLength {
+                expected: params.len(),
+                got: s.len(),
+            });
+        }
+        if let Some(i) = s.iter().position(|x| !x.is_finite()) {
+            return Err(EvalError::NotFinite {
+                name: params[i].name.clone(),
+            });
+        }
+        let violations = self.polytope.violations(s, FEASIBILITY_TOLERANCE);
+        if violations.is_empty() {
+            return Ok(());
+        }
+        let violated = violations
+            .iter()
+            .map(|v| ViolatedConstraint {
+                text: self.row_text(v.origin),
+                amount: v.amount,
+            })
+            .collect();
+        Err(EvalError::Infeasible { violated })
+    }
+
+    fn row_text(&self, origin: RowOrigin) -> String {
+        let params = &self.scenario.params;
+        let bound = |i: usize, op: &str, value: f64| {
+            let p = &params[i];
+            let shown = crate::units::from_si(value, &p.display_unit);
+            format!("{} {op} {shown}{}", p.name, p.display_unit)
+        };
+        match origin {
+            RowOrigin::Constraint(i) => self.scenario.constraints[i].text.clone(),
+            RowOrigin::Lower(i) => bound(i, ">=", params[i].lower),
+            RowOrigin::Upper(i) => bound(i, "<=", params[i].upper),
+        }
+    }
+
+    fn run(
+        &self,
+        s: &[f64],
+        want_fields: bool,
+    ) -> Result<(Evaluation, Option<CellFields>), EvalError> {
+        self.check_placement(s)?;
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        let sensors = &self.scenario.sensors;
+        let poses = (0..sensors.len())
+            .map(|i| {
+                self.lowering
+                    .sensor_pose(&self.scenario, i, s)
+                    .map_err(|message| EvalError::Pose {
+                        sensor: sensors[i].name.clone(),
+                        message,
+                    })
+            })
+            .collect::<Result<Vec<SensorPose>, EvalError>>()?;
+        let keys: Vec<Vec<u64>> = self
+            .params_used
+            .iter()
+            .map(|used| used.iter().map(|&i| s[i].to_bits()).collect())
+            .collect();
+        let mut cached: Vec<Option<Arc<CachedSensor>>> = keys
+            .iter()
+            .zip(&self.caches)
+            .map(|(key, cache)| lock(cache).get(key))
+            .collect();
+        let missing: Vec<usize> = (0..sensors.len())
+            .filter(|&i| cached[i].is_none())
+            .collect();
+        self.cache_hits
+            .fetch_add(sensors.len() - missing.len(), Ordering::Relaxed);
+        self.lowerings.fetch_add(missing.len(), Ordering::Relaxed);
+        let fresh: Vec<(usize, Arc<CachedSensor>, f64, f64)> = missing
+            .par_iter()
+            .map(|&i| {
+                let started = Instant::now();
+                let incidence = self
+                    .lowering
+                    .lower_sensor(&self.grid, &sensors[i], &poses[i]);
+                let lowered = Instant::now();
+                let cells = sensor_cells(
+                    &incidence,
+                    sensors[i].kind,
+                    &self.complements,
+                    self.scenario.objective.aggregate,
+                );
+                let lower_s = (lowered - started).as_secs_f64();
+                let cells_s = lowered.elapsed().as_secs_f64();
+                (
+                    i,
+                    Arc::new(CachedSensor {
+                        key: keys[i].clone(),
+                        cells,
+                    }),
+                    lower_s,
+                    cells_s,
+                )
+            })
+            .collect();
+        let mut timings = Timings {
+            sensors_lowered: missing.len(),
+            ..Timings::default()
+        };
+        for (i, entry, lower_s, cells_s) in fresh {
+            lock(&self.caches[i]).put(entry.clone());
+            cached[i] = Some(entry);
+            timings.lower_s += lower_s;
+            timings.cells_s += cells_s;
+        }
+        let entries: Vec<Arc<CachedSensor>> = cached.into_iter().flatten().collect();
+        let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells).collect();
+        let started = Instant::now();
+        let objective = &self.scenario.objective;
+        let (terms, fields) = fuse_and_cost(
+            &views,
+            &self.priors.p_obstacle,
+            &self.priors.p_robot,
+            objective,
+            want_fields,
+        );
+        timings.fuse_s = started.elapsed().as_secs_f64();
+        let positions: Vec<Vec3> = poses.iter().map(|p| p.position_m).collect();
+        let penalty = self.lowering.separation_penalty(&positions, objective);
+        let placements = sensors
+            .iter()
+            .zip(&poses)
+            .zip(&views)
+            .map(|((sensor, pose), cells)| SensorPlacement {
+                name: sensor.name.clone(),
+                position_m: pose.position_m,
+                optical_axis: [
+                    pose.rotation[0][2],
+                    pose.rotation[1][2],
+                    pose.rotation[2][2],
+                ],
+                n_seen: cells.seen.iter().filter(|&&x| x).count(),
+            })
+            .collect();
+        let evaluation = Evaluation {
+            j: terms.so + terms.uo + penalty,
+            so: terms.so,
+            uo: terms.uo,
+            penalty,
+            coverage: terms.coverage,
+            aggregate: objective.aggregate,
+            s: s.to_vec(),
+            sensors: placements,
+            timings,
+        };
+        Ok((evaluation, fields))
+    }
+}
+
+/// Locks a cache; a panic on another thread while it held the lock leaves
+/// the list itself consistent, so the poison is ignored.
+fn lock(cache: &Mutex<SensorCache>) -> std::sync::MutexGuard<'_, SensorCache> {
+    cache
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}

@@ -1,0 +1,411 @@
+//! Shared by the stage 4 tests: small scenarios built in code, a stand-in
+//! for stage 3 that serves hand-built incidences, and a plain loop-based
+//! reference implementation of MODEL.md sections 5 to 7 over dense
+//! incidence matrices, written for obviousness, not speed.
+#![allow(dead_code)]
+
+use cellc::ir::*;
+use cellc::lower::{Grid, Incidence, Priors, SensorPose};
+use cellc::prob::Lowering;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// A scenario with `n_sensors` sensors on circles, sensor i driven by
+/// parameter `p{i}` in [0, n_placements - 1], and a work cell of `dims`
+/// cells of 1 m.
+pub fn scenario(
+    dims: [usize; 3],
+    kinds: &[SensorKind],
+    n_placements: usize,
+    objective: Objective,
+) -> Scenario {
+    let sensors = kinds
+        .iter()
+        .enumerate()
+        .map(|(i, &kind)| Sensor {
+            name: format!("sensor{i}"),
+            kind,
+            width_px: 1,
+            height_px: 1,
+            fov_h_rad: 1.0,
+            fov_v_rad: 1.0,
+            range_m: None,
+            resolution_m: None,
+            slice_m: 1.0,
+            subrays: 1,
+            mount: Mount::Circle {
+                centre_m: [0.0; 3],
+                radius_m: 1.0,
+                normal: [0.0, 0.0, 1.0],
+                start_dir: [1.0, 0.0, 0.0],
+                from_rad: 0.0,
+                to_rad: 1.0,
+                at: Affine::param(i),
+            },
+            orientation: Orientation::Direction {
+                dir: [1.0, 0.0, 0.0],
+                up: [0.0, 0.0, 1.0],
+            },
+            preset: None,
+            span: None,
+        })
+        .collect();
+    let params = (0..kinds.len())
+        .map(|i| Param {
+            name: format!("p{i}"),
+            dimension: Dimension::None,
+            lower: 0.0,
+            upper: (n_placements - 1) as f64,
+            start: 0.0,
+            display_unit: String::new(),
+            span: None,
+        })
+        .collect();
+    Scenario {
+        name: "test".into(),
+        files: Vec::new(),
+        workcell: Workcell {
+            min_m: [0.0; 3],
+            max_m: [
+                (dims[0] - 1) as f64,
+                (dims[1] - 1) as f64,
+                (dims[2] - 1) as f64,
+            ],
+            cell_m: 1.0,
+            span: None,
+        },
+        obstacles: Vec::new(),
+        occupancy: Vec::new(),
+        robot: None,
+        sensors,
+        params,
+        constraints: Vec::new(),
+        objective,
+        solver: SolverSettings::default(),
+    }
+}
+
+/// Stage 3 stand-in: fixed priors, and for sensor i at `p_i = t` the
+/// incidence `incidences[i][round(t)]`. The pose's focal centre is
+/// `(i, t, 0)`, which carries the choice to `lower_sensor`.
+pub struct FakeLowering {
+    pub priors: Priors,
+    pub incidences: Vec<Vec<Incidence>>,
+    pub lowerings: AtomicUsize,
+}
+
+impl FakeLowering {
+    pub fn new(priors: Priors, incidences: Vec<Vec<Incidence>>) -> Self {
+        FakeLowering {
+            priors,
+            incidences,
+            lowerings: AtomicUsize::new(0),
+        }
+    }
+}
+
+/// The stand-in's separation penalty: squared shortfall of each pair's
+/// distance below the separation.
+pub fn penalty(positions_m: &[Vec3], objective: &Objective) -> f64 {
+    let mut total = 0.0;
+    for a in 0..positions_m.len() {
+        for b in a + 1..positions_m.len() {
+            let d: f64 = (0..3)
+                .map(|k| (positions_m[a][k] - positions_m[b][k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            total += objective.separation_weight * (objective.separation_m - d).max(0.0).powi(2);
+        }
+    }
+    total
+}
+
+impl Lowering for FakeLowering {
+    fn priors(&self, _scenario: &Scenario, _grid: &Grid, _progress: bool) -> Priors {
+        self.priors.clone()
+    }
+    fn sensor_pose(
+        &self,
+        _scenario: &Scenario,
+        sensor_index: usize,
+        s: &[f64],
+    ) -> Result<SensorPose, String> {
+        Ok(SensorPose {
+            position_m: [sensor_index as f64, s[sensor_index], 0.0],
+            rotation: IDENTITY,
+            k: IDENTITY,
+        })
+    }
+    fn lower_sensor(&self, _grid: &Grid, _sensor: &Sensor, pose: &SensorPose) -> Incidence {
+        self.lowerings.fetch_add(1, Ordering::Relaxed);
+        self.incidences[pose.position_m[0] as usize][pose.position_m[1].round() as usize].clone()
+    }
+    fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64 {
+        penalty(positions_m, objective)
+    }
+}
+
+/// A tiny deterministic generator (SplitMix64), so that random inputs need
+/// no extra dependency and are reproducible from a seed.
+pub struct SplitMix(pub u64);
+
+impl SplitMix {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// A probability that is often exactly 0 or 1.
+    pub fn probability(&mut self) -> f64 {
+        match self.below(6) {
+            0 | 1 => 0.0,
+            2 => 1.0,
+            _ => self.unit(),
+        }
+    }
+}
+
+/// Random priors: some walls (P_O = 1), some certain robot (P_R = 1).
+pub fn random_priors(rng: &mut SplitMix, n_cells: usize) -> Priors {
+    Priors {
+        p_obstacle: (0..n_cells)
+            .map(|_| {
+                if rng.below(4) == 0 {
+                    rng.probability()
+                } else {
+                    0.0
+                }
+            })
+            .collect(),
+        p_robot: (0..n_cells).map(|_| rng.probability()).collect(),
+    }
+}
+
+/// A random incidence: per pixel a random set of distinct cells in random
+/// order with non-decreasing random bins (some pixels empty, some cells
+/// never seen).
+pub fn random_incidence(
+    rng: &mut SplitMix,
+    n_cells: usize,
+    width: u32,
+    height: u32,
+    max_per_pixel: usize,
+) -> Incidence {
+    let mut pixel_ptr = vec![0u64];
+    let mut cells = Vec::new();
+    let mut bins = Vec::new();
+    for _ in 0..width * height {
+        let n = rng.below(max_per_pixel.min(n_cells) + 1);
+        let mut chosen: Vec<u32> = Vec::new();
+        while chosen.len() < n {
+            let c = rng.below(n_cells) as u32;
+            if !chosen.contains(&c) {
+                chosen.push(c);
+            }
+        }
+        let mut bin = rng.below(3) as u32;
+        for c in chosen {
+            cells.push(c);
+            bins.push(bin);
+            bin += rng.below(2) as u32;
+        }
+        pixel_ptr.push(cells.len() as u64);
+    }
+    Incidence {
+        n_cells,
+        width,
+        height,
+        pixel_ptr,
+        cells,
+        bins,
+    }
+}
+
+/// The reference result: J, its sums and the fused per-cell fields.
+pub struct Reference {
+    pub j: f64,
+    pub so: f64,
+    pub uo: f64,
+    pub penalty: f64,
+    pub p_ga: Vec<f64>,
+    pub p_vda: Vec<f64>,
+    pub p_so: Vec<f64>,
+    pub p_uo: Vec<f64>,
+}
+
+/// The dense incidence matrix A of MODEL.md section 4: one row per slice
+/// (pixel-major, then depth), one column per cell; also each row's pixel.
+pub fn dense_matrix(incidence: &Incidence) -> (Vec<Vec<bool>>, Vec<usize>) {
+    let mut rows = Vec::new();
+    let mut row_pixel = Vec::new();
+    for p in 0..incidence.n_pixels() {
+        let range = incidence.pixel_entries(p);
+        let mut last_bin = None;
+        for e in range {
+            if last_bin != Some(incidence.bins[e]) {
+                rows.push(vec![false; incidence.n_cells]);
+                row_pixel.push(p);
+                last_bin = Some(incidence.bins[e]);
+            }
+            rows.last_mut().unwrap()[incidence.cells[e] as usize] = true;
+        }
+    }
+    (rows, row_pixel)
+}
+
+/// Sections 5 to 7 by plain loops: per sensor the slice priors [8], [11],
+/// the recurrences as printed, [19] over the columns of A, then [20]-[24]
+/// and [6].
+pub fn reference(
+    sensors: &[(SensorKind, &Incidence)],
+    priors: &Priors,
+    objective: &Objective,
+    positions_m: &[Vec3],
+) -> Reference {
+    let n = priors.p_obstacle.len();
+    let mut per_sensor = Vec::new();
+    for &(kind, incidence) in sensors {
+        let (a, row_pixel) = dense_matrix(incidence);
+        let rows = a.len();
+        let o: Vec<f64> = (0..rows)
+            .map(|r| {
+                1.0 - (0..n)
+                    .filter(|&i| a[r][i])
+                    .map(|i| 1.0 - priors.p_obstacle[i])
+                    .product::<f64>()
+            })
+            .collect();
+        let rr: Vec<f64> = (0..rows)
+            .map(|r| {
+                1.0 - (0..n)
+                    .filter(|&i| a[r][i])
+                    .map(|i| 1.0 - priors.p_robot[i])
+                    .product::<f64>()
+            })
+            .collect();
+        let mut ga = vec![0.0; rows];
+        let mut vda = vec![0.0; rows];
+        for p in 0..incidence.n_pixels() {
+            let ray: Vec<usize> = (0..rows).filter(|&r| row_pixel[r] == p).collect();
+            let m = ray.len();
+            match kind {
+                SensorKind::Depth => {
+                    for j in 0..m {
+                        let mut keep_ga = 1.0;
+                        let mut keep_vda = 1.0;
+                        for k in 0..j {
+                            let onr = o[ray[k]] * (0..k).map(|l| 1.0 - rr[ray[l]]).product::<f64>();
+                            let rno = rr[ray[k]] * (0..k).map(|l| 1.0 - o[ray[l]]).product::<f64>();
+                            keep_ga *= 1.0 - onr;
+                            keep_vda *= 1.0 - rno;
+                        }
+                        ga[ray[j]] = 1.0 - keep_ga;
+                        vda[ray[j]] = 1.0 - keep_vda;
+                    }
+                }
+                SensorKind::Presence => {
+                    let h = (0..m).find(|&j| o[ray[j]] == 1.0).unwrap_or(m);
+                    for j in 0..m {
+                        if j >= h {
+                            ga[ray[j]] = 1.0;
+                            vda[ray[j]] = 0.0;
+                            continue;
+                        }
+                        let nr: f64 = (0..h)
+                            .filter(|&k| k != j)
+                            .map(|k| 1.0 - rr[ray[k]])
+                            .product();
+                        let free: f64 = (0..h)
+                            .filter(|&k| k != j)
+                            .map(|k| 1.0 - o[ray[k]])
+                            .product();
+                        ga[ray[j]] = nr * (1.0 - free);
+                        vda[ray[j]] = 1.0 - nr;
+                    }
+                }
+            }
+        }
+        let mut cell_ga = vec![0.0; n];
+        let mut cell_vda = vec![0.0; n];
+        let mut seen = vec![false; n];
+        for i in 0..n {
+            let holding: Vec<usize> = (0..rows).filter(|&r| a[r][i]).collect();
+            seen[i] = !holding.is_empty();
+            if !seen[i] {
+                continue;
+            }
+            match objective.aggregate {
+                Aggregate::Union => {
+                    cell_ga[i] = 1.0 - holding.iter().map(|&r| 1.0 - ga[r]).product::<f64>();
+                    cell_vda[i] = 1.0 - holding.iter().map(|&r| 1.0 - vda[r]).product::<f64>();
+                }
+                Aggregate::Mean => {
+                    cell_ga[i] = holding.iter().map(|&r| ga[r]).sum::<f64>() / holding.len() as f64;
+                    cell_vda[i] =
+                        holding.iter().map(|&r| vda[r]).sum::<f64>() / holding.len() as f64;
+                }
+            }
+        }
+        per_sensor.push((cell_ga, cell_vda, seen));
+    }
+    let mut out = Reference {
+        j: 0.0,
+        so: 0.0,
+        uo: 0.0,
+        penalty: penalty(positions_m, objective),
+        p_ga: vec![0.0; n],
+        p_vda: vec![0.0; n],
+        p_so: vec![0.0; n],
+        p_uo: vec![0.0; n],
+    };
+    let mut sum_so = 0.0;
+    let mut sum_uo = 0.0;
+    for i in 0..n {
+        let seeing: Vec<usize> = (0..per_sensor.len())
+            .filter(|&s| per_sensor[s].2[i])
+            .collect();
+        let (p_ga, p_vda) = if seeing.is_empty() {
+            (1.0, 0.0)
+        } else {
+            (
+                seeing.iter().map(|&s| per_sensor[s].0[i]).product::<f64>(),
+                1.0 - seeing
+                    .iter()
+                    .map(|&s| 1.0 - per_sensor[s].1[i])
+                    .product::<f64>(),
+            )
+        };
+        let p_so = p_ga * (1.0 - priors.p_obstacle[i]);
+        let p_uo = p_vda * priors.p_obstacle[i];
+        let w = if priors.p_robot[i] <= 1.0 - objective.eps {
+            priors.p_robot[i]
+        } else {
+            0.0
+        };
+        sum_so += w * p_so;
+        sum_uo += w * p_uo;
+        (out.p_ga[i], out.p_vda[i], out.p_so[i], out.p_uo[i]) = (p_ga, p_vda, p_so, p_uo);
+    }
+    let scale = if objective.scale_by_n {
+        1.0 / n as f64
+    } else {
+        1.0
+    };
+    out.so = scale * sum_so;
+    out.uo = scale * objective.k * sum_uo;
+    out.j = out.so + out.uo + out.penalty;
+    out
+}
+
+/// Relative closeness, with a floor of 1e-18 so that two values both
+/// (nearly) zero compare equal.
+pub fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()) + 1e-18
+}
