@@ -13,7 +13,7 @@
 
 use crate::ir::{Aggregate, SensorKind};
 use crate::lower::Incidence;
-use crate::prob::slices::{DepthRay, presence_ray, slice_complements};
+use crate::prob::slices::{DepthRay, presence_ray, select};
 use rayon::prelude::*;
 
 /// Number of pixel chunks of the scatter. A constant, so that results do not
@@ -86,8 +86,20 @@ pub fn sensor_cells(
     complements: &[[f64; 2]],
     aggregate: Aggregate,
 ) -> SensorCells {
+    sensor_cells_in_chunks(incidence, kind, complements, aggregate, CHUNKS)
+}
+
+/// `sensor_cells` with another number of chunks (for the benchmark that
+/// chose `CHUNKS`; the bits of the result depend on it).
+pub fn sensor_cells_in_chunks(
+    incidence: &Incidence,
+    kind: SensorKind,
+    complements: &[[f64; 2]],
+    aggregate: Aggregate,
+    n_chunks: usize,
+) -> SensorCells {
     let union = aggregate == Aggregate::Union;
-    let bounds = chunk_bounds(incidence, CHUNKS);
+    let bounds = chunk_bounds(incidence, n_chunks.max(1));
     let chunks: Vec<ChunkAccumulators> = bounds
         .par_windows(2)
         .map(|w| scatter_chunk(incidence, kind, complements, union, w[0]..w[1]))
@@ -159,41 +171,24 @@ fn scatter_chunk(
     acc
 }
 
-/// The end of the slice that starts at entry `start`: the maximal run of
-/// equal bins.
 #[inline]
-fn slice_end(bins: &[u32], start: usize) -> usize {
-    let bin = bins[start];
-    let mut end = start + 1;
-    while end < bins.len() && bins[end] == bin {
-        end += 1;
-    }
-    end
-}
-
-#[inline]
-fn scatter(acc: &mut ChunkAccumulators, cells: &[u32], p_ga: f64, p_vda: f64, union: bool) {
-    let first = acc.first_cell;
+fn scatter_one(acc: &mut ChunkAccumulators, cell: u32, p_ga: f64, p_vda: f64, union: bool) {
+    let a = &mut acc.cells[cell as usize - acc.first_cell];
     if union {
-        let (keep_ga, keep_vda) = (1.0 - p_ga, 1.0 - p_vda);
-        for &cell in cells {
-            let a = &mut acc.cells[cell as usize - first];
-            a.ga *= keep_ga;
-            a.vda *= keep_vda;
-            a.count += 1;
-        }
+        a.ga *= 1.0 - p_ga;
+        a.vda *= 1.0 - p_vda;
     } else {
-        for &cell in cells {
-            let a = &mut acc.cells[cell as usize - first];
-            a.ga += p_ga;
-            a.vda += p_vda;
-            a.count += 1;
-        }
+        a.ga += p_ga;
+        a.vda += p_vda;
     }
+    a.count += 1;
 }
 
 /// Depth sensor: the recurrence is causal along the ray, so one streaming
-/// pass per pixel computes and scatters each slice in turn.
+/// pass per pixel computes and scatters each entry in turn. Each entry
+/// decides without a branch whether it starts a new slice (then the state
+/// folds in the finished slice's complements) and takes its slice's
+/// probabilities from the state.
 fn depth_pixel(
     cells: &[u32],
     bins: &[u32],
@@ -201,22 +196,29 @@ fn depth_pixel(
     union: bool,
     acc: &mut ChunkAccumulators,
 ) {
+    let Some(&first_bin) = bins.first() else {
+        return;
+    };
     let mut ray = DepthRay::default();
-    let mut start = 0;
-    while start < cells.len() {
-        let end = slice_end(bins, start);
-        let slice = &cells[start..end];
-        let [clear_of_obstacle, clear_of_robot] = slice_complements(complements, slice);
-        let (p_ga, p_vda) = ray.next(clear_of_obstacle, clear_of_robot);
-        scatter(acc, slice, p_ga, p_vda, union);
-        start = end;
+    let mut current_bin = first_bin;
+    // Complements of the slice being read, over its entries so far.
+    let mut slice_q = [1.0, 1.0];
+    for (&cell, &bin) in cells.iter().zip(bins) {
+        let starts_slice = bin != current_bin;
+        ray = ray.select(starts_slice, ray.after(slice_q[0], slice_q[1]));
+        slice_q[0] = select(starts_slice, 1.0, slice_q[0]);
+        slice_q[1] = select(starts_slice, 1.0, slice_q[1]);
+        current_bin = bin;
+        let q = complements[cell as usize];
+        slice_q[0] *= q[0];
+        slice_q[1] *= q[1];
+        scatter_one(acc, cell, ray.p_ga(), ray.p_vda(), union);
     }
 }
 
 /// Reused per-chunk buffers of the presence pass (one entry per slice).
 #[derive(Default)]
 struct PresenceScratch {
-    slice_start: Vec<usize>,
     clear_of_obstacle: Vec<f64>,
     clear_of_robot: Vec<f64>,
     suffix: Vec<[f64; 2]>,
@@ -226,7 +228,8 @@ struct PresenceScratch {
 
 /// Presence sensor: every slice depends on the whole ray (up to the first
 /// wall), so the slice priors are computed first, then the equations, then
-/// the scatter.
+/// the scatter. As in `depth_pixel`, slice boundaries are found without
+/// branches.
 fn presence_pixel(
     cells: &[u32],
     bins: &[u32],
@@ -235,33 +238,43 @@ fn presence_pixel(
     acc: &mut ChunkAccumulators,
     scratch: &mut PresenceScratch,
 ) {
-    scratch.slice_start.clear();
-    scratch.clear_of_obstacle.clear();
-    scratch.clear_of_robot.clear();
-    let mut start = 0;
-    while start < cells.len() {
-        let end = slice_end(bins, start);
-        let [q_o, q_r] = slice_complements(complements, &cells[start..end]);
-        scratch.slice_start.push(start);
-        scratch.clear_of_obstacle.push(q_o);
-        scratch.clear_of_robot.push(q_r);
-        start = end;
+    let Some(&first_bin) = bins.first() else {
+        return;
+    };
+    // At most one slice per entry.
+    let capacity = cells.len();
+    scratch.clear_of_obstacle.resize(capacity, 1.0);
+    scratch.clear_of_robot.resize(capacity, 1.0);
+    scratch.suffix.resize(capacity, [1.0, 1.0]);
+    scratch.p_ga.resize(capacity, 0.0);
+    scratch.p_vda.resize(capacity, 0.0);
+    let (q_o, q_r) = (&mut scratch.clear_of_obstacle, &mut scratch.clear_of_robot);
+    q_o[0] = 1.0;
+    q_r[0] = 1.0;
+    let mut slice = 0;
+    let mut current_bin = first_bin;
+    for (&cell, &bin) in cells.iter().zip(bins) {
+        let starts_slice = bin != current_bin;
+        slice += starts_slice as usize;
+        current_bin = bin;
+        let q = complements[cell as usize];
+        q_o[slice] = select(starts_slice, 1.0, q_o[slice]) * q[0];
+        q_r[slice] = select(starts_slice, 1.0, q_r[slice]) * q[1];
     }
-    let m = scratch.slice_start.len();
-    scratch.slice_start.push(cells.len());
-    scratch.suffix.resize(m, [1.0, 1.0]);
-    scratch.p_ga.resize(m, 0.0);
-    scratch.p_vda.resize(m, 0.0);
+    let m = slice + 1;
     presence_ray(
-        &scratch.clear_of_obstacle,
-        &scratch.clear_of_robot,
+        &q_o[..m],
+        &q_r[..m],
         &mut scratch.suffix[..m],
         &mut scratch.p_ga[..m],
         &mut scratch.p_vda[..m],
     );
-    for j in 0..m {
-        let slice = &cells[scratch.slice_start[j]..scratch.slice_start[j + 1]];
-        scatter(acc, slice, scratch.p_ga[j], scratch.p_vda[j], union);
+    let mut slice = 0;
+    let mut current_bin = first_bin;
+    for (&cell, &bin) in cells.iter().zip(bins) {
+        slice += (bin != current_bin) as usize;
+        current_bin = bin;
+        scatter_one(acc, cell, scratch.p_ga[slice], scratch.p_vda[slice], union);
     }
 }
 

@@ -52,21 +52,61 @@ impl Default for DepthRay {
 }
 
 impl DepthRay {
+    /// P_GA(S_j) of the slice the state stands before [16].
+    #[inline]
+    pub fn p_ga(&self) -> f64 {
+        1.0 - self.no_onr_before
+    }
+
+    /// P_VDA(S_j) of the slice the state stands before [18].
+    #[inline]
+    pub fn p_vda(&self) -> f64 {
+        1.0 - self.no_rno_before
+    }
+
+    /// The state after one more slice with complements
+    /// `(1 - o_j, 1 - r_j)`.
+    #[inline]
+    pub fn after(&self, clear_of_obstacle: f64, clear_of_robot: f64) -> DepthRay {
+        // [15]: obstacle here and no robot before; [17]: robot here and no obstacle before.
+        let p_onr = (1.0 - clear_of_obstacle) * self.no_robot_before;
+        let p_rno = (1.0 - clear_of_robot) * self.no_obstacle_before;
+        DepthRay {
+            no_onr_before: self.no_onr_before * (1.0 - p_onr),
+            no_rno_before: self.no_rno_before * (1.0 - p_rno),
+            no_robot_before: self.no_robot_before * clear_of_robot,
+            no_obstacle_before: self.no_obstacle_before * clear_of_obstacle,
+        }
+    }
+
+    /// `if take { other } else { self }` without a branch (the hot loop
+    /// decides per entry whether a new slice starts, which no branch
+    /// predictor guesses well).
+    #[inline]
+    pub fn select(self, take: bool, other: DepthRay) -> DepthRay {
+        DepthRay {
+            no_robot_before: select(take, other.no_robot_before, self.no_robot_before),
+            no_obstacle_before: select(take, other.no_obstacle_before, self.no_obstacle_before),
+            no_onr_before: select(take, other.no_onr_before, self.no_onr_before),
+            no_rno_before: select(take, other.no_rno_before, self.no_rno_before),
+        }
+    }
+
     /// Takes slice j's complements `(1 - o_j, 1 - r_j)` and returns
     /// `(P_GA(S_j), P_VDA(S_j))`. For the first slice both are 0.
     #[inline]
     pub fn next(&mut self, clear_of_obstacle: f64, clear_of_robot: f64) -> (f64, f64) {
-        let p_ga = 1.0 - self.no_onr_before;
-        let p_vda = 1.0 - self.no_rno_before;
-        // [15]: obstacle here and no robot before; [17]: robot here and no obstacle before.
-        let p_onr = (1.0 - clear_of_obstacle) * self.no_robot_before;
-        let p_rno = (1.0 - clear_of_robot) * self.no_obstacle_before;
-        self.no_onr_before *= 1.0 - p_onr;
-        self.no_rno_before *= 1.0 - p_rno;
-        self.no_robot_before *= clear_of_robot;
-        self.no_obstacle_before *= clear_of_obstacle;
-        (p_ga, p_vda)
+        let out = (self.p_ga(), self.p_vda());
+        *self = self.after(clear_of_obstacle, clear_of_robot);
+        out
     }
+}
+
+/// `if take { a } else { b }` by bit masks: exact, and branch-free.
+#[inline]
+pub fn select(take: bool, a: f64, b: f64) -> f64 {
+    let mask = (take as u64).wrapping_neg();
+    f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
 }
 
 /// The depth recurrences over a whole ray, from the slices' `P_O` and `P_R`
