@@ -12,7 +12,10 @@ struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {}
+enum Command {
+    /// Evaluate the cost J(s) of a placement (or of a stream of placements).
+    Eval(cellc::cli::eval::Args),
+}
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -23,5 +26,7 @@ fn main() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
-    match cli.command {}
+    match cli.command {
+        Command::Eval(args) => cellc::cli::eval::run(args),
+    }
 }

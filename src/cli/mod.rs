@@ -3,3 +3,4 @@
 //! library stages. `main.rs` only dispatches.
 
 pub mod common;
+pub mod eval;

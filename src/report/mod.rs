@@ -1,1 +1,2 @@
 //! Output: JSON results, tables, file exports.
+pub mod vtk;

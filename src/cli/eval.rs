@@ -1,0 +1,305 @@
+//! The `cellc eval` command: J(s) and its parts for one placement, or for a
+//! stream of placements on stdin (JSON lines, so that any external
+//! optimiser can drive cellc as a black box), with optional per-cell
+//! exports (`--out`).
+
+use crate::cli::common::{ScenarioArgs, parse_image_size, resolve_at};
+use crate::ir::{Dimension, Scenario};
+use crate::prob::{CellFields, Evaluation, Evaluator};
+use serde_json::{Map, Value, json};
+use std::io::{BufRead, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Evaluate the cost J(s) of a placement.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Read placements as JSON lines from stdin (`{"s": {"NAME": VALUE}}` or
+    /// `{"s": [VALUE, ...]}`) and write one JSON line per input. Values are
+    /// numbers in each parameter's display unit or strings with a unit
+    /// (`"40cm"`); names not given take the `--at` or start values.
+    #[arg(long, conflicts_with = "out")]
+    pub stdin: bool,
+    /// Also write p_ga.npy, p_vda.npy, p_so.npy, p_uo.npy and fields.vtk
+    /// (cell order x fastest; arrays shaped [nz, ny, nx]) to this directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    match run_inner(&args) {
+        Ok(code) => code,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run_inner(args: &Args) -> Result<ExitCode, String> {
+    let scenario = load_scenario(&args.scenario)?;
+    let base = resolve_at(&scenario, &args.scenario.at)?;
+    let progress = std::io::stderr().is_terminal() && !args.stdin;
+    let evaluator = Evaluator::new(&scenario, progress).map_err(|e| e.to_string())?;
+    if args.stdin {
+        let stdin = std::io::stdin();
+        let stdout = std::io::stdout();
+        run_stream(&evaluator, &base, stdin.lock(), stdout.lock())
+            .map_err(|e| format!("writing results: {e}"))?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    let (evaluation, fields) = if args.out.is_some() {
+        let (e, f) = evaluator
+            .evaluate_with_fields(&base)
+            .map_err(|e| e.to_string())?;
+        (e, Some(f))
+    } else {
+        (evaluator.evaluate(&base).map_err(|e| e.to_string())?, None)
+    };
+    if let (Some(dir), Some(fields)) = (&args.out, &fields) {
+        write_exports(dir, &evaluator, fields)
+            .map_err(|e| format!("writing to {}: {e}", dir.display()))?;
+    }
+    if args.json {
+        println!("{}", evaluation_json(&scenario, &evaluation));
+    } else {
+        print!("{}", evaluation_text(&scenario, &evaluation));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Reads, checks and overrides the scenario; diagnostics go to stderr.
+fn load_scenario(args: &ScenarioArgs) -> Result<Scenario, String> {
+    let checked = crate::check::check_file(&args.file);
+    for d in &checked.diagnostics {
+        let kind = if d.is_error() { "error" } else { "warning" };
+        eprintln!("{kind}[{}]: {}", d.code, d.message);
+        if let Some(help) = &d.help {
+            eprintln!("  help: {help}");
+        }
+    }
+    let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
+    let mut scenario = match checked.scenario {
+        Some(s) if errors == 0 => s,
+        _ => {
+            return Err(format!(
+                "{} could not be checked ({errors} error(s))",
+                args.file.display()
+            ));
+        }
+    };
+    if let Some(text) = &args.cell_size {
+        let cell_m = crate::units::parse_quantity(text, Dimension::Length)
+            .map_err(|e| format!("--cell-size: {e}"))?;
+        if cell_m <= 0.0 {
+            return Err(format!(
+                "--cell-size {text}: the cell side must be positive"
+            ));
+        }
+        scenario = scenario.with_cell_size(cell_m);
+    }
+    if let Some(text) = &args.image_size {
+        let (w, h) = parse_image_size(text).map_err(|e| format!("--image-size: {e}"))?;
+        scenario = scenario.with_image_size(w, h);
+    }
+    Ok(scenario)
+}
+
+/// Evaluates every JSON line of `input` and writes one JSON line per
+/// non-blank input line to `output`: the result, or `{"error": ...,
+/// "line": N}` for a line that cannot be read or evaluated. Only a failure
+/// to write ends the stream early.
+pub fn run_stream(
+    evaluator: &Evaluator,
+    base: &[f64],
+    input: impl BufRead,
+    mut output: impl Write,
+) -> std::io::Result<()> {
+    let scenario = evaluator.scenario();
+    for (index, line) in input.lines().enumerate() {
+        let line_number = index + 1;
+        let reply = match line {
+            Err(e) => json!({ "error": format!("unreadable input: {e}"), "line": line_number }),
+            Ok(text) if text.trim().is_empty() => continue,
+            Ok(text) => match parse_placement(scenario, base, &text) {
+                Err(message) => json!({ "error": message, "line": line_number }),
+                Ok(s) => match evaluator.evaluate(&s) {
+                    Ok(evaluation) => evaluation_json(scenario, &evaluation),
+                    Err(e) => {
+                        let mut reply = json!({ "error": e.to_string(), "line": line_number });
+                        reply["detail"] = serde_json::to_value(&e).unwrap_or(Value::Null);
+                        reply
+                    }
+                },
+            },
+        };
+        writeln!(output, "{reply}")?;
+        output.flush()?;
+    }
+    Ok(())
+}
+
+/// Parses one input line into s (SI units), starting from `base`.
+pub fn parse_placement(scenario: &Scenario, base: &[f64], line: &str) -> Result<Vec<f64>, String> {
+    let value: Value = serde_json::from_str(line).map_err(|e| format!("not JSON: {e}"))?;
+    let given = value
+        .get("s")
+        .ok_or("expected an object with a field \"s\"")?;
+    let mut s = base.to_vec();
+    match given {
+        Value::Object(map) => {
+            for (name, v) in map {
+                let i = scenario.param_index(name).ok_or_else(|| {
+                    let known: Vec<&str> =
+                        scenario.params.iter().map(|p| p.name.as_str()).collect();
+                    format!(
+                        "no parameter `{name}`; the scenario declares: {}",
+                        known.join(", ")
+                    )
+                })?;
+                s[i] = value_to_si(scenario, i, v)?;
+            }
+        }
+        Value::Array(values) => {
+            if values.len() != scenario.params.len() {
+                return Err(format!(
+                    "{} values given, the scenario has {} parameters",
+                    values.len(),
+                    scenario.params.len()
+                ));
+            }
+            for (i, v) in values.iter().enumerate() {
+                s[i] = value_to_si(scenario, i, v)?;
+            }
+        }
+        _ => return Err("\"s\" must be an object of NAME: VALUE or an array of values".into()),
+    }
+    Ok(s)
+}
+
+/// A number in the parameter's display unit, or a string with a unit.
+fn value_to_si(scenario: &Scenario, index: usize, value: &Value) -> Result<f64, String> {
+    let param = &scenario.params[index];
+    match value {
+        Value::Number(n) => {
+            let x = n
+                .as_f64()
+                .ok_or_else(|| format!("`{}`: {n} is not a finite number", param.name))?;
+            let factor = crate::units::unit(&param.display_unit).map_or(1.0, |u| u.to_si);
+            Ok(x * factor)
+        }
+        Value::String(text) => crate::units::parse_quantity(text, param.dimension)
+            .map_err(|e| format!("`{}`: {e}", param.name)),
+        _ => Err(format!(
+            "`{}`: expected a number or a string such as \"40cm\"",
+            param.name
+        )),
+    }
+}
+
+/// The parameters by name, in their display units.
+fn s_display(scenario: &Scenario, s: &[f64]) -> Map<String, Value> {
+    scenario
+        .params
+        .iter()
+        .zip(s)
+        .map(|(p, &v)| {
+            (
+                p.name.clone(),
+                json!(crate::units::from_si(v, &p.display_unit)),
+            )
+        })
+        .collect()
+}
+
+/// The JSON object of one evaluation: `J`, `so`, `uo`, `penalty`, `s`
+/// (display units), `coverage`, `aggregate`, `sensors`.
+pub fn evaluation_json(scenario: &Scenario, evaluation: &Evaluation) -> Value {
+    json!({
+        "J": evaluation.j,
+        "so": evaluation.so,
+        "uo": evaluation.uo,
+        "penalty": evaluation.penalty,
+        "s": s_display(scenario, &evaluation.s),
+        "coverage": evaluation.coverage,
+        "aggregate": evaluation.aggregate,
+        "sensors": evaluation.sensors,
+    })
+}
+
+/// The text report of one evaluation.
+pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
+    let mut out = String::new();
+    let e = evaluation;
+    out += &format!(
+        "J = {:.6e}  (so {:.6e} + uo {:.6e} + penalty {:.6e})\n",
+        e.j, e.so, e.uo, e.penalty
+    );
+    let s: Vec<String> = scenario
+        .params
+        .iter()
+        .zip(&e.s)
+        .map(|(p, &v)| {
+            format!(
+                "{} = {}{}",
+                p.name,
+                crate::units::from_si(v, &p.display_unit),
+                p.display_unit
+            )
+        })
+        .collect();
+    out += &format!("at {}\n", s.join(", "));
+    let c = &e.coverage;
+    out += &format!(
+        "robot-weighted volume ({:.1} cells): clear {:.1} %, shadowed {:.1} %, unobserved {:.1} %, in no view {:.1} %\n",
+        c.weight_cells,
+        100.0 * c.clear,
+        100.0 * c.shadowed,
+        100.0 * c.unobserved,
+        100.0 * c.unviewed
+    );
+    out += &format!("aggregation: {:?}\n", e.aggregate).to_lowercase();
+    for sensor in &e.sensors {
+        let [x, y, z] = sensor.position_m;
+        out += &format!(
+            "sensor {} at ({x:.4}, {y:.4}, {z:.4}) m sees {} cells\n",
+            sensor.name, sensor.n_seen
+        );
+    }
+    out
+}
+
+/// Writes the fused fields as .npy arrays shaped [nz, ny, nx] and as one
+/// VTK image file.
+pub fn write_exports(
+    dir: &Path,
+    evaluator: &Evaluator,
+    fields: &CellFields,
+) -> std::io::Result<()> {
+    use npyz::WriterBuilder;
+    std::fs::create_dir_all(dir)?;
+    let grid = evaluator.grid();
+    let named: [(&str, &[f64]); 4] = [
+        ("p_ga", &fields.p_ga),
+        ("p_vda", &fields.p_vda),
+        ("p_so", &fields.p_so),
+        ("p_uo", &fields.p_uo),
+    ];
+    let [nx, ny, nz] = grid.dims;
+    for (name, values) in named {
+        let file = std::fs::File::create(dir.join(format!("{name}.npy")))?;
+        let mut writer = npyz::WriteOptions::<f64>::new()
+            .default_dtype()
+            .shape(&[nz as u64, ny as u64, nx as u64])
+            .writer(std::io::BufWriter::new(file))
+            .begin_nd()?;
+        writer.extend(values.iter().copied())?;
+        writer.finish()?;
+    }
+    crate::report::vtk::write_fields(&dir.join("fields.vtk"), grid, &named)
+}

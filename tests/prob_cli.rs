@@ -1,0 +1,122 @@
+//! Stage 4 command tests: the JSON-lines stream of `cellc eval --stdin`
+//! (bad lines get an error object and the stream goes on), the parsing of
+//! placements, and the `--out` exports read back.
+
+mod prob_common;
+
+use cellc::cli::eval::{evaluation_json, parse_placement, run_stream, write_exports};
+use cellc::ir::{Objective, SensorKind};
+use cellc::prob::Evaluator;
+use prob_common::*;
+use serde_json::Value;
+use std::sync::Arc;
+
+const DIMS: [usize; 3] = [3, 2, 2];
+
+fn evaluator() -> Evaluator {
+    let mut rng = SplitMix(42);
+    let n_cells = DIMS.iter().product();
+    let kinds = [SensorKind::Depth, SensorKind::Presence];
+    let incidences = (0..2)
+        .map(|_| {
+            (0..2)
+                .map(|_| random_incidence(&mut rng, n_cells, 2, 2, 5))
+                .collect()
+        })
+        .collect();
+    let lowering = Arc::new(FakeLowering::new(
+        random_priors(&mut rng, n_cells),
+        incidences,
+    ));
+    let mut scenario = scenario(DIMS, &kinds, 2, Objective::default());
+    // One parameter with a display unit, to check the conversions.
+    scenario.params[1].dimension = cellc::ir::Dimension::Length;
+    scenario.params[1].display_unit = "cm".into();
+    scenario.params[1].upper = 0.01;
+    Evaluator::with_lowering(&scenario, lowering, false).unwrap()
+}
+
+#[test]
+fn stream_answers_every_line_and_survives_bad_ones() {
+    let evaluator = evaluator();
+    let input = concat!(
+        "{\"s\": {\"p0\": 1}}\n",
+        "not json\n",
+        "\n",
+        "{\"s\": [0, 1]}\n",
+        "{\"s\": {\"p9\": 1}}\n",
+        "{\"s\": {\"p0\": 7}}\n",
+        "{\"s\": {\"p1\": \"0.01m\"}}\n",
+    );
+    let mut output = Vec::new();
+    run_stream(&evaluator, &[0.0, 0.0], input.as_bytes(), &mut output).unwrap();
+    let lines: Vec<Value> = String::from_utf8(output)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 6, "one reply per non-blank line");
+    assert!(lines[0]["J"].as_f64().unwrap() >= 0.0);
+    assert_eq!(lines[0]["s"]["p0"], 1.0);
+    assert_eq!(lines[0]["aggregate"], "union");
+    for field in ["so", "uo", "penalty", "coverage", "sensors"] {
+        assert!(!lines[0][field].is_null(), "{field}");
+    }
+    assert_eq!(lines[1]["line"], 2);
+    assert!(lines[1]["error"].as_str().unwrap().contains("not JSON"));
+    // p1 = 1 cm: display-unit numbers and strings with units agree.
+    assert_eq!(lines[2]["s"]["p1"], 1.0);
+    assert_eq!(lines[2]["J"], lines[5]["J"]);
+    assert!(
+        lines[3]["error"]
+            .as_str()
+            .unwrap()
+            .contains("no parameter `p9`")
+    );
+    assert!(
+        lines[4]["error"].as_str().unwrap().contains("p0 <= 1"),
+        "{}",
+        lines[4]
+    );
+    assert_eq!(lines[4]["detail"]["error"], "infeasible");
+}
+
+#[test]
+fn placements_start_from_the_base_point() {
+    let evaluator = evaluator();
+    let scenario = evaluator.scenario();
+    assert_eq!(
+        parse_placement(scenario, &[1.0, 0.0], "{\"s\": {\"p1\": 0.5}}").unwrap(),
+        vec![1.0, 0.005]
+    );
+    assert!(
+        parse_placement(scenario, &[0.0, 0.0], "{\"s\": [1]}")
+            .unwrap_err()
+            .contains("2 parameters")
+    );
+    assert!(parse_placement(scenario, &[0.0, 0.0], "{\"t\": 1}").is_err());
+    assert!(parse_placement(scenario, &[0.0, 0.0], "{\"s\": {\"p1\": \"3deg\"}}").is_err());
+    let evaluation = evaluator.evaluate(&[1.0, 0.01]).unwrap();
+    let json = evaluation_json(scenario, &evaluation);
+    assert_eq!(json["s"]["p1"], 1.0);
+    assert_eq!(json["J"].as_f64().unwrap(), evaluation.j);
+}
+
+#[test]
+fn exports_read_back() {
+    let evaluator = evaluator();
+    let (_, fields) = evaluator.evaluate_with_fields(&[0.0, 0.0]).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    write_exports(dir.path(), &evaluator, &fields).unwrap();
+    let bytes = std::fs::read(dir.path().join("p_so.npy")).unwrap();
+    let npy = npyz::NpyFile::new(&bytes[..]).unwrap();
+    assert_eq!(npy.shape(), &[2, 2, 3]);
+    let values: Vec<f64> = npy.into_vec().unwrap();
+    assert_eq!(values, fields.p_so);
+    let vtk = std::fs::read(dir.path().join("fields.vtk")).unwrap();
+    let text = String::from_utf8_lossy(&vtk);
+    for name in ["p_ga", "p_vda", "p_so", "p_uo"] {
+        assert!(text.contains(&format!("SCALARS {name} double 1")));
+        assert!(dir.path().join(format!("{name}.npy")).exists());
+    }
+}
