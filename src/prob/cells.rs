@@ -123,6 +123,25 @@ fn chunk_bounds(incidence: &Incidence, n_chunks: usize) -> Vec<usize> {
     bounds
 }
 
+/// The smallest and largest cell index of a non-empty list, with eight
+/// independent lanes so that the compiler vectorises the scan (two plain
+/// `min`/`max` scans are serial chains, measured at a sixth of the pass).
+fn index_range(cells: &[u32]) -> (usize, usize) {
+    let mut lo = [u32::MAX; 8];
+    let mut hi = [0u32; 8];
+    let lanes = cells.chunks_exact(8);
+    let rest = lanes.remainder();
+    for chunk in lanes {
+        for k in 0..8 {
+            lo[k] = lo[k].min(chunk[k]);
+            hi[k] = hi[k].max(chunk[k]);
+        }
+    }
+    let lo = rest.iter().chain(&lo).copied().min().unwrap_or(u32::MAX);
+    let hi = rest.iter().chain(&hi).copied().max().unwrap_or(0);
+    (lo as usize, hi as usize)
+}
+
 /// Runs the per-pixel pass over `pixels` and accumulates into a buffer that
 /// covers the cells these pixels touch.
 fn scatter_chunk(
@@ -135,15 +154,13 @@ fn scatter_chunk(
     let entries =
         incidence.pixel_ptr[pixels.start] as usize..incidence.pixel_ptr[pixels.end] as usize;
     let cells_in_chunk = &incidence.cells[entries];
-    let (first_cell, last_cell) = match (cells_in_chunk.iter().min(), cells_in_chunk.iter().max()) {
-        (Some(&lo), Some(&hi)) => (lo as usize, hi as usize),
-        _ => {
-            return ChunkAccumulators {
-                first_cell: 0,
-                cells: Vec::new(),
-            };
-        }
-    };
+    if cells_in_chunk.is_empty() {
+        return ChunkAccumulators {
+            first_cell: 0,
+            cells: Vec::new(),
+        };
+    }
+    let (first_cell, last_cell) = index_range(cells_in_chunk);
     let neutral = if union { 1.0 } else { 0.0 };
     let mut acc = ChunkAccumulators {
         first_cell,
@@ -329,4 +346,40 @@ fn merge(chunks: &[ChunkAccumulators], n_cells: usize, union: bool) -> SensorCel
             }
         });
     SensorCells { p_ga, p_vda, seen }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn index_range_over_lanes_and_remainder() {
+        let cells: Vec<u32> = (0..37).map(|i| (i * 7919 % 101) + 5).collect();
+        let expected = (
+            *cells.iter().min().unwrap() as usize,
+            *cells.iter().max().unwrap() as usize,
+        );
+        assert_eq!(index_range(&cells), expected);
+        assert_eq!(index_range(&[9]), (9, 9));
+        assert_eq!(index_range(&[3, 1, 4, 1, 5, 9, 2, 6, 0]), (0, 9));
+    }
+
+    #[test]
+    fn chunks_cover_every_pixel_in_order() {
+        // Pixels with 0, 5, 0, 1, 10 entries.
+        let incidence = Incidence {
+            n_cells: 20,
+            width: 5,
+            height: 1,
+            pixel_ptr: vec![0, 0, 5, 5, 6, 16],
+            cells: (0..16).collect(),
+            bins: vec![0; 16],
+        };
+        for n in 1..8 {
+            let bounds = chunk_bounds(&incidence, n);
+            assert_eq!(bounds.len(), n + 1);
+            assert_eq!((bounds[0], bounds[n]), (0, 5));
+            assert!(bounds.windows(2).all(|w| w[0] <= w[1]));
+        }
+    }
 }
