@@ -163,7 +163,8 @@ fn main() {
         SensorKind::Depth,
         &complements,
         Aggregate::Union,
-    );
+    )
+    .expect("a well-formed incidence");
     let objective = Objective::default();
     for n_sensors in [1, 3] {
         let views = vec![&cells; n_sensors];

@@ -268,3 +268,41 @@ fn same_bits_with_one_and_two_threads() {
         assert!(one.j > 0.0);
     }
 }
+
+#[test]
+fn a_malformed_incidence_is_an_error_not_a_panic() {
+    let n_cells: usize = DIMS.iter().product();
+    let good = Incidence {
+        n_cells,
+        width: 1,
+        height: 1,
+        pixel_ptr: vec![0, 2],
+        cells: vec![0, 1],
+        bins: vec![0, 1],
+    };
+    let out_of_grid = Incidence {
+        cells: vec![0, n_cells as u32],
+        ..good.clone()
+    };
+    let short_pointers = Incidence {
+        pixel_ptr: vec![0],
+        ..good.clone()
+    };
+    let wrong_size = Incidence {
+        n_cells: n_cells + 1,
+        ..good.clone()
+    };
+    for bad in [out_of_grid, short_pointers, wrong_size] {
+        let priors = cellc::lower::Priors {
+            p_obstacle: vec![0.0; n_cells],
+            p_robot: vec![0.5; n_cells],
+        };
+        let lowering = Arc::new(FakeLowering::new(priors, vec![vec![bad]]));
+        let scenario = scenario(DIMS, &[SensorKind::Depth], 1, Objective::default());
+        let evaluator = Evaluator::with_lowering(&scenario, lowering, false).unwrap();
+        assert!(matches!(
+            evaluator.evaluate(&[0.0]),
+            Err(EvalError::Scenario { .. })
+        ));
+    }
+}

@@ -85,7 +85,7 @@ pub fn sensor_cells(
     kind: SensorKind,
     complements: &[[f64; 2]],
     aggregate: Aggregate,
-) -> SensorCells {
+) -> Result<SensorCells, String> {
     sensor_cells_in_chunks(incidence, kind, complements, aggregate, CHUNKS)
 }
 
@@ -97,14 +97,36 @@ pub fn sensor_cells_in_chunks(
     complements: &[[f64; 2]],
     aggregate: Aggregate,
     n_chunks: usize,
-) -> SensorCells {
+) -> Result<SensorCells, String> {
+    check_structure(incidence, complements.len())?;
     let union = aggregate == Aggregate::Union;
     let bounds = chunk_bounds(incidence, n_chunks.max(1));
     let chunks: Vec<ChunkAccumulators> = bounds
         .par_windows(2)
         .map(|w| scatter_chunk(incidence, kind, complements, union, w[0]..w[1]))
-        .collect();
-    merge(&chunks, incidence.n_cells, union)
+        .collect::<Result<_, String>>()?;
+    Ok(merge(&chunks, incidence.n_cells, union))
+}
+
+/// The structural promises of `Incidence` that the pass relies on, checked
+/// cheaply (per pixel, not per entry; cell indices are checked per chunk),
+/// so that a malformed incidence is an error, not a panic.
+fn check_structure(incidence: &Incidence, n_cells: usize) -> Result<(), String> {
+    let n_pixels = incidence.n_pixels();
+    let ptr = &incidence.pixel_ptr;
+    if incidence.n_cells != n_cells {
+        return Err(format!(
+            "the incidence has {} cells, the grid {n_cells}",
+            incidence.n_cells
+        ));
+    }
+    if ptr.len() != n_pixels + 1 || ptr[0] != 0 || ptr[n_pixels] != incidence.cells.len() as u64 {
+        return Err("the pixel pointers do not span the entries".into());
+    }
+    if incidence.bins.len() != incidence.cells.len() || ptr.windows(2).any(|w| w[0] > w[1]) {
+        return Err("the pixel pointers decrease or the bins do not match the cells".into());
+    }
+    Ok(())
 }
 
 /// Pixel boundaries of `n_chunks` chunks with about equal entry counts.
@@ -150,17 +172,23 @@ fn scatter_chunk(
     complements: &[[f64; 2]],
     union: bool,
     pixels: std::ops::Range<usize>,
-) -> ChunkAccumulators {
+) -> Result<ChunkAccumulators, String> {
     let entries =
         incidence.pixel_ptr[pixels.start] as usize..incidence.pixel_ptr[pixels.end] as usize;
     let cells_in_chunk = &incidence.cells[entries];
     if cells_in_chunk.is_empty() {
-        return ChunkAccumulators {
+        return Ok(ChunkAccumulators {
             first_cell: 0,
             cells: Vec::new(),
-        };
+        });
     }
     let (first_cell, last_cell) = index_range(cells_in_chunk);
+    if last_cell >= complements.len() {
+        return Err(format!(
+            "cell index {last_cell} is outside the grid of {} cells",
+            complements.len()
+        ));
+    }
     let neutral = if union { 1.0 } else { 0.0 };
     let mut acc = ChunkAccumulators {
         first_cell,
@@ -185,7 +213,7 @@ fn scatter_chunk(
             }
         }
     }
-    acc
+    Ok(acc)
 }
 
 #[inline]

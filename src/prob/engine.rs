@@ -341,7 +341,7 @@ impl Evaluator {
         self.cache_hits
             .fetch_add(sensors.len() - missing.len(), Ordering::Relaxed);
         self.lowerings.fetch_add(missing.len(), Ordering::Relaxed);
-        let fresh: Vec<(usize, Arc<CachedSensor>, f64, f64)> = missing
+        let fresh = missing
             .par_iter()
             .map(|&i| {
                 let started = Instant::now();
@@ -349,15 +349,14 @@ impl Evaluator {
                     .lowering
                     .lower_sensor(&self.grid, &sensors[i], &poses[i]);
                 let lowered = Instant::now();
-                let cells = sensor_cells(
-                    &incidence,
-                    sensors[i].kind,
-                    &self.complements,
-                    self.scenario.objective.aggregate,
-                );
+                let aggregate = self.scenario.objective.aggregate;
+                let cells = sensor_cells(&incidence, sensors[i].kind, &self.complements, aggregate)
+                    .map_err(|message| EvalError::Scenario {
+                        message: format!("sensor `{}`: {message}", sensors[i].name),
+                    })?;
                 let lower_s = (lowered - started).as_secs_f64();
                 let cells_s = lowered.elapsed().as_secs_f64();
-                (
+                Ok((
                     i,
                     Arc::new(CachedSensor {
                         key: keys[i].clone(),
@@ -365,9 +364,9 @@ impl Evaluator {
                     }),
                     lower_s,
                     cells_s,
-                )
+                ))
             })
-            .collect();
+            .collect::<Result<Vec<(usize, Arc<CachedSensor>, f64, f64)>, EvalError>>()?;
         let mut timings = Timings {
             sensors_lowered: missing.len(),
             ..Timings::default()
