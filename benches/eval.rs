@@ -90,17 +90,58 @@ fn peak_rss_mib() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
-/// Best and median of `runs` timings of `f`, in milliseconds.
-fn time_ms<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, f64) {
-    let mut times: Vec<f64> = (0..runs)
-        .map(|_| {
-            let t = Instant::now();
-            std::hint::black_box(f());
-            t.elapsed().as_secs_f64() * 1e3
+/// CPU time of the whole process so far (every thread), nanoseconds, from
+/// `/proc/self/task/*/schedstat`. On a loaded shared machine it varies much
+/// less than wall time, so it is printed beside it.
+fn process_cpu_ns() -> u64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return 0;
+    };
+    tasks
+        .flatten()
+        .filter_map(|t| std::fs::read_to_string(t.path().join("schedstat")).ok())
+        .filter_map(|s| {
+            s.split_whitespace()
+                .next()
+                .and_then(|x| x.parse::<u64>().ok())
         })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    (times[0], times[runs / 2])
+        .sum()
+}
+
+/// A timing over several runs: best and median wall time, median CPU time
+/// (all threads), milliseconds.
+struct Timing {
+    best_ms: f64,
+    median_ms: f64,
+    cpu_ms: f64,
+}
+
+impl std::fmt::Display for Timing {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "wall best {:.1} ms, median {:.1} ms; CPU {:.1} ms",
+            self.best_ms, self.median_ms, self.cpu_ms
+        )
+    }
+}
+
+fn time_ms<T>(runs: usize, mut f: impl FnMut() -> T) -> Timing {
+    let mut wall = Vec::new();
+    let mut cpu = Vec::new();
+    for _ in 0..runs {
+        let (t, c) = (Instant::now(), process_cpu_ns());
+        std::hint::black_box(f());
+        wall.push(t.elapsed().as_secs_f64() * 1e3);
+        cpu.push((process_cpu_ns() - c) as f64 * 1e-6);
+    }
+    wall.sort_by(f64::total_cmp);
+    cpu.sort_by(f64::total_cmp);
+    Timing {
+        best_ms: wall[0],
+        median_ms: wall[runs / 2],
+        cpu_ms: cpu[runs / 2],
+    }
 }
 
 fn main() {
@@ -136,16 +177,14 @@ fn main() {
     );
     for kind in [SensorKind::Depth, SensorKind::Presence] {
         for aggregate in [Aggregate::Union, Aggregate::Mean] {
-            let (best, median) = time_ms(5, || {
+            let timing = time_ms(5, || {
                 sensor_cells(&incidence, kind, &complements, aggregate)
             });
-            println!(
-                "per-sensor pass, {kind:?}, {aggregate:?}: best {best:.1} ms, median {median:.1} ms"
-            );
+            println!("per-sensor pass, {kind:?}, {aggregate:?}: {timing}");
         }
     }
     for n_chunks in [1, 2, 4, 8, 16] {
-        let (best, median) = time_ms(5, || {
+        let timing = time_ms(5, || {
             sensor_cells_in_chunks(
                 &incidence,
                 SensorKind::Depth,
@@ -154,9 +193,7 @@ fn main() {
                 n_chunks,
             )
         });
-        println!(
-            "per-sensor pass, Depth, Union, {n_chunks} chunks: best {best:.1} ms, median {median:.1} ms"
-        );
+        println!("per-sensor pass, Depth, Union, {n_chunks} chunks: {timing}");
     }
     let cells = sensor_cells(
         &incidence,
@@ -168,12 +205,10 @@ fn main() {
     let objective = Objective::default();
     for n_sensors in [1, 3] {
         let views = vec![&cells; n_sensors];
-        let (best, median) = time_ms(5, || {
+        let timing = time_ms(5, || {
             fuse_and_cost(&views, &p_obstacle, &p_robot, &objective, false)
         });
-        println!(
-            "fusion and cost, {n_sensors} sensor(s): best {best:.1} ms, median {median:.1} ms"
-        );
+        println!("fusion and cost, {n_sensors} sensor(s): {timing}");
     }
     println!("peak RSS (VmHWM): {:.0} MiB", peak_rss_mib());
 }

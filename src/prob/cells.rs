@@ -201,15 +201,15 @@ fn scatter_chunk(
             last_cell - first_cell + 1
         ],
     };
-    let mut scratch = PresenceScratch::default();
-    for p in pixels {
-        let range = incidence.pixel_entries(p);
-        let cells = &incidence.cells[range.clone()];
-        let bins = &incidence.bins[range];
-        match kind {
-            SensorKind::Depth => depth_pixel(cells, bins, complements, union, &mut acc),
-            SensorKind::Presence => {
-                presence_pixel(cells, bins, complements, union, &mut acc, &mut scratch)
+    match kind {
+        SensorKind::Depth => depth_pixels(incidence, pixels, complements, union, &mut acc),
+        SensorKind::Presence => {
+            let mut scratch = PresenceScratch::default();
+            for p in pixels {
+                let range = incidence.pixel_entries(p);
+                let cells = &incidence.cells[range.clone()];
+                let bins = &incidence.bins[range];
+                presence_pixel(cells, bins, complements, union, &mut acc, &mut scratch);
             }
         }
     }
@@ -234,30 +234,90 @@ fn scatter_one(acc: &mut ChunkAccumulators, cell: u32, p_ga: f64, p_vda: f64, un
 /// decides without a branch whether it starts a new slice (then the state
 /// folds in the finished slice's complements) and takes its slice's
 /// probabilities from the state.
-fn depth_pixel(
-    cells: &[u32],
-    bins: &[u32],
+///
+/// That makes each pixel one long chain of dependent multiplications, so
+/// two pixels far apart in the chunk (one from each half, whose cells
+/// rarely coincide) are stepped in lock-step: the processor overlaps the
+/// two chains.
+fn depth_pixels(
+    incidence: &Incidence,
+    pixels: std::ops::Range<usize>,
     complements: &[[f64; 2]],
     union: bool,
     acc: &mut ChunkAccumulators,
 ) {
-    let Some(&first_bin) = bins.first() else {
-        return;
+    let cursor = |p: usize| {
+        let range = incidence.pixel_entries(p);
+        DepthCursor::new(&incidence.cells[range.clone()], &incidence.bins[range])
     };
-    let mut ray = DepthRay::default();
-    let mut current_bin = first_bin;
-    // Complements of the slice being read, over its entries so far.
-    let mut slice_q = [1.0, 1.0];
-    for (&cell, &bin) in cells.iter().zip(bins) {
-        let starts_slice = bin != current_bin;
-        ray = ray.select(starts_slice, ray.after(slice_q[0], slice_q[1]));
-        slice_q[0] = select(starts_slice, 1.0, slice_q[0]);
-        slice_q[1] = select(starts_slice, 1.0, slice_q[1]);
-        current_bin = bin;
+    let half = pixels.len() / 2;
+    for k in 0..half {
+        let mut a = cursor(pixels.start + k);
+        let mut b = cursor(pixels.start + half + k);
+        let common = a.cells.len().min(b.cells.len());
+        for e in 0..common {
+            a.step(e, complements, union, acc);
+            b.step(e, complements, union, acc);
+        }
+        for e in common..a.cells.len() {
+            a.step(e, complements, union, acc);
+        }
+        for e in common..b.cells.len() {
+            b.step(e, complements, union, acc);
+        }
+    }
+    if pixels.len() % 2 == 1 {
+        let mut last = cursor(pixels.end - 1);
+        for e in 0..last.cells.len() {
+            last.step(e, complements, union, acc);
+        }
+    }
+}
+
+/// The streaming state of one depth pixel.
+struct DepthCursor<'a> {
+    cells: &'a [u32],
+    bins: &'a [u32],
+    ray: DepthRay,
+    current_bin: u32,
+    /// Complements of the slice being read, over its entries so far.
+    slice_q: [f64; 2],
+}
+
+impl<'a> DepthCursor<'a> {
+    fn new(cells: &'a [u32], bins: &'a [u32]) -> Self {
+        let current_bin = bins.first().copied().unwrap_or(0);
+        DepthCursor {
+            cells,
+            bins,
+            ray: DepthRay::default(),
+            current_bin,
+            slice_q: [1.0, 1.0],
+        }
+    }
+
+    /// Processes entry `e` (entries must come in order, each once).
+    #[inline(always)]
+    fn step(
+        &mut self,
+        e: usize,
+        complements: &[[f64; 2]],
+        union: bool,
+        acc: &mut ChunkAccumulators,
+    ) {
+        let (cell, bin) = (self.cells[e], self.bins[e]);
+        let starts_slice = bin != self.current_bin;
+        self.ray = self.ray.select(
+            starts_slice,
+            self.ray.after(self.slice_q[0], self.slice_q[1]),
+        );
+        self.slice_q[0] = select(starts_slice, 1.0, self.slice_q[0]);
+        self.slice_q[1] = select(starts_slice, 1.0, self.slice_q[1]);
+        self.current_bin = bin;
         let q = complements[cell as usize];
-        slice_q[0] *= q[0];
-        slice_q[1] *= q[1];
-        scatter_one(acc, cell, ray.p_ga(), ray.p_vda(), union);
+        self.slice_q[0] *= q[0];
+        self.slice_q[1] *= q[1];
+        scatter_one(acc, cell, self.ray.p_ga(), self.ray.p_vda(), union);
     }
 }
 
