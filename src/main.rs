@@ -13,6 +13,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Check scenario files and report every problem at once.
+    Check(cellc::cli::check::Args),
     /// Evaluate the cost J(s) of a placement (or of a stream of placements).
     Eval(cellc::cli::eval::Args),
 }
@@ -27,6 +29,7 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
+        Command::Check(args) => cellc::cli::check::run(args),
         Command::Eval(args) => cellc::cli::eval::run(args),
     }
 }

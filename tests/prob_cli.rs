@@ -115,7 +115,7 @@ fn exports_read_back() {
     assert_eq!(values, fields.p_so);
     let vtk = std::fs::read(dir.path().join("fields.vtk")).unwrap();
     let text = String::from_utf8_lossy(&vtk);
-    for name in ["p_ga", "p_vda", "p_so", "p_uo"] {
+    for name in ["p_ga", "p_vda", "p_so", "p_uo", "p_o", "p_r"] {
         assert!(text.contains(&format!("SCALARS {name} double 1")));
         assert!(dir.path().join(format!("{name}.npy")).exists());
     }

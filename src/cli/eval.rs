@@ -25,8 +25,9 @@ pub struct Args {
     /// (`"40cm"`); names not given take the `--at` or start values.
     #[arg(long, conflicts_with = "out")]
     pub stdin: bool,
-    /// Also write p_ga.npy, p_vda.npy, p_so.npy, p_uo.npy and fields.vtk
-    /// (cell order x fastest; arrays shaped [nz, ny, nx]) to this directory.
+    /// Also write p_ga.npy, p_vda.npy, p_so.npy, p_uo.npy, the priors
+    /// p_o.npy and p_r.npy, and fields.vtk with all six (cell order x
+    /// fastest; arrays shaped [nz, ny, nx]) to this directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
 }
@@ -76,12 +77,16 @@ fn run_inner(args: &Args) -> Result<ExitCode, String> {
 /// Reads, checks and overrides the scenario; diagnostics go to stderr.
 fn load_scenario(args: &ScenarioArgs) -> Result<Scenario, String> {
     let checked = crate::check::check_file(&args.file);
+    let style = crate::report::diagnostics::Style {
+        colour: std::io::stderr().is_terminal()
+            && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
+        width: 100,
+    };
     for d in &checked.diagnostics {
-        let kind = if d.is_error() { "error" } else { "warning" };
-        eprintln!("{kind}[{}]: {}", d.code, d.message);
-        if let Some(help) = &d.help {
-            eprintln!("  help: {help}");
-        }
+        eprint!(
+            "{}",
+            crate::report::diagnostics::render_human(d, &checked.sources, style)
+        );
     }
     let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
     let mut scenario = match checked.scenario {
@@ -274,8 +279,8 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
     out
 }
 
-/// Writes the fused fields as .npy arrays shaped [nz, ny, nx] and as one
-/// VTK image file.
+/// Writes the fused fields and the priors as .npy arrays shaped
+/// [nz, ny, nx] and as one VTK image file.
 pub fn write_exports(
     dir: &Path,
     evaluator: &Evaluator,
@@ -284,11 +289,14 @@ pub fn write_exports(
     use npyz::WriterBuilder;
     std::fs::create_dir_all(dir)?;
     let grid = evaluator.grid();
-    let named: [(&str, &[f64]); 4] = [
+    let priors = evaluator.priors();
+    let named: [(&str, &[f64]); 6] = [
         ("p_ga", &fields.p_ga),
         ("p_vda", &fields.p_vda),
         ("p_so", &fields.p_so),
         ("p_uo", &fields.p_uo),
+        ("p_o", &priors.p_obstacle),
+        ("p_r", &priors.p_robot),
     ];
     let [nx, ny, nz] = grid.dims;
     for (name, values) in named {

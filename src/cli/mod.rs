@@ -2,5 +2,6 @@
 //! its clap `Args` and its `run`, which does the I/O and rendering around the
 //! library stages. `main.rs` only dispatches.
 
+pub mod check;
 pub mod common;
 pub mod eval;

@@ -181,12 +181,11 @@ impl Evaluator {
     /// Lowers the grid and the priors of `scenario` once, with the real
     /// stage 3.
     pub fn new(scenario: &Scenario, progress: bool) -> Result<Evaluator, EvalError> {
-        // Interim until `crate::lower` lands on main: the real stage 3 is
-        // wired in `prob::stage3` at the merge.
-        let _ = (scenario, progress);
-        Err(EvalError::Scenario {
-            message: "the lowering stage is not available in this build".into(),
-        })
+        Self::with_lowering(
+            scenario,
+            Arc::new(crate::prob::stage3::StageThree),
+            progress,
+        )
     }
 
     /// As `new`, with another implementation of stage 3.

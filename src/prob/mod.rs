@@ -10,6 +10,7 @@ pub mod cells;
 pub mod cost;
 pub mod engine;
 pub mod slices;
+pub mod stage3;
 
 pub use cells::SensorCells;
 pub use cost::{CellFields, Coverage};

@@ -1,2 +1,4 @@
 //! Output: JSON results, tables, file exports.
+
+pub mod diagnostics;
 pub mod vtk;
