@@ -1,83 +1,95 @@
-//! Benchmark of stage 4 at the paper's resolution: 836,381 cells of 3 cm,
-//! 640 x 480 pixels. Prints the time of the per-sensor pass (slices,
-//! recurrences, return to cells) and of the fusion and cost, for both
-//! sensor kinds and both aggregations, and the peak resident memory.
-//!
-//! The incidence here is synthetic (rays marched in half-cell steps from a
-//! sensor outside the work cell), of the real size and access pattern.
+//! Benchmark of stage 4 at the paper's resolution (836,381 cells of 3 cm,
+//! 640 x 480 pixels), with the real lowering: one evaluation of example A
+//! (one depth sensor, every evaluation at a new s, so nothing is cached),
+//! one of a three-sensor scenario like example C in which one sensor moved
+//! (two sensors from the cache), where the time goes (lowering, the
+//! per-sensor pass, fusion and cost), the per-sensor pass with other chunk
+//! counts, and the peak resident memory. Scenarios are built in code.
 
-use cellc::ir::{Aggregate, Objective, SensorKind};
-use cellc::lower::{Grid, Incidence};
-use cellc::prob::cells::{complements, sensor_cells, sensor_cells_in_chunks};
-use cellc::prob::cost::fuse_and_cost;
+use cellc::ir::{Affine, Aggregate, Mount, Orientation, Scenario, SensorKind};
+use cellc::lower::testing::{paper_example_a, param, sensor};
+use cellc::prob::cells::{complements, sensor_cells_in_chunks};
+use cellc::prob::{Evaluation, Evaluator};
 use std::time::Instant;
 
-fn paper_grid() -> Grid {
-    Grid {
-        origin_m: [0.0; 3],
-        cell_m: 0.03,
-        dims: [91, 91, 101],
+/// Three sensors on three faces around example A's work cell, each with
+/// two free coordinates, looking at a point near the arm (example C's
+/// layout in example A's frame): a presence sensor above, two depth
+/// sensors on the -x and -y walls.
+fn three_sensor_scenario() -> Scenario {
+    let mut scenario = paper_example_a();
+    let target_m = [0.15, 0.35, 1.0];
+    scenario.sensors.clear();
+    scenario.params.clear();
+    for (name, lo, hi, start) in [
+        ("x1", -0.85, 1.15, 0.15),
+        ("y1", -0.65, 1.35, 0.35),
+        ("y2", -0.65, 1.35, 0.35),
+        ("z2", 0.8, 2.8, 1.8),
+        ("x3", -0.85, 1.15, 0.15),
+        ("z3", 0.8, 2.8, 1.8),
+    ] {
+        scenario.params.push(param(name, lo, hi, start));
     }
+    let mounts = [
+        (
+            "presence_1",
+            SensorKind::Presence,
+            [Affine::param(0), Affine::param(1), Affine::constant(3.1)],
+        ),
+        (
+            "depth_2",
+            SensorKind::Depth,
+            [Affine::constant(-1.5), Affine::param(2), Affine::param(3)],
+        ),
+        (
+            "depth_3",
+            SensorKind::Depth,
+            [Affine::param(4), Affine::constant(-1.5), Affine::param(5)],
+        ),
+    ];
+    for (name, kind, coords) in mounts {
+        let mut s = sensor(name, kind, 640, 480, [0.0; 3], target_m);
+        s.mount = Mount::Point { coords };
+        s.orientation = Orientation::LookAt {
+            target_m,
+            up: [0.0, 0.0, 1.0],
+        };
+        if kind == SensorKind::Presence {
+            s.slice_m = scenario.workcell.cell_m;
+        }
+        scenario.sensors.push(s);
+    }
+    scenario.objective.separation_m = 0.3;
+    scenario
 }
 
-/// Rays from `eye_m` through a 640 x 480 image looking along +x (60 x 45
-/// degrees), marched in steps of h / 2 up to 5 m; consecutive repeats
-/// dropped, bins of 2 cm.
-fn synthetic_incidence(grid: &Grid, eye_m: [f64; 3]) -> Incidence {
-    let (width, height) = (640u32, 480u32);
-    let (fov_h, fov_v) = (60f64.to_radians(), 45f64.to_radians());
-    let mut pixel_ptr = vec![0u64];
-    let mut cells = Vec::new();
-    let mut bins = Vec::new();
-    let h = grid.cell_m;
-    for v in 0..height {
-        for u in 0..width {
-            let x = ((u as f64 + 0.5) / width as f64 - 0.5) * 2.0 * (fov_h / 2.0).tan();
-            let y = ((v as f64 + 0.5) / height as f64 - 0.5) * 2.0 * (fov_v / 2.0).tan();
-            let norm = (1.0 + x * x + y * y).sqrt();
-            let dir = [1.0 / norm, x / norm, -y / norm];
-            let mut last = u32::MAX;
-            let mut t = 0.0;
-            while t < 5.0 {
-                let p = [
-                    eye_m[0] + t * dir[0],
-                    eye_m[1] + t * dir[1],
-                    eye_m[2] + t * dir[2],
-                ];
-                let i: Vec<i64> = (0..3)
-                    .map(|a| ((p[a] - grid.origin_m[a]) / h).round() as i64)
-                    .collect();
-                if (0..3).all(|a| i[a] >= 0 && (i[a] as usize) < grid.dims[a]) {
-                    let c = grid.index(i[0] as usize, i[1] as usize, i[2] as usize) as u32;
-                    if c != last {
-                        let centre = grid.centre(c as usize);
-                        let depth = (0..3)
-                            .map(|a| (centre[a] - eye_m[a]).powi(2))
-                            .sum::<f64>()
-                            .sqrt();
-                        cells.push(c);
-                        bins.push((depth / 0.02) as u32);
-                        last = c;
-                    }
-                }
-                t += h / 2.0;
-            }
-            // Keep bins non-decreasing (centre depths of successive cells can dip).
-            let start = *pixel_ptr.last().unwrap() as usize;
-            for e in start + 1..cells.len() {
-                bins[e] = bins[e].max(bins[e - 1]);
-            }
-            pixel_ptr.push(cells.len() as u64);
-        }
-    }
-    Incidence {
-        n_cells: grid.n_cells(),
-        width,
-        height,
-        pixel_ptr,
-        cells,
-        bins,
-    }
+/// Medians over evaluations of wall time and of each stage.
+fn report(label: &str, evaluations: &[(f64, Evaluation)]) {
+    let median = |f: &dyn Fn(&(f64, Evaluation)) -> f64| {
+        let mut v: Vec<f64> = evaluations.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "{label}: median {:.1} ms per evaluation over {} (best {:.1} ms); of which lowering {:.1} ms, per-sensor pass {:.1} ms, fusion and cost {:.1} ms; {} sensor(s) lowered each",
+        median(&|e| e.0),
+        evaluations.len(),
+        evaluations
+            .iter()
+            .map(|e| e.0)
+            .fold(f64::INFINITY, f64::min),
+        median(&|e| e.1.timings.lower_s * 1e3),
+        median(&|e| e.1.timings.cells_s * 1e3),
+        median(&|e| e.1.timings.fuse_s * 1e3),
+        evaluations[0].1.timings.sensors_lowered,
+    );
+}
+
+fn timed(evaluator: &Evaluator, s: &[f64]) -> (f64, Evaluation) {
+    let t = Instant::now();
+    let evaluation = evaluator.evaluate(s).expect("a feasible placement");
+    (t.elapsed().as_secs_f64() * 1e3, evaluation)
 }
 
 fn peak_rss_mib() -> f64 {
@@ -145,70 +157,68 @@ fn time_ms<T>(runs: usize, mut f: impl FnMut() -> T) -> Timing {
 }
 
 fn main() {
-    let threads = rayon::current_num_threads();
-    let grid = paper_grid();
-    let n = grid.n_cells();
-    println!("stage 4 benchmark: {n} cells, 640 x 480 pixels, {threads} rayon threads");
-    // Priors: a human-like occupancy in the middle, a robot near the centre, a wall.
-    let mut p_obstacle = vec![0.0; n];
-    let mut p_robot = vec![0.0; n];
-    for (c, (o, r)) in p_obstacle.iter_mut().zip(&mut p_robot).enumerate() {
-        let x = grid.centre(c);
-        let d = ((x[0] - 1.6).powi(2) + (x[1] - 1.35).powi(2)).sqrt();
-        *o = if (0.6..0.66).contains(&x[0]) && x[2] < 1.2 {
-            1.0
-        } else {
-            0.002 * (1.0 - d / 1.35).max(0.0)
-        };
-        *r = if d < 0.6 && x[2] < 1.5 {
-            0.3 * (1.0 - d / 0.6)
-        } else {
-            0.0
-        };
-    }
-    let complements = complements(&p_obstacle, &p_robot);
-    let t = Instant::now();
-    let incidence = synthetic_incidence(&grid, [-0.5, 1.35, 1.5]);
     println!(
-        "synthetic incidence: {} entries ({:.1} per pixel), built in {:.0} ms",
+        "stage 4 benchmark, {} rayon threads, {} cores on this machine (shared)",
+        rayon::current_num_threads(),
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+    let a = paper_example_a();
+    let t = Instant::now();
+    let evaluator = Evaluator::new(&a, false).expect("example A lowers");
+    println!(
+        "example A: {} cells; grid and priors (robot sampling included) in {:.0} ms",
+        evaluator.grid().n_cells(),
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    let runs: Vec<(f64, Evaluation)> = (0..7)
+        .map(|i| timed(&evaluator, &[0.1 + 0.1 * i as f64]))
+        .collect();
+    report("example A, one depth sensor, uncached", &runs);
+    println!(
+        "  J at s = 0.1 .. 0.7: {:?}",
+        runs.iter().map(|r| r.1.j).collect::<Vec<_>>()
+    );
+
+    // The per-sensor pass alone on one real incidence, for each chunk count.
+    let s = [0.3];
+    let pose = cellc::lower::sensor_pose(&a, 0, &s).expect("a pose");
+    let t = Instant::now();
+    let incidence = cellc::lower::lower_sensor(evaluator.grid(), &a.sensors[0], &pose);
+    println!(
+        "one lowering: {} entries ({:.1} per pixel) in {:.0} ms",
         incidence.n_entries(),
         incidence.n_entries() as f64 / incidence.n_pixels() as f64,
         t.elapsed().as_secs_f64() * 1e3
     );
+    let priors = evaluator.priors();
+    let complements = complements(&priors.p_obstacle, &priors.p_robot);
     for kind in [SensorKind::Depth, SensorKind::Presence] {
         for aggregate in [Aggregate::Union, Aggregate::Mean] {
-            let timing = time_ms(5, || {
-                sensor_cells(&incidence, kind, &complements, aggregate)
-            });
-            println!("per-sensor pass, {kind:?}, {aggregate:?}: {timing}");
+            for n_chunks in [1, 2, 4, 8] {
+                let timing = time_ms(5, || {
+                    sensor_cells_in_chunks(&incidence, kind, &complements, aggregate, n_chunks)
+                });
+                println!(
+                    "  per-sensor pass, {kind:?}, {aggregate:?}, {n_chunks} chunk(s): {timing}"
+                );
+            }
         }
     }
-    for n_chunks in [1, 2, 4, 8, 16] {
-        let timing = time_ms(5, || {
-            sensor_cells_in_chunks(
-                &incidence,
-                SensorKind::Depth,
-                &complements,
-                Aggregate::Union,
-                n_chunks,
-            )
-        });
-        println!("per-sensor pass, Depth, Union, {n_chunks} chunks: {timing}");
+    drop((incidence, complements, evaluator));
+
+    let c = three_sensor_scenario();
+    let evaluator = Evaluator::new(&c, false).expect("the three-sensor scenario lowers");
+    let start = c.start();
+    let cold = timed(&evaluator, &start);
+    report("three sensors, all lowered", &[cold]);
+    let mut moved = Vec::new();
+    for i in 0..6 {
+        let mut s = start.clone();
+        // Move depth_2 (y2) only: the other two come from the cache.
+        s[2] += 0.05 * (i + 1) as f64;
+        moved.push(timed(&evaluator, &s));
     }
-    let cells = sensor_cells(
-        &incidence,
-        SensorKind::Depth,
-        &complements,
-        Aggregate::Union,
-    )
-    .expect("a well-formed incidence");
-    let objective = Objective::default();
-    for n_sensors in [1, 3] {
-        let views = vec![&cells; n_sensors];
-        let timing = time_ms(5, || {
-            fuse_and_cost(&views, &p_obstacle, &p_robot, &objective, false)
-        });
-        println!("fusion and cost, {n_sensors} sensor(s): {timing}");
-    }
+    report("three sensors, one moved", &moved);
+    println!("  stats: {:?}", evaluator.stats());
     println!("peak RSS (VmHWM): {:.0} MiB", peak_rss_mib());
 }

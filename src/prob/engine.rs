@@ -13,7 +13,6 @@ use crate::lower::{Grid, Incidence, Priors, SensorPose};
 use crate::polytope::{Polytope, RowOrigin};
 use crate::prob::cells::{SensorCells, complements, sensor_cells};
 use crate::prob::cost::{CellFields, Coverage, fuse_and_cost};
-use rayon::prelude::*;
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -340,8 +339,11 @@ impl Evaluator {
         self.cache_hits
             .fetch_add(sensors.len() - missing.len(), Ordering::Relaxed);
         self.lowerings.fetch_add(missing.len(), Ordering::Relaxed);
+        // One sensor at a time: lowering and the pass are parallel inside,
+        // and a paper-size incidence holds 300 MB, so lowering several at
+        // once would multiply the peak memory without any gain in speed.
         let fresh = missing
-            .par_iter()
+            .iter()
             .map(|&i| {
                 let started = Instant::now();
                 let incidence = self
