@@ -240,23 +240,27 @@ pub struct Reference {
     pub p_uo: Vec<f64>,
 }
 
-/// The dense incidence matrix A of MODEL.md section 4: one row per slice
-/// (pixel-major, then depth), one column per cell; also each row's pixel.
-pub fn dense_matrix(incidence: &Incidence) -> (Vec<Vec<bool>>, Vec<usize>) {
-    let mut rows = Vec::new();
-    let mut row_pixel = Vec::new();
-    for p in 0..incidence.n_pixels() {
-        let range = incidence.pixel_entries(p);
-        let mut last_bin = None;
-        for e in range {
-            if last_bin != Some(incidence.bins[e]) {
-                rows.push(vec![false; incidence.n_cells]);
-                row_pixel.push(p);
-                last_bin = Some(incidence.bins[e]);
-            }
-            rows.last_mut().unwrap()[incidence.cells[e] as usize] = true;
-        }
-    }
+/// The incidence matrix A of MODEL.md section 4, read from stage 3's
+/// reference sparse matrix (`Incidence::to_faer`): for each row (slice,
+/// pixel-major, then depth) the cells with A = 1 and the row's pixel.
+pub fn matrix_rows(incidence: &Incidence) -> (Vec<Vec<usize>>, Vec<usize>) {
+    let a = incidence.to_faer();
+    let symbolic = a.symbolic();
+    let (row_ptr, col_idx) = (symbolic.row_ptr(), symbolic.col_idx());
+    let values = a.val();
+    let rows = (0..a.nrows())
+        .map(|r| {
+            (row_ptr[r] as usize..row_ptr[r + 1] as usize)
+                .filter(|&k| values[k] == 1.0)
+                .map(|k| col_idx[k] as usize)
+                .collect()
+        })
+        .collect();
+    let row_pixel = incidence
+        .row_pixels_and_bins()
+        .iter()
+        .map(|&(p, _)| p as usize)
+        .collect();
     (rows, row_pixel)
 }
 
@@ -272,42 +276,54 @@ pub fn reference(
     let n = priors.p_obstacle.len();
     let mut per_sensor = Vec::new();
     for &(kind, incidence) in sensors {
-        let (a, row_pixel) = dense_matrix(incidence);
+        let (a, row_pixel) = matrix_rows(incidence);
         let rows = a.len();
-        let o: Vec<f64> = (0..rows)
-            .map(|r| {
-                1.0 - (0..n)
-                    .filter(|&i| a[r][i])
-                    .map(|i| 1.0 - priors.p_obstacle[i])
+        // [8], [11]: a product over the cells of each row.
+        let o: Vec<f64> = a
+            .iter()
+            .map(|cells| {
+                1.0 - cells
+                    .iter()
+                    .map(|&i| 1.0 - priors.p_obstacle[i])
                     .product::<f64>()
             })
             .collect();
-        let rr: Vec<f64> = (0..rows)
-            .map(|r| {
-                1.0 - (0..n)
-                    .filter(|&i| a[r][i])
-                    .map(|i| 1.0 - priors.p_robot[i])
+        let rr: Vec<f64> = a
+            .iter()
+            .map(|cells| {
+                1.0 - cells
+                    .iter()
+                    .map(|&i| 1.0 - priors.p_robot[i])
                     .product::<f64>()
             })
             .collect();
+        // The columns of A: the rows that hold each cell.
+        let mut holding_rows = vec![Vec::new(); n];
+        for (r, cells) in a.iter().enumerate() {
+            for &i in cells {
+                holding_rows[i].push(r);
+            }
+        }
+        let mut rays = vec![Vec::new(); incidence.n_pixels()];
+        for (r, &p) in row_pixel.iter().enumerate() {
+            rays[p].push(r);
+        }
         let mut ga = vec![0.0; rows];
         let mut vda = vec![0.0; rows];
-        for p in 0..incidence.n_pixels() {
-            let ray: Vec<usize> = (0..rows).filter(|&r| row_pixel[r] == p).collect();
+        for ray in &rays {
             let m = ray.len();
             match kind {
                 SensorKind::Depth => {
+                    // [15], [17], then [16], [18], each product written out.
+                    let onr: Vec<f64> = (0..m)
+                        .map(|k| o[ray[k]] * (0..k).map(|l| 1.0 - rr[ray[l]]).product::<f64>())
+                        .collect();
+                    let rno: Vec<f64> = (0..m)
+                        .map(|k| rr[ray[k]] * (0..k).map(|l| 1.0 - o[ray[l]]).product::<f64>())
+                        .collect();
                     for j in 0..m {
-                        let mut keep_ga = 1.0;
-                        let mut keep_vda = 1.0;
-                        for k in 0..j {
-                            let onr = o[ray[k]] * (0..k).map(|l| 1.0 - rr[ray[l]]).product::<f64>();
-                            let rno = rr[ray[k]] * (0..k).map(|l| 1.0 - o[ray[l]]).product::<f64>();
-                            keep_ga *= 1.0 - onr;
-                            keep_vda *= 1.0 - rno;
-                        }
-                        ga[ray[j]] = 1.0 - keep_ga;
-                        vda[ray[j]] = 1.0 - keep_vda;
+                        ga[ray[j]] = 1.0 - (0..j).map(|k| 1.0 - onr[k]).product::<f64>();
+                        vda[ray[j]] = 1.0 - (0..j).map(|k| 1.0 - rno[k]).product::<f64>();
                     }
                 }
                 SensorKind::Presence => {
@@ -336,7 +352,7 @@ pub fn reference(
         let mut cell_vda = vec![0.0; n];
         let mut seen = vec![false; n];
         for i in 0..n {
-            let holding: Vec<usize> = (0..rows).filter(|&r| a[r][i]).collect();
+            let holding = &holding_rows[i];
             seen[i] = !holding.is_empty();
             if !seen[i] {
                 continue;
