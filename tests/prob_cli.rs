@@ -120,3 +120,63 @@ fn exports_read_back() {
         assert!(dir.path().join(format!("{name}.npy")).exists());
     }
 }
+
+/// Runs the built binary on the paper's example A at a coarse resolution.
+fn cellc_eval(extra: &[&str], stdin: &str) -> std::process::Output {
+    use std::io::Write;
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper/a-depth.cell");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_cellc"))
+        .args(["eval", file, "--cell-size", "15cm", "--image-size", "32x24"])
+        .args(extra)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn the_binary_evaluates_the_paper_example() {
+    let out = cellc_eval(&["--json", "--at", "s_d=0.25"], "");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["s"]["s_d"], 0.25);
+    assert_eq!(json["aggregate"], "union");
+    let j = json["J"].as_f64().unwrap();
+    let parts = ["so", "uo", "penalty"].map(|k| json[k].as_f64().unwrap());
+    assert!(j > 0.0 && (j - parts.iter().sum::<f64>()).abs() <= 1e-15 * j);
+
+    let out = cellc_eval(
+        &["--stdin"],
+        "{\"s\": {\"s_d\": 0.25}}\n{\"s\": {\"s_d\": 3}}\n{\"s\": [0.5]}\n",
+    );
+    assert!(out.status.success());
+    let lines: Vec<Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    assert_eq!(
+        lines[0]["J"].as_f64().unwrap(),
+        j,
+        "the stream and --at agree"
+    );
+    assert!(lines[1]["error"].as_str().unwrap().contains("s_d <= 1"));
+    assert!(lines[2]["J"].as_f64().unwrap() > 0.0);
+
+    let out = cellc_eval(&["--at", "s_d=2"], "");
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("s_d <= 1"));
+}
