@@ -170,7 +170,9 @@ fn main() {
         evaluator.grid().n_cells(),
         t.elapsed().as_secs_f64() * 1e3
     );
-    let runs: Vec<(f64, Evaluation)> = (0..7)
+    // `cargo bench --bench eval -- pass` times only the per-sensor pass.
+    let only_pass = std::env::args().any(|a| a == "pass");
+    let runs: Vec<(f64, Evaluation)> = (0..if only_pass { 1 } else { 7 })
         .map(|i| timed(&evaluator, &[0.1 + 0.1 * i as f64]))
         .collect();
     report("example A, one depth sensor, uncached", &runs);
@@ -194,7 +196,7 @@ fn main() {
     let complements = complements(&priors.p_obstacle, &priors.p_robot);
     for kind in [SensorKind::Depth, SensorKind::Presence] {
         for aggregate in [Aggregate::Union, Aggregate::Mean] {
-            for n_chunks in [1, 2, 4, 8] {
+            for n_chunks in if only_pass { vec![4] } else { vec![1, 2, 4, 8] } {
                 let timing = time_ms(5, || {
                     sensor_cells_in_chunks(&incidence, kind, &complements, aggregate, n_chunks)
                 });
@@ -205,6 +207,9 @@ fn main() {
         }
     }
     drop((incidence, complements, evaluator));
+    if only_pass {
+        return;
+    }
 
     let c = three_sensor_scenario();
     let evaluator = Evaluator::new(&c, false).expect("the three-sensor scenario lowers");

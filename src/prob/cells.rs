@@ -354,17 +354,21 @@ fn presence_pixel(
     scratch.p_ga.resize(capacity, 0.0);
     scratch.p_vda.resize(capacity, 0.0);
     let (q_o, q_r) = (&mut scratch.clear_of_obstacle, &mut scratch.clear_of_robot);
-    q_o[0] = 1.0;
-    q_r[0] = 1.0;
     let mut slice = 0;
     let mut current_bin = first_bin;
+    // The running product of the current slice stays in registers and is
+    // stored (never reloaded) after every entry: the last store per slice
+    // is the slice's product.
+    let mut running = [1.0, 1.0];
     for (&cell, &bin) in cells.iter().zip(bins) {
         let starts_slice = bin != current_bin;
         slice += starts_slice as usize;
         current_bin = bin;
         let q = complements[cell as usize];
-        q_o[slice] = select(starts_slice, 1.0, q_o[slice]) * q[0];
-        q_r[slice] = select(starts_slice, 1.0, q_r[slice]) * q[1];
+        running[0] = select(starts_slice, 1.0, running[0]) * q[0];
+        running[1] = select(starts_slice, 1.0, running[1]) * q[1];
+        q_o[slice] = running[0];
+        q_r[slice] = running[1];
     }
     let m = slice + 1;
     presence_ray(

@@ -60,7 +60,7 @@ pub enum EvalError {
     NotFinite { name: String },
     #[error("the placement violates {}", describe_violations(.violated))]
     Infeasible { violated: Vec<ViolatedConstraint> },
-    #[error("sensor `{sensor}` has no pose here: {message}")]
+    #[error("no sensor pose at this placement: {message}")]
     Pose { sensor: String, message: String },
     #[error("the scenario cannot be evaluated: {message}")]
     Scenario { message: String },
@@ -159,7 +159,12 @@ impl SensorCache {
 
 /// Evaluates J(s) for one scenario. Thread-safe: `evaluate` takes `&self`
 /// and may run on several threads at once (the caches are behind locks
-/// held only to look up and insert, never while computing).
+/// held only to look up and insert, never while computing). Two threads
+/// that miss on the same sensor placement at the same moment both lower
+/// it; the results are identical and the cache keeps one.
+///
+/// Results are bit-identical for any thread count and any cache history:
+/// a cached sensor's vectors are the ones a fresh lowering would give.
 pub struct Evaluator {
     scenario: Scenario,
     grid: Grid,
