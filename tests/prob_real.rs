@@ -90,3 +90,26 @@ fn j_is_mirror_symmetric_along_the_circle() {
         assert!(close(a, b, 1e-12), "J({s}) = {a}, J({}) = {b}", 1.0 - s);
     }
 }
+
+#[test]
+fn same_bits_with_one_and_two_threads_on_the_real_lowering() {
+    let scenario = coarse_example(SensorKind::Depth, Aggregate::Union);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let evaluator = Evaluator::new(&scenario, false).unwrap();
+            let (evaluation, fields) = evaluator.evaluate_with_fields(&[0.3]).unwrap();
+            let bits: Vec<u64> = fields
+                .p_so
+                .iter()
+                .chain(&fields.p_uo)
+                .map(|x| x.to_bits())
+                .collect();
+            (evaluation.j.to_bits(), bits)
+        })
+    };
+    assert_eq!(run(1), run(2));
+}
