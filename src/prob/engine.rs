@@ -310,24 +310,14 @@ impl Evaluator {
         }
     }
 
-    fn run(
+    /// Every sensor's per-cell vectors at s: from the cache, or lowered and
+    /// passed (then cached). Also the time the misses took.
+    fn sensor_vectors(
         &self,
         s: &[f64],
-        want_fields: bool,
-    ) -> Result<(Evaluation, Option<CellFields>), EvalError> {
-        self.check_placement(s)?;
-        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        poses: &[SensorPose],
+    ) -> Result<(Vec<Arc<CachedSensor>>, Timings), EvalError> {
         let sensors = &self.scenario.sensors;
-        let poses = (0..sensors.len())
-            .map(|i| {
-                self.lowering
-                    .sensor_pose(&self.scenario, i, s)
-                    .map_err(|message| EvalError::Pose {
-                        sensor: sensors[i].name.clone(),
-                        message,
-                    })
-            })
-            .collect::<Result<Vec<SensorPose>, EvalError>>()?;
         let keys: Vec<Vec<u64>> = self
             .params_used
             .iter()
@@ -383,7 +373,28 @@ impl Evaluator {
             timings.lower_s += lower_s;
             timings.cells_s += cells_s;
         }
-        let entries: Vec<Arc<CachedSensor>> = cached.into_iter().flatten().collect();
+        Ok((cached.into_iter().flatten().collect(), timings))
+    }
+
+    fn run(
+        &self,
+        s: &[f64],
+        want_fields: bool,
+    ) -> Result<(Evaluation, Option<CellFields>), EvalError> {
+        self.check_placement(s)?;
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        let sensors = &self.scenario.sensors;
+        let poses = (0..sensors.len())
+            .map(|i| {
+                self.lowering
+                    .sensor_pose(&self.scenario, i, s)
+                    .map_err(|message| EvalError::Pose {
+                        sensor: sensors[i].name.clone(),
+                        message,
+                    })
+            })
+            .collect::<Result<Vec<SensorPose>, EvalError>>()?;
+        let (entries, mut timings) = self.sensor_vectors(s, &poses)?;
         let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells).collect();
         let started = Instant::now();
         let objective = &self.scenario.objective;
