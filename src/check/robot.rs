@@ -8,12 +8,8 @@ use super::codes;
 use super::values::axis_index;
 use crate::diag::Diagnostic;
 use crate::ir::{self, Axis, Dimension, Elementary, JointKind, Span};
-use crate::syntax::ast::{self, DhConvention, ElementaryValue, LinkBody, RobotStmt, Sample};
+use crate::syntax::ast::{self, DhConvention, ElementaryValue, RobotStmt, Sample};
 use std::collections::HashMap;
-
-/// More sampled configurations than this would make P_R slower to estimate
-/// than any optimisation is worth.
-pub const MAX_SAMPLES: u64 = 10_000_000;
 
 fn ir_axis(a: ast::Axis) -> Axis {
     [Axis::X, Axis::Y, Axis::Z][axis_index(a)]
@@ -382,205 +378,14 @@ impl Checker {
             }
         }
     }
-
-    fn links(&mut self, links: &[ast::Link], n_frames: usize) -> Option<Vec<ir::Body>> {
-        let mut out = Vec::new();
-        let mut ok = true;
-        for link in links {
-            let frame = link.frame.value.parse::<usize>().ok();
-            let segment = matches!(link.body, LinkBody::Segment { .. });
-            let valid = match frame {
-                Some(f) if segment => (1..=n_frames).contains(&f),
-                Some(f) => f <= n_frames,
-                None => false,
-            };
-            if !valid {
-                let range = if segment {
-                    format!("1 to {n_frames}")
-                } else {
-                    format!("0 to {n_frames}")
-                };
-                self.push(
-                    Diagnostic::error(
-                        codes::UNKNOWN_FRAME,
-                        format!("the chain has no link `{}`", link.frame.value),
-                        link.frame.span,
-                        "no such frame",
-                    )
-                    .with_help(if segment {
-                        format!(
-                            "a segment `N:` runs from frame N-1 to frame N; N goes from {range}"
-                        )
-                    } else {
-                        format!("frames go from {range} (0 is the base)")
-                    }),
-                );
-                ok = false;
-                continue;
-            }
-            let f = frame.unwrap_or(0);
-            let body = match &link.body {
-                LinkBody::Segment { capsule, radius } => self
-                    .positive(radius, Dimension::Length, "the link radius")
-                    .map(|radius_m| ir::Body::Segment {
-                        from_frame: f - 1,
-                        to_frame: f,
-                        radius_m,
-                        capsule: *capsule,
-                    }),
-                LinkBody::Sphere { radius, centre } => {
-                    let r = self.positive(radius, Dimension::Length, "the sphere radius");
-                    let c = match centre {
-                        Some(c) => self.point(c, "the sphere centre"),
-                        None => Some([0.0; 3]),
-                    };
-                    r.zip(c).map(|(radius_m, centre_m)| ir::Body::Attached {
-                        frame: f,
-                        shape: ir::Shape::Sphere { centre_m, radius_m },
-                    })
-                }
-                LinkBody::Box {
-                    size,
-                    centre,
-                    rotations,
-                } => {
-                    let shape = ast::Shape::BoxCentre {
-                        centre: centre.clone().unwrap_or_else(|| origin_tuple(size)),
-                        size: size.clone(),
-                        rotations: rotations.clone(),
-                        span: link.span,
-                    };
-                    self.shape(&shape)
-                        .map(|shape| ir::Body::Attached { frame: f, shape })
-                }
-            };
-            match body {
-                Some(b) => out.push(b),
-                None => ok = false,
-            }
-        }
-        ok.then_some(out)
-    }
-
-    fn sampling(&mut self, s: &Sample, span: Span, joints: &[JointInfo]) -> Option<ir::Sampling> {
-        let n = joints.len();
-        match s {
-            Sample::Grid(counts) => {
-                let values: Vec<Option<u64>> = counts
-                    .iter()
-                    .map(|c| self.count(c, MAX_SAMPLES, "a grid count"))
-                    .collect();
-                let values: Vec<u64> = values.into_iter().collect::<Option<_>>()?;
-                if values.len() != n {
-                    self.push(
-                        Diagnostic::error(
-                            codes::SAMPLE_MISMATCH,
-                            format!(
-                                "the grid has {} counts but the robot has {n} joints",
-                                values.len()
-                            ),
-                            span,
-                            "one count per joint",
-                        )
-                        .with_help(format!(
-                            "write {n} counts, for example `sample grid {}`",
-                            vec!["10"; n.max(1)].join(" x ")
-                        )),
-                    );
-                    return None;
-                }
-                let total = values.iter().try_fold(1u64, |acc, &v| {
-                    acc.checked_mul(v).filter(|&t| t <= MAX_SAMPLES)
-                });
-                if total.is_none() {
-                    self.push(
-                        Diagnostic::error(
-                            codes::SAMPLE_MISMATCH,
-                            format!("the grid has more than {MAX_SAMPLES} configurations"),
-                            span,
-                            "too many samples",
-                        )
-                        .with_help("use fewer values per joint, or `sample halton N`"),
-                    );
-                    return None;
-                }
-                Some(ir::Sampling::Grid {
-                    counts: values.into_iter().map(|v| v as usize).collect(),
-                })
-            }
-            Sample::Halton(count) => Some(ir::Sampling::Halton {
-                n: self.count(count, MAX_SAMPLES, "the number of samples")? as usize,
-            }),
-            Sample::List(configs) => {
-                if configs.is_empty() {
-                    self.push(
-                        Diagnostic::error(codes::SAMPLE_MISMATCH, "the list of configurations is empty", span, "no configuration")
-                            .with_help("give at least one configuration, one value per joint: `(0 deg, 30 deg, 45 deg)`"),
-                    );
-                    return None;
-                }
-                let mut out = Vec::new();
-                let mut ok = true;
-                for config in configs {
-                    if config.items.len() != n {
-                        self.push(
-                            Diagnostic::error(
-                                codes::SAMPLE_MISMATCH,
-                                format!(
-                                    "this configuration has {} values but the robot has {n} joints",
-                                    config.items.len()
-                                ),
-                                config.span,
-                                "one value per joint",
-                            )
-                            .with_help("give one value per joint, in the order of `joints`"),
-                        );
-                        ok = false;
-                        continue;
-                    }
-                    let mut values = Vec::new();
-                    for (q, j) in config.items.iter().zip(joints) {
-                        let d = if j.joint.kind == JointKind::Revolute {
-                            Dimension::Angle
-                        } else {
-                            Dimension::Length
-                        };
-                        match self.value(q, d, &format!("the value of joint `{}`", j.joint.name)) {
-                            Some(v) => values.push(v),
-                            None => ok = false,
-                        }
-                    }
-                    out.push(values);
-                }
-                ok.then_some(ir::Sampling::List { configs: out })
-            }
-        }
-    }
 }
 
-struct JointInfo {
-    joint: ir::Joint,
-    span: Span,
+pub(super) struct JointInfo {
+    pub joint: ir::Joint,
+    pub span: Span,
 }
 
 fn is_identity(e: &Elementary) -> bool {
     matches!(e, Elementary::Translate { m, .. } if *m == 0.0)
         || matches!(e, Elementary::Rotate { rad, .. } if *rad == 0.0)
-}
-
-/// `(0 m, 0 m, 0 m)` with the span of `t`, for a default box centre.
-fn origin_tuple(t: &ast::Tuple) -> ast::Tuple {
-    let zero = ast::Quantity {
-        number: 0.0,
-        number_text: "0".into(),
-        unit: Some(ast::Spanned {
-            value: "m".into(),
-            span: t.span,
-        }),
-        span: t.span,
-    };
-    ast::Tuple {
-        items: vec![zero.clone(), zero.clone(), zero],
-        span: t.span,
-    }
 }

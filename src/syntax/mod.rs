@@ -8,6 +8,7 @@
 
 pub mod ast;
 mod build;
+mod build_devices;
 
 use crate::diag::Diagnostic;
 use crate::ir::Span;

@@ -1,0 +1,170 @@
+//! Stage 2 input: reads a scenario file and the files it `use`s, parses
+//! each (stage 1), and hands all items to the checker.
+
+use super::{Checked, Checker, MAX_FILE_BYTES, MAX_USE_DEPTH, codes};
+use crate::diag::{Diagnostic, SourceFile, Sources};
+use crate::ir::Span;
+use crate::syntax::{self, ast};
+use std::path::{Path, PathBuf};
+
+/// Reads files and collects their items, following `use`.
+#[derive(Default)]
+pub(super) struct Loader {
+    pub(super) sources: Sources,
+    items: Vec<ast::Item>,
+    pub(super) diagnostics: Vec<Diagnostic>,
+    /// Canonical paths already loaded, to break cycles and repeats.
+    seen: Vec<PathBuf>,
+}
+
+impl Loader {
+    pub(super) fn load_bytes(
+        &mut self,
+        label: String,
+        dir: Option<PathBuf>,
+        bytes: Vec<u8>,
+        used_at: Option<Span>,
+        depth: usize,
+    ) {
+        let file = self.sources.files.len() as u32;
+        if bytes.len() > MAX_FILE_BYTES {
+            self.sources.files.push(SourceFile {
+                path: label.clone(),
+                text: String::new(),
+            });
+            let d = Diagnostic::error(
+                codes::TOO_LARGE_FILE,
+                format!(
+                    "`{label}` has {} bytes; cellc reads files of at most {} MiB",
+                    bytes.len(),
+                    MAX_FILE_BYTES >> 20
+                ),
+                Span {
+                    file,
+                    start: 0,
+                    end: 0,
+                },
+                "",
+            );
+            self.diagnostics.push(d);
+            return;
+        }
+        let text = match String::from_utf8(bytes) {
+            Ok(text) => text,
+            Err(e) => {
+                let valid = e.utf8_error().valid_up_to();
+                let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+                // The lossy text keeps the valid prefix byte for byte, so the
+                // span points at the replacement character.
+                let end = text[valid..]
+                    .chars()
+                    .next()
+                    .map_or(valid, |c| valid + c.len_utf8());
+                self.sources.files.push(SourceFile {
+                    path: label.clone(),
+                    text,
+                });
+                self.diagnostics.push(
+                    Diagnostic::error(
+                        codes::NOT_UTF8,
+                        format!("`{label}` is not UTF-8 text (invalid byte at offset {valid})"),
+                        Span {
+                            file,
+                            start: valid as u32,
+                            end: end as u32,
+                        },
+                        "not UTF-8",
+                    )
+                    .with_help("save the file as UTF-8"),
+                );
+                return;
+            }
+        };
+        let (parsed, diagnostics) = syntax::parse(file, &text);
+        self.sources.files.push(SourceFile { path: label, text });
+        self.diagnostics.extend(diagnostics);
+        let _ = used_at;
+        for item in parsed.items {
+            if let ast::Item::Use(path) = &item {
+                self.follow_use(path, dir.as_deref(), depth);
+            }
+            self.items.push(item);
+        }
+    }
+
+    fn follow_use(&mut self, path: &ast::Spanned<String>, dir: Option<&Path>, depth: usize) {
+        let target = match dir {
+            Some(d) => d.join(&path.value),
+            None => PathBuf::from(&path.value),
+        };
+        if depth + 1 > MAX_USE_DEPTH {
+            self.diagnostics.push(
+                Diagnostic::error(
+                    codes::USE_FAILED,
+                    format!("`use` nests more than {MAX_USE_DEPTH} files deep"),
+                    path.span,
+                    "too deep",
+                )
+                .with_help("flatten the chain of `use`d files"),
+            );
+            return;
+        }
+        let canonical = std::fs::canonicalize(&target).unwrap_or_else(|_| target.clone());
+        if self.seen.contains(&canonical) {
+            // Already loaded (a cycle or a diamond): its items are in.
+            return;
+        }
+        match std::fs::read(&target) {
+            Ok(bytes) => {
+                self.seen.push(canonical);
+                let label = target.display().to_string();
+                let next_dir = target.parent().map(Path::to_path_buf);
+                self.load_bytes(label, next_dir, bytes, Some(path.span), depth + 1);
+            }
+            Err(e) => self.diagnostics.push(
+                Diagnostic::error(
+                    codes::USE_FAILED,
+                    format!("cannot read `{}`: {e}", target.display()),
+                    path.span,
+                    "used here",
+                )
+                .with_help("`use` paths are relative to the file that contains them"),
+            ),
+        }
+    }
+
+    pub(super) fn finish(mut self) -> Checked {
+        let main_name = self
+            .sources
+            .files
+            .first()
+            .map(|f| f.path.clone())
+            .unwrap_or_default();
+        let mut checker = Checker::default();
+        let unreadable = self
+            .diagnostics
+            .iter()
+            .any(|d| [codes::IO, codes::NOT_UTF8, codes::TOO_LARGE_FILE].contains(&d.code));
+        checker.had_parse_errors = self.diagnostics.iter().any(|d| d.code == codes::PARSE);
+        let scenario = if self.sources.files.is_empty() || unreadable {
+            None
+        } else {
+            checker.scenario(&self.items, &main_name, &self.sources)
+        };
+        self.diagnostics.extend(checker.diagnostics);
+        let mut diagnostics = self.diagnostics;
+        diagnostics.sort_by_key(|d| {
+            (
+                d.primary.span.file,
+                d.primary.span.start,
+                d.primary.span.end,
+            )
+        });
+        let has_errors = diagnostics.iter().any(Diagnostic::is_error);
+        Checked {
+            scenario: if has_errors { None } else { scenario },
+            diagnostics,
+            sources: self.sources,
+        }
+    }
+}

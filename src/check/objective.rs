@@ -1,0 +1,114 @@
+//! Stage 2: the `objective` and `solver` blocks -> IR (defaults filled).
+
+use super::{Checker, codes};
+use crate::diag::Diagnostic;
+use crate::ir::{self, Dimension, Span};
+use crate::syntax::ast;
+
+impl Checker {
+    pub(super) fn objective(&mut self, blocks: &[&ast::Objective]) -> ir::Objective {
+        let mut out = ir::Objective::default();
+        for extra in blocks.iter().skip(1) {
+            self.push(
+                Diagnostic::error(
+                    codes::DUPLICATE_NAME,
+                    "a second objective block",
+                    extra.span,
+                    "written again here",
+                )
+                .with_secondary(blocks[0].span, "first written here")
+                .with_help("merge them into one `objective { ... }`"),
+            );
+        }
+        let Some(block) = blocks.first() else {
+            return out;
+        };
+        out.span = Some(block.span);
+        let mut seen: [Option<((), Span)>; 5] = [None; 5];
+        for stmt in &block.stmts {
+            match stmt {
+                ast::ObjectiveStmt::K(q, span) => {
+                    self.once(&mut seen[0], (), *span, "`k`");
+                    if let Some(v) = self.non_negative(q, Dimension::None, "`k`") {
+                        out.k = v;
+                    }
+                }
+                ast::ObjectiveStmt::Eps(q, span) => {
+                    self.once(&mut seen[1], (), *span, "`eps`");
+                    if let Some(v) = self.probability(q, "`eps`") {
+                        out.eps = v;
+                    }
+                }
+                ast::ObjectiveStmt::Scale { by_n, span } => {
+                    self.once(&mut seen[2], (), *span, "the scale");
+                    out.scale_by_n = *by_n;
+                }
+                ast::ObjectiveStmt::Separation {
+                    distance,
+                    weight,
+                    span,
+                } => {
+                    self.once(&mut seen[3], (), *span, "the separation");
+                    if let Some(v) =
+                        self.non_negative(distance, Dimension::Length, "the separation")
+                    {
+                        out.separation_m = v;
+                    }
+                    if let Some(w) = weight
+                        && let Some(v) =
+                            self.non_negative(w, Dimension::None, "the separation weight")
+                    {
+                        out.separation_weight = v;
+                    }
+                }
+                ast::ObjectiveStmt::Aggregate { mean, span } => {
+                    self.once(&mut seen[4], (), *span, "the aggregation");
+                    out.aggregate = if *mean {
+                        ir::Aggregate::Mean
+                    } else {
+                        ir::Aggregate::Union
+                    };
+                }
+            }
+        }
+        out
+    }
+
+    pub(super) fn solver(&mut self, blocks: &[&ast::Solver]) -> ir::SolverSettings {
+        let mut out = ir::SolverSettings::default();
+        for extra in blocks.iter().skip(1) {
+            self.push(
+                Diagnostic::error(
+                    codes::DUPLICATE_NAME,
+                    "a second solver block",
+                    extra.span,
+                    "written again here",
+                )
+                .with_secondary(blocks[0].span, "first written here")
+                .with_help("merge them into one `solver { ... }`"),
+            );
+        }
+        let Some(block) = blocks.first() else {
+            return out;
+        };
+        out.span = Some(block.span);
+        let mut seen: [Option<((), Span)>; 2] = [None; 2];
+        for stmt in &block.stmts {
+            match stmt {
+                ast::SolverStmt::MeshTolerance(q, span) => {
+                    self.once(&mut seen[0], (), *span, "the mesh tolerance");
+                    if let Some(v) = self.positive(q, Dimension::None, "the mesh tolerance") {
+                        out.mesh_tolerance = v;
+                    }
+                }
+                ast::SolverStmt::Evaluations(n, span) => {
+                    self.once(&mut seen[1], (), *span, "the evaluation budget");
+                    if let Some(v) = self.count(n, 100_000_000, "the evaluation budget") {
+                        out.max_evaluations = v as usize;
+                    }
+                }
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,359 @@
+//! Stage 1: pest parse tree -> AST for the robot, sensor, objective and
+//! solver items (the rest of the builder is in `build.rs`).
+
+use super::Rule;
+use super::ast::*;
+use super::build::{Builder, P, next};
+
+impl Builder {
+    pub(super) fn robot(&self, pair: P) -> Robot {
+        let span = self.span(&pair);
+        let mut inner = pair.into_inner();
+        let name = self.text(&next(&mut inner));
+        let stmts = inner.map(|s| self.robot_stmt(s)).collect();
+        Robot { name, stmts, span }
+    }
+
+    fn robot_stmt(&self, pair: P) -> RobotStmt {
+        let span = self.span(&pair);
+        let rule = pair.as_rule();
+        let mut parts = pair.into_inner();
+        match rule {
+            Rule::base => {
+                let at = self.tuple(next(&mut parts));
+                RobotStmt::Base {
+                    at,
+                    rotations: parts.map(|r| self.rotation(r)).collect(),
+                    span,
+                }
+            }
+            Rule::dh => {
+                let convention = match next(&mut parts).as_str() {
+                    "modified" => DhConvention::Modified,
+                    _ => DhConvention::Standard,
+                };
+                let rows = parts.map(|r| self.dh_row(r)).collect();
+                RobotStmt::Dh {
+                    convention,
+                    rows,
+                    span,
+                }
+            }
+            Rule::chain => RobotStmt::Chain {
+                rows: parts.map(|r| self.chain_row(r)).collect(),
+                span,
+            },
+            Rule::links => RobotStmt::Links {
+                links: parts.map(|l| self.link(l)).collect(),
+                span,
+            },
+            Rule::joints => RobotStmt::Joints {
+                joints: parts
+                    .map(|j| {
+                        let joint_span = self.span(&j);
+                        let mut jp = j.into_inner();
+                        let name = self.text(&next(&mut jp));
+                        JointDecl {
+                            name,
+                            range: self.range(next(&mut jp)),
+                            span: joint_span,
+                        }
+                    })
+                    .collect(),
+                span,
+            },
+            Rule::padding => RobotStmt::Padding(self.quantity(next(&mut parts)), span),
+            _ => {
+                let kind = next(&mut parts);
+                let kind_rule = kind.as_rule();
+                let mut values = kind.into_inner();
+                let sample = match kind_rule {
+                    Rule::sample_grid => Sample::Grid(values.map(|v| self.text(&v)).collect()),
+                    Rule::sample_halton => Sample::Halton(self.text(&next(&mut values))),
+                    _ => Sample::List(values.map(|c| self.tuple(c)).collect()),
+                };
+                RobotStmt::Sample(sample, span)
+            }
+        }
+    }
+
+    fn dh_row(&self, pair: P) -> DhRow {
+        let span = self.span(&pair);
+        let mut parts = pair.into_inner();
+        let joint = self.text(&next(&mut parts));
+        let a = self.quantity(next(&mut parts));
+        let alpha = self.quantity(next(&mut parts));
+        let d = self.quantity(next(&mut parts));
+        let theta = self.quantity(next(&mut parts));
+        DhRow {
+            joint,
+            a,
+            alpha,
+            d,
+            theta,
+            span,
+        }
+    }
+
+    fn chain_row(&self, pair: P) -> ChainRow {
+        let span = self.span(&pair);
+        let mut parts = pair.into_inner();
+        let frame = self.text(&next(&mut parts));
+        let transforms = parts
+            .map(|e| {
+                let e_span = self.span(&e);
+                let mut ep = e.into_inner();
+                let rotate = next(&mut ep).as_str() == "rotate";
+                let axis = self.axis(&next(&mut ep));
+                let value_pair = next(&mut ep);
+                let value = if value_pair.as_rule() == Rule::joint_ref {
+                    let mut jp = value_pair.into_inner();
+                    let name = self.text(&next(&mut jp));
+                    let offset = jp.next().map(|sign| {
+                        let s = if sign.as_str() == "-" { -1.0 } else { 1.0 };
+                        (s, self.quantity(next(&mut jp)))
+                    });
+                    ElementaryValue::Joint { name, offset }
+                } else {
+                    ElementaryValue::Constant(self.quantity(value_pair))
+                };
+                Elementary {
+                    rotate,
+                    axis,
+                    value,
+                    span: e_span,
+                }
+            })
+            .collect();
+        ChainRow {
+            frame,
+            transforms,
+            span,
+        }
+    }
+
+    fn link(&self, pair: P) -> Link {
+        let span = self.span(&pair);
+        let mut parts = pair.into_inner();
+        let frame = self.text(&next(&mut parts));
+        let body_pair = next(&mut next(&mut parts).into_inner());
+        let rule = body_pair.as_rule();
+        let mut bp = body_pair.into_inner();
+        let body = match rule {
+            Rule::link_segment => {
+                let capsule = next(&mut bp).as_str() == "capsule";
+                LinkBody::Segment {
+                    capsule,
+                    radius: self.quantity(next(&mut bp)),
+                }
+            }
+            Rule::link_sphere => {
+                let radius = self.quantity(next(&mut bp));
+                LinkBody::Sphere {
+                    radius,
+                    centre: bp.next().map(|c| self.tuple(c)),
+                }
+            }
+            _ => {
+                let size = self.tuple(next(&mut bp));
+                let mut centre = None;
+                let mut rotations = Vec::new();
+                for p in bp {
+                    if p.as_rule() == Rule::vec3 {
+                        centre = Some(self.tuple(p));
+                    } else {
+                        rotations.push(self.rotation(p));
+                    }
+                }
+                LinkBody::Box {
+                    size,
+                    centre,
+                    rotations,
+                }
+            }
+        };
+        Link { frame, body, span }
+    }
+
+    pub(super) fn sensor(&self, pair: P) -> Sensor {
+        let span = self.span(&pair);
+        let mut parts = pair.into_inner();
+        let name = self.text(&next(&mut parts));
+        let kind_pair = next(&mut parts);
+        let kind = Spanned {
+            value: if kind_pair.as_str() == "depth" {
+                SensorKind::Depth
+            } else {
+                SensorKind::Presence
+            },
+            span: self.span(&kind_pair),
+        };
+        let stmts = parts.map(|s| self.sensor_stmt(s)).collect();
+        Sensor {
+            name,
+            kind,
+            stmts,
+            span,
+        }
+    }
+
+    fn sensor_stmt(&self, pair: P) -> SensorStmt {
+        let span = self.span(&pair);
+        let rule = pair.as_rule();
+        let mut parts = pair.into_inner();
+        match rule {
+            Rule::preset => SensorStmt::Preset(self.text(&next(&mut parts)), span),
+            Rule::image => {
+                let width = self.text(&next(&mut parts));
+                let height = self.text(&next(&mut parts));
+                SensorStmt::Image {
+                    width,
+                    height,
+                    span,
+                }
+            }
+            Rule::fov => {
+                let h = self.quantity(next(&mut parts));
+                let v = self.quantity(next(&mut parts));
+                SensorStmt::Fov { h, v, span }
+            }
+            Rule::sensor_range => SensorStmt::Range(self.range(next(&mut parts)), span),
+            Rule::resolution => SensorStmt::Resolution(self.quantity(next(&mut parts)), span),
+            Rule::slice => SensorStmt::Slice(self.quantity(next(&mut parts)), span),
+            Rule::subrays => SensorStmt::Subrays(self.text(&next(&mut parts)), span),
+            Rule::mount => SensorStmt::Mount(self.mount(next(&mut parts)), span),
+            _ => SensorStmt::Look(self.look(next(&mut parts)), span),
+        }
+    }
+
+    fn mount(&self, pair: P) -> Mount {
+        let rule = pair.as_rule();
+        let mut parts = pair.into_inner();
+        match rule {
+            Rule::mount_circle => {
+                let centre = self.tuple(next(&mut parts));
+                let radius = self.quantity(next(&mut parts));
+                let normal = self.direction(next(&mut parts));
+                let mut start = None;
+                let mut angles = Vec::new();
+                let mut at = None;
+                for p in parts {
+                    match p.as_rule() {
+                        Rule::direction => start = Some(self.direction(p)),
+                        Rule::quantity => angles.push(self.quantity(p)),
+                        _ => at = Some(self.expr(p)),
+                    }
+                }
+                let span_angles = if angles.len() == 2 {
+                    let to = angles.pop();
+                    angles.pop().zip(to)
+                } else {
+                    None
+                };
+                let at = at.expect("grammar and AST builder disagree");
+                Mount::Circle {
+                    centre,
+                    radius,
+                    normal,
+                    start,
+                    span_angles,
+                    at,
+                }
+            }
+            Rule::mount_point => {
+                let x = self.expr(next(&mut parts));
+                let y = self.expr(next(&mut parts));
+                let z = self.expr(next(&mut parts));
+                Mount::Point([x, y, z])
+            }
+            _ => {
+                let origin = self.tuple(next(&mut parts));
+                let u = self.direction(next(&mut parts));
+                let v = self.direction(next(&mut parts));
+                let a = self.expr(next(&mut parts));
+                let b = self.expr(next(&mut parts));
+                Mount::Rectangle { origin, u, v, a, b }
+            }
+        }
+    }
+
+    fn look(&self, pair: P) -> Look {
+        let rule = pair.as_rule();
+        let mut parts = pair.into_inner();
+        match rule {
+            Rule::look_at => {
+                let target = self.tuple(next(&mut parts));
+                Look::At {
+                    target,
+                    up: parts.next().map(|d| self.direction(d)),
+                }
+            }
+            Rule::look_along => {
+                let dir = self.direction(next(&mut parts));
+                Look::Along {
+                    dir,
+                    up: parts.next().map(|d| self.direction(d)),
+                }
+            }
+            _ => {
+                let pan = self.expr(next(&mut parts));
+                Look::PanTilt {
+                    pan,
+                    tilt: self.expr(next(&mut parts)),
+                }
+            }
+        }
+    }
+
+    pub(super) fn objective(&self, pair: P) -> Objective {
+        let span = self.span(&pair);
+        let stmts = pair
+            .into_inner()
+            .map(|s| {
+                let s_span = self.span(&s);
+                let rule = s.as_rule();
+                let mut parts = s.into_inner();
+                match rule {
+                    Rule::obj_k => ObjectiveStmt::K(self.quantity(next(&mut parts)), s_span),
+                    Rule::obj_eps => ObjectiveStmt::Eps(self.quantity(next(&mut parts)), s_span),
+                    Rule::obj_scale => ObjectiveStmt::Scale {
+                        by_n: next(&mut parts).as_str() == "1/N",
+                        span: s_span,
+                    },
+                    Rule::obj_separation => {
+                        let distance = self.quantity(next(&mut parts));
+                        ObjectiveStmt::Separation {
+                            distance,
+                            weight: parts.next().map(|w| self.quantity(w)),
+                            span: s_span,
+                        }
+                    }
+                    _ => ObjectiveStmt::Aggregate {
+                        mean: next(&mut parts).as_str() == "mean",
+                        span: s_span,
+                    },
+                }
+            })
+            .collect();
+        Objective { stmts, span }
+    }
+
+    pub(super) fn solver(&self, pair: P) -> Solver {
+        let span = self.span(&pair);
+        let stmts = pair
+            .into_inner()
+            .map(|s| {
+                let s_span = self.span(&s);
+                let rule = s.as_rule();
+                let mut parts = s.into_inner();
+                match rule {
+                    Rule::mesh_tolerance => {
+                        SolverStmt::MeshTolerance(self.quantity(next(&mut parts)), s_span)
+                    }
+                    _ => SolverStmt::Evaluations(self.text(&next(&mut parts)), s_span),
+                }
+            })
+            .collect();
+        Solver { stmts, span }
+    }
+}
