@@ -14,7 +14,7 @@ pub(super) struct Loader {
     items: Vec<ast::Item>,
     pub(super) diagnostics: Vec<Diagnostic>,
     /// Canonical paths already loaded, to break cycles and repeats.
-    seen: Vec<PathBuf>,
+    pub(super) seen: Vec<PathBuf>,
 }
 
 impl Loader {
@@ -35,8 +35,7 @@ impl Loader {
             let d = Diagnostic::error(
                 codes::TOO_LARGE_FILE,
                 format!(
-                    "`{label}` has {} bytes; cellc reads files of at most {} MiB",
-                    bytes.len(),
+                    "`{label}` is larger than {} MiB, the most cellc reads",
                     MAX_FILE_BYTES >> 20
                 ),
                 Span {
@@ -114,7 +113,7 @@ impl Loader {
             // Already loaded (a cycle or a diamond): its items are in.
             return;
         }
-        match std::fs::read(&target) {
+        match read_regular_file(&target) {
             Ok(bytes) => {
                 self.seen.push(canonical);
                 let label = target.display().to_string();
@@ -167,4 +166,20 @@ impl Loader {
             sources: self.sources,
         }
     }
+}
+
+/// Reads a regular file of at most `MAX_FILE_BYTES` (plus one byte, so that
+/// a larger file is recognised), refusing devices, pipes and directories,
+/// which could block or never end.
+pub(super) fn read_regular_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::other("not a regular file"));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(MAX_FILE_BYTES as u64 + 1)
+        .read_to_end(&mut bytes)?;
+    Ok(bytes)
 }

@@ -54,7 +54,11 @@ pub(crate) const MAX_USE_DEPTH: usize = 16;
 pub fn check_file(path: &Path) -> Checked {
     let label = path.display().to_string();
     let mut loader = Loader::default();
-    match std::fs::read(path) {
+    // The main file counts as loaded, so that a `use` of itself is a no-op.
+    loader
+        .seen
+        .push(std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()));
+    match load::read_regular_file(path) {
         Ok(bytes) => loader.load_bytes(label, path.parent().map(Path::to_path_buf), bytes, None, 0),
         Err(e) => {
             loader.sources.files.push(SourceFile {
@@ -79,7 +83,11 @@ pub fn check_file(path: &Path) -> Checked {
 /// paths are resolved next to it). For the language server and the tests.
 pub fn check_source(path_label: &str, text: &str) -> Checked {
     let mut loader = Loader::default();
-    let dir = Path::new(path_label).parent().map(Path::to_path_buf);
+    let label_path = Path::new(path_label);
+    loader
+        .seen
+        .push(std::fs::canonicalize(label_path).unwrap_or_else(|_| label_path.to_path_buf()));
+    let dir = label_path.parent().map(Path::to_path_buf);
     loader.load_bytes(
         path_label.to_string(),
         dir,

@@ -323,6 +323,10 @@ impl Checker {
     }
 
     pub(super) fn report_unused_params(&mut self) {
+        if self.had_parse_errors {
+            // The use may sit in an item that did not parse.
+            return;
+        }
         for i in 0..self.params.len() {
             if !self.param_used[i] {
                 let name = self.params[i].name.clone();

@@ -129,7 +129,7 @@ impl Checker {
         if scenario.obstacles.is_empty() {
             return;
         }
-        let polytope = Polytope::from_scenario(scenario);
+        let start = scenario.start();
         for sensor in &scenario.sensors {
             let used = mount_params(&sensor.mount);
             let per = if used.len() <= 1 {
@@ -138,9 +138,18 @@ impl Checker {
                 MOUNT_SAMPLES_MANY
             };
             let total = per.pow(used.len() as u32);
+            // Only the constraints on this mount's parameters can change
+            // along the samples (the start satisfies the others), so only
+            // they are evaluated, sparsely.
+            let rows: Vec<SparseRow> = scenario
+                .constraints
+                .iter()
+                .filter(|c| used.iter().any(|&i| c.coeffs[i] != 0.0))
+                .map(SparseRow::new)
+                .collect();
             let mut hits: Vec<Option<Vec<f64>>> = vec![None; scenario.obstacles.len()];
+            let mut s = start.clone();
             for k in 0..total {
-                let mut s = scenario.start();
                 let mut rest = k;
                 for &i in &used {
                     let p = &scenario.params[i];
@@ -148,7 +157,7 @@ impl Checker {
                     rest /= per;
                     s[i] = p.lower + t * (p.upper - p.lower);
                 }
-                if !polytope.contains(&s, 1e-9) {
+                if !rows.iter().all(|r| r.holds(&s)) {
                     continue;
                 }
                 let position = mount_position(&sensor.mount, &s);
@@ -239,6 +248,44 @@ impl Checker {
             )
             .with_help(help),
         );
+    }
+}
+
+/// A constraint row with its non-zero coefficients only.
+struct SparseRow {
+    terms: Vec<(usize, f64)>,
+    rhs: f64,
+    equality: bool,
+    tolerance: f64,
+}
+
+impl SparseRow {
+    fn new(c: &ir::Constraint) -> Self {
+        let terms: Vec<(usize, f64)> = c
+            .coeffs
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|t| t.1 != 0.0)
+            .collect();
+        // The relative tolerance of `Polytope::violations`.
+        let scale = 1.0 + c.rhs.abs() + terms.iter().map(|t| t.1.abs()).sum::<f64>();
+        SparseRow {
+            terms,
+            rhs: c.rhs,
+            equality: c.kind == ConstraintKind::Equal,
+            tolerance: 1e-9 * scale,
+        }
+    }
+
+    fn holds(&self, s: &[f64]) -> bool {
+        let lhs: f64 = self.terms.iter().map(|&(i, a)| a * s[i]).sum();
+        let excess = if self.equality {
+            (lhs - self.rhs).abs()
+        } else {
+            lhs - self.rhs
+        };
+        excess <= self.tolerance
     }
 }
 

@@ -144,3 +144,39 @@ pub fn summary_json(path: &str, checked: &Checked) -> String {
     }
     v.to_string()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thousands_separators() {
+        assert_eq!(thousands(0), "0");
+        assert_eq!(thousands(999), "999");
+        assert_eq!(thousands(1000), "1,000");
+        assert_eq!(thousands(836_381), "836,381");
+        assert_eq!(thousands(4_008_005_001), "4,008,005,001");
+    }
+
+    #[test]
+    fn summaries_name_the_counts() {
+        let text =
+            "workcell \"w\" { extent x 0 m .. 1 m, y 0 m .. 1 m, z 0 m .. 1 m; cell 10 cm }\n";
+        let checked = crate::check::check_source("w.cell", text);
+        let summary = summary_text("w.cell", &checked);
+        assert!(summary.starts_with("w.cell: ok\n"), "{summary}");
+        assert!(
+            summary.contains("1,331 cells (11 x 11 x 11 of 10 cm)"),
+            "{summary}"
+        );
+        let json: serde_json::Value =
+            serde_json::from_str(&summary_json("w.cell", &checked)).unwrap();
+        assert_eq!(json["cells"], 1331);
+        assert_eq!(json["ok"], true);
+        let bad = crate::check::check_source("b.cell", "param a in 0 .. 1\n");
+        assert_eq!(
+            summary_text("b.cell", &bad),
+            "b.cell: 1 error and 1 warning\n"
+        );
+    }
+}
