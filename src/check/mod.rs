@@ -122,15 +122,12 @@ struct ParamSpans {
     lower: Span,
     upper: Span,
     start: Option<Span>,
+    start_ok: bool,
 }
 
 impl Checker {
     pub fn push(&mut self, diagnostic: Diagnostic) {
         self.diagnostics.push(diagnostic);
-    }
-
-    fn has_errors(&self) -> bool {
-        self.diagnostics.iter().any(Diagnostic::is_error)
     }
 
     /// Keeps the first of a field written several times in a block and
@@ -327,10 +324,10 @@ impl Checker {
             objective,
             solver,
         };
-        if self.has_errors() {
-            // The checks below reason about a whole, valid scenario.
-            return None;
-        }
+        // These checks also run when other parts have errors, so that every
+        // problem shows at once: parts with errors are left out of the
+        // scenario, which can only hide problems, never invent them. The
+        // scenario itself is dropped when there is any error.
         self.post_checks(&scenario);
         Some(scenario)
     }

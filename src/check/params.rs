@@ -16,6 +16,7 @@ impl Checker {
             if self.param_index.contains_key(&p.name.value) {
                 continue; // reported as a duplicate
             }
+            let errors_before = self.diagnostics.len();
             let Some(param) = self.param(p) else {
                 // Its bounds are wrong (reported): its uses are not unknown.
                 self.poisoned_params.insert(p.name.value.clone());
@@ -28,6 +29,8 @@ impl Checker {
                 lower: p.range.lo.span,
                 upper: p.range.hi.span,
                 start: p.start.as_ref().map(|s| s.span),
+                // A reported start was replaced by the lower bound.
+                start_ok: self.diagnostics.len() == errors_before,
             });
             self.params.push(param);
             self.param_used.push(false);

@@ -75,6 +75,14 @@ impl Checker {
     fn check_start(&mut self, scenario: &Scenario) {
         let s = scenario.start();
         for c in &scenario.constraints {
+            let bad_start = c
+                .coeffs
+                .iter()
+                .enumerate()
+                .any(|(i, a)| *a != 0.0 && !self.param_spans[i].start_ok);
+            if bad_start {
+                continue; // its start value is already reported
+            }
             let lhs: f64 = c.coeffs.iter().zip(&s).map(|(a, x)| a * x).sum();
             let scale = 1.0 + c.rhs.abs() + c.coeffs.iter().map(|a| a.abs()).sum::<f64>();
             let excess = match c.kind {
