@@ -8,6 +8,7 @@
 
 pub mod ast;
 mod build;
+mod build_devices;
 
 use crate::diag::Diagnostic;
 use crate::ir::Span;
@@ -355,6 +356,13 @@ mod tests {
         };
         assert!(radius.unit.is_none());
         assert_eq!(radius.number, 170.0);
+    }
+
+    #[test]
+    fn byte_order_mark_and_crlf_are_blanks() {
+        let (file, diagnostics) = parse(0, "\u{feff}param a in 0 .. 1 start 0.5\r\nparam b in 0 .. 1\r\n");
+        assert!(diagnostics.is_empty(), "{diagnostics:?}");
+        assert_eq!(file.items.len(), 2);
     }
 
     #[test]
