@@ -4,8 +4,10 @@
 //! (edges, corners, face planes, misses, sensors looking away).
 
 use cellc::ir::{Sensor, SensorKind, Vec3};
-use cellc::lower::incidence::{RangeAndSlices, centre_depth_m, lower_with, subray_points};
-use cellc::lower::traverse::{GridAxes, Ray, cell_interval, traverse};
+use cellc::lower::incidence::{
+    RangeAndSlices, centre_depth_m, lower_into, lower_two_pass, lower_with, subray_points,
+};
+use cellc::lower::traverse::{GridAxes, Ray, cell_interval, traverse, visit_bound};
 use cellc::lower::{
     Grid, Incidence, SensorPose, lower_sensor, ray_direction, sensor_pose, testing,
 };
@@ -63,6 +65,7 @@ fn assert_matches_brute_force(
     pose: &SensorPose,
 ) {
     let incidence = lower_with(grid, width, height, range, pose);
+    assert_eq!(incidence, lower_two_pass(grid, width, height, range, pose));
     let expected = brute_force(grid, width, height, range, pose);
     assert_eq!(incidence.pixel_ptr.len(), expected.len() + 1);
     let mut expected_rows: Vec<(u32, u32, Vec<u32>)> = Vec::new();
@@ -86,13 +89,7 @@ fn assert_matches_brute_force(
     let labels = incidence.row_pixels_and_bins();
     for (r, (pixel, bin, mut cells)) in expected_rows.into_iter().enumerate() {
         cells.sort_unstable();
-        let got: Vec<u32> = a
-            .as_ref()
-            .symbolic()
-            .col_idx_of_row_raw(r)
-            .iter()
-            .copied()
-            .collect();
+        let got: Vec<u32> = a.as_ref().symbolic().col_idx_of_row_raw(r).to_vec();
         assert_eq!(got, cells, "row {r}");
         assert!(a.as_ref().val_of_row(r).iter().all(|&v| v == 1.0));
         assert_eq!(labels[r], (pixel, bin));
@@ -183,6 +180,7 @@ proptest! {
         let ray = Ray::new(origin_m, dir);
         let mut visited = Vec::new();
         traverse(&axes, &ray, 0.0, f64::INFINITY, |x, y, z| visited.push(grid.index(x, y, z)));
+        prop_assert!(visit_bound(&axes, &ray, 0.0, f64::INFINITY) >= visited.len());
         let mut expected = Vec::new();
         for cell in 0..grid.n_cells() {
             let centre = grid.centre(cell);
@@ -344,4 +342,10 @@ fn the_example_sensor_is_deterministic_across_thread_counts() {
     let one = run(1);
     assert!(one.n_entries() > 1000);
     assert_eq!(one, run(3));
+    // Lowering into the allocations of another pose gives the same result.
+    let other = sensor_pose(&scenario, 0, &[0.8]).unwrap();
+    let mut reused = lower_sensor(&grid, &scenario.sensors[0], &other);
+    let range = RangeAndSlices::of(&scenario.sensors[0], &grid);
+    lower_into(&grid, 40, 30, &range, &pose, &mut reused);
+    assert_eq!(reused, one);
 }

@@ -5,7 +5,7 @@
 //! the seen vector E).
 
 use super::geom::{mat_vec, normalize};
-use super::traverse::{GridAxes, Ray, traverse};
+use super::traverse::{GridAxes, Ray, traverse, visit_bound};
 use super::{Grid, Incidence, SensorPose};
 use crate::ir::{Sensor, Vec3};
 use rayon::prelude::*;
@@ -42,12 +42,9 @@ impl RangeAndSlices {
     /// The depth bin of a centre depth.
     #[inline(always)]
     pub fn bin(&self, depth_m: f64) -> u32 {
-        let bin = ((depth_m - self.range_min_m) / self.slice_m).floor();
-        if bin >= u32::MAX as f64 {
-            u32::MAX
-        } else {
-            bin.max(0.0) as u32
-        }
+        // The quotient is non-negative for a depth in range, so the
+        // saturating cast is the floor (and needs no call to `floor`).
+        ((depth_m - self.range_min_m) / self.slice_m) as u32
     }
 }
 
@@ -98,21 +95,35 @@ fn pixel_entries(
     let nx = grid.dims[0];
     let nxy = grid.dims[0] * grid.dims[1];
     let [sq_x, sq_y, sq_z] = squares;
+    let window = DepthWindow::new(range);
     for (pu, pv) in subray_points(u, v, range.subrays) {
         let Some(dir) = ray_direction(pose, pu, pv) else {
             continue;
         };
         let ray = Ray::new(pose.position_m, dir);
         traverse(axes, &ray, t_lo, t_hi, |ix, iy, iz| {
-            let depth_m = (sq_x[ix] + sq_y[iy] + sq_z[iz]).sqrt();
-            if range.range_min_m <= depth_m && depth_m < range.range_max_m {
-                out.push((depth_m, (ix + nx * iy + nxy * iz) as u32));
+            let depth_sq = sq_x[ix] + sq_y[iy] + sq_z[iz];
+            if window.holds(depth_sq) {
+                out.push((depth_sq, (ix + nx * iy + nxy * iz) as u32));
             }
         });
     }
+    // Sort by squared depth (nearly sorted already), then take square roots
+    // and sort by (depth, cell) again: two squared depths can round to the
+    // same depth, and the tie must then go by cell index. The second sort
+    // is linear on sorted input.
     let entries = &mut out[start..];
     if range.subrays > 1 {
         entries.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    } else {
+        insertion_sort(entries);
+    }
+    for entry in entries.iter_mut() {
+        entry.0 = entry.0.sqrt();
+    }
+    insertion_sort(entries);
+    if range.subrays > 1 {
+        // The union over sub-rays: equal cells are adjacent now.
         let mut write = start;
         for read in start..out.len() {
             if write == start || out[read].1 != out[write - 1].1 {
@@ -121,8 +132,40 @@ fn pixel_entries(
             }
         }
         out.truncate(write);
-    } else {
-        insertion_sort(entries);
+    }
+}
+
+/// The range test `range_min <= sqrt(depth_sq) < range_max` on squared
+/// depths, exactly: squared depths safely inside are accepted without a
+/// square root, the few near either end are decided by the square root
+/// itself (the same value `lower_sensor` bins).
+#[derive(Debug, Clone, Copy)]
+pub struct DepthWindow {
+    range_min_m: f64,
+    range_max_m: f64,
+    safe_min_sq: f64,
+    safe_max_sq: f64,
+}
+
+impl DepthWindow {
+    pub fn new(range: &RangeAndSlices) -> Self {
+        // 1e-12 relative is far above the rounding of the squares and of
+        // the square root (a few 1e-16).
+        DepthWindow {
+            range_min_m: range.range_min_m,
+            range_max_m: range.range_max_m,
+            safe_min_sq: range.range_min_m * range.range_min_m * (1.0 + 1e-12),
+            safe_max_sq: range.range_max_m * range.range_max_m * (1.0 - 1e-12),
+        }
+    }
+
+    #[inline(always)]
+    pub fn holds(&self, depth_sq: f64) -> bool {
+        if depth_sq > self.safe_min_sq && depth_sq < self.safe_max_sq {
+            return true;
+        }
+        let depth_m = depth_sq.sqrt();
+        self.range_min_m <= depth_m && depth_m < self.range_max_m
     }
 }
 
@@ -164,15 +207,54 @@ pub fn centre_depth_m(axes: &GridAxes, focal_m: Vec3, cell: [usize; 3]) -> f64 {
     (sq(0) + sq(1) + sq(2)).sqrt()
 }
 
+/// The number of entries of one pixel, without storing them (one ray: the
+/// in-range cells it crosses; sub-rays need the union, so they are
+/// computed in full).
+fn pixel_count(
+    axes: &GridAxes,
+    grid: &Grid,
+    pose: &SensorPose,
+    range: &RangeAndSlices,
+    squares: &[Vec<f64>; 3],
+    (u, v): (u32, u32),
+    scratch: &mut Vec<(f64, u32)>,
+) -> u32 {
+    if range.subrays > 1 {
+        scratch.clear();
+        pixel_entries(axes, grid, pose, range, squares, (u, v), scratch);
+        return scratch.len() as u32;
+    }
+    let margin = depth_margin_m(grid);
+    let t_lo = (range.range_min_m - margin).max(0.0);
+    let t_hi = range.range_max_m + margin;
+    let [sq_x, sq_y, sq_z] = squares;
+    let Some(dir) = ray_direction(pose, u as f64 + 0.5, v as f64 + 0.5) else {
+        return 0;
+    };
+    let window = DepthWindow::new(range);
+    let mut count = 0u32;
+    traverse(
+        axes,
+        &Ray::new(pose.position_m, dir),
+        t_lo,
+        t_hi,
+        |ix, iy, iz| {
+            count += window.holds(sq_x[ix] + sq_y[iy] + sq_z[iz]) as u32;
+        },
+    );
+    count
+}
+
 /// Lowers one sensor at one pose (MODEL.md section 4).
 ///
 /// Per pixel `p = v * width + u`: the cells crossed by its central ray (or
 /// the union over its k x k sub-rays; see `traverse` for which cells a ray
 /// crosses) whose centre depth is in `[range_min, range_max)`, sorted by
-/// centre depth, ties by cell index, with their bins. Rows of the image are
-/// lowered in parallel and concatenated in pixel order, so the result does
-/// not depend on the number of threads. A pose with a non-finite focal
-/// centre, or rays that miss the grid, give pixels without entries.
+/// centre depth, ties by cell index, with their bins. Image rows are
+/// lowered in parallel into their final places (a counting pass, then a
+/// filling pass), so the result does not depend on the number of threads.
+/// A pose with a non-finite focal centre, or rays that miss the grid, give
+/// pixels without entries.
 pub fn lower_sensor(grid: &Grid, sensor: &Sensor, pose: &SensorPose) -> Incidence {
     let range = RangeAndSlices::of(sensor, grid);
     lower_with(grid, sensor.width_px, sensor.height_px, &range, pose)
@@ -186,72 +268,234 @@ pub fn lower_with(
     range: &RangeAndSlices,
     pose: &SensorPose,
 ) -> Incidence {
-    let axes = GridAxes::new(grid);
-    let squares = squared_offsets(&axes, pose.position_m);
-    let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)> = (0..height)
-        .into_par_iter()
-        .map(|v| {
-            let mut entries: Vec<(f64, u32)> = Vec::new();
-            let mut counts = Vec::with_capacity(width as usize);
-            let mut cells = Vec::new();
-            let mut bins = Vec::new();
-            for u in 0..width {
-                entries.clear();
-                pixel_entries(&axes, grid, pose, range, &squares, (u, v), &mut entries);
-                counts.push(entries.len() as u32);
-                cells.extend(entries.iter().map(|e| e.1));
-                bins.extend(entries.iter().map(|e| range.bin(e.0)));
-            }
-            (counts, cells, bins)
-        })
-        .collect();
-    concatenate(grid.n_cells(), width, height, rows)
-}
-
-/// Joins the per-row results into one `Incidence`, copying rows in parallel
-/// into their final places.
-fn concatenate(
-    n_cells: usize,
-    width: u32,
-    height: u32,
-    rows: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)>,
-) -> Incidence {
-    let n_pixels = width as usize * height as usize;
-    let mut pixel_ptr = Vec::with_capacity(n_pixels + 1);
-    pixel_ptr.push(0u64);
-    let mut total = 0u64;
-    for (counts, _, _) in &rows {
-        for &c in counts {
-            total += c as u64;
-            pixel_ptr.push(total);
-        }
-    }
-    let mut cells = vec![0u32; total as usize];
-    let mut bins = vec![0u32; total as usize];
-    let mut cell_parts = Vec::with_capacity(rows.len());
-    let mut bin_parts = Vec::with_capacity(rows.len());
-    let (mut cell_rest, mut bin_rest) = (cells.as_mut_slice(), bins.as_mut_slice());
-    for (_, row_cells, _) in &rows {
-        let (head, tail) = cell_rest.split_at_mut(row_cells.len());
-        cell_parts.push(head);
-        cell_rest = tail;
-        let (head, tail) = bin_rest.split_at_mut(row_cells.len());
-        bin_parts.push(head);
-        bin_rest = tail;
-    }
-    rows.into_par_iter()
-        .zip(cell_parts)
-        .zip(bin_parts)
-        .for_each(|(((_, row_cells, row_bins), cell_out), bin_out)| {
-            cell_out.copy_from_slice(&row_cells);
-            bin_out.copy_from_slice(&row_bins);
-        });
-    Incidence {
-        n_cells,
+    let mut incidence = Incidence {
+        n_cells: grid.n_cells(),
         width,
         height,
-        pixel_ptr,
-        cells,
-        bins,
+        pixel_ptr: Vec::new(),
+        cells: Vec::new(),
+        bins: Vec::new(),
+    };
+    lower_into(grid, width, height, range, pose, &mut incidence);
+    incidence
+}
+
+/// `lower_with` into an existing `Incidence`, reusing its allocations: an
+/// optimiser that lowers the same sensor at many poses avoids mapping fresh
+/// memory (page faults) for the tens of millions of entries each time.
+pub fn lower_into(
+    grid: &Grid,
+    width: u32,
+    height: u32,
+    range: &RangeAndSlices,
+    pose: &SensorPose,
+    out: &mut Incidence,
+) {
+    let axes = GridAxes::new(grid);
+    let squares = squared_offsets(&axes, pose.position_m);
+    let n_pixels = width as usize * height as usize;
+    out.n_cells = grid.n_cells();
+    out.width = width;
+    out.height = height;
+    if n_pixels == 0 {
+        out.pixel_ptr.clear();
+        out.pixel_ptr.push(0);
+        out.cells.clear();
+        out.bins.clear();
+        return;
     }
+    // Pass 1 (cheap, O(1) per ray): an upper bound on each pixel's entries.
+    let margin = depth_margin_m(grid);
+    let (t_lo, t_hi) = (
+        (range.range_min_m - margin).max(0.0),
+        range.range_max_m + margin,
+    );
+    let mut bounds = vec![0u64; n_pixels];
+    bounds
+        .par_chunks_mut(width as usize)
+        .enumerate()
+        .for_each(|(v, row)| {
+            for (u, bound) in row.iter_mut().enumerate() {
+                *bound = subray_points(u as u32, v as u32, range.subrays)
+                    .filter_map(|(pu, pv)| ray_direction(pose, pu, pv))
+                    .map(|dir| {
+                        visit_bound(&axes, &Ray::new(pose.position_m, dir), t_lo, t_hi) as u64
+                    })
+                    .sum::<u64>()
+                    .min(out.n_cells as u64);
+            }
+        });
+    let mut slot_start = Vec::with_capacity(n_pixels + 1);
+    slot_start.push(0u64);
+    let mut total = 0u64;
+    for &b in &bounds {
+        total += b;
+        slot_start.push(total);
+    }
+    // Pass 2: every row fills the slots of its pixels, in parallel, and
+    // records how many entries each really has.
+    out.cells.resize(total as usize, 0);
+    out.bins.resize(total as usize, 0);
+    let mut parts = Vec::with_capacity(height as usize);
+    let (mut cells_rest, mut bins_rest) = (out.cells.as_mut_slice(), out.bins.as_mut_slice());
+    let mut counts_rest = bounds.as_mut_slice();
+    for v in 0..height as usize {
+        let len = (slot_start[(v + 1) * width as usize] - slot_start[v * width as usize]) as usize;
+        let (cells_row, tail) = cells_rest.split_at_mut(len);
+        cells_rest = tail;
+        let (bins_row, tail) = bins_rest.split_at_mut(len);
+        bins_rest = tail;
+        let (counts_row, tail) = counts_rest.split_at_mut(width as usize);
+        counts_rest = tail;
+        parts.push((v, cells_row, bins_row, counts_row));
+    }
+    let overflow = std::sync::atomic::AtomicBool::new(false);
+    parts.into_par_iter().for_each_init(
+        Vec::new,
+        |scratch, (v, cells_row, bins_row, counts_row)| {
+            let mut offset = 0usize;
+            for (u, count) in counts_row.iter_mut().enumerate() {
+                let slot = *count as usize;
+                scratch.clear();
+                pixel_entries(
+                    &axes,
+                    grid,
+                    pose,
+                    range,
+                    &squares,
+                    (u as u32, v as u32),
+                    scratch,
+                );
+                if scratch.len() > slot {
+                    // Cannot happen (the bound is proven); the exact two-pass
+                    // path below takes over rather than writing out of place.
+                    overflow.store(true, std::sync::atomic::Ordering::Relaxed);
+                    *count = 0;
+                } else {
+                    for (k, &(depth_m, cell)) in scratch.iter().enumerate() {
+                        cells_row[offset + k] = cell;
+                        bins_row[offset + k] = range.bin(depth_m);
+                    }
+                    *count = scratch.len() as u64;
+                }
+                offset += slot;
+            }
+        },
+    );
+    if overflow.into_inner() {
+        lower_exact_two_pass(&axes, &squares, grid, width, height, range, pose, out);
+        return;
+    }
+    // Pass 3: close the gaps, in pixel order (each move is to the left).
+    out.pixel_ptr.clear();
+    out.pixel_ptr.reserve(n_pixels + 1);
+    out.pixel_ptr.push(0);
+    let mut write = 0usize;
+    for (p, &count) in bounds.iter().enumerate() {
+        let read = slot_start[p] as usize;
+        let count = count as usize;
+        if read != write && count > 0 {
+            out.cells.copy_within(read..read + count, write);
+            out.bins.copy_within(read..read + count, write);
+        }
+        write += count;
+        out.pixel_ptr.push(write as u64);
+    }
+    out.cells.truncate(write);
+    out.bins.truncate(write);
+}
+
+/// The same result as `lower_with` by an exact two-pass method (count every
+/// pixel, then fill): the fallback of `lower_into` should a bound ever be
+/// short, and a cross-check for the tests.
+pub fn lower_two_pass(
+    grid: &Grid,
+    width: u32,
+    height: u32,
+    range: &RangeAndSlices,
+    pose: &SensorPose,
+) -> Incidence {
+    let axes = GridAxes::new(grid);
+    let squares = squared_offsets(&axes, pose.position_m);
+    let mut out = Incidence {
+        n_cells: grid.n_cells(),
+        width,
+        height,
+        pixel_ptr: vec![0],
+        cells: Vec::new(),
+        bins: Vec::new(),
+    };
+    if width as usize * height as usize > 0 {
+        lower_exact_two_pass(&axes, &squares, grid, width, height, range, pose, &mut out);
+    }
+    out
+}
+
+/// The two passes of `lower_two_pass` on prepared axes.
+#[allow(clippy::too_many_arguments)]
+fn lower_exact_two_pass(
+    axes: &GridAxes,
+    squares: &[Vec<f64>; 3],
+    grid: &Grid,
+    width: u32,
+    height: u32,
+    range: &RangeAndSlices,
+    pose: &SensorPose,
+    out: &mut Incidence,
+) {
+    let n_pixels = width as usize * height as usize;
+    let mut counts = vec![0u32; n_pixels];
+    counts
+        .par_chunks_mut(width as usize)
+        .enumerate()
+        .for_each_init(Vec::new, |scratch, (v, row)| {
+            for (u, count) in row.iter_mut().enumerate() {
+                *count = pixel_count(
+                    axes,
+                    grid,
+                    pose,
+                    range,
+                    squares,
+                    (u as u32, v as u32),
+                    scratch,
+                );
+            }
+        });
+    out.pixel_ptr.clear();
+    out.pixel_ptr.reserve(n_pixels + 1);
+    out.pixel_ptr.push(0);
+    let mut total = 0u64;
+    for &c in &counts {
+        total += c as u64;
+        out.pixel_ptr.push(total);
+    }
+    out.cells.resize(total as usize, 0);
+    out.bins.resize(total as usize, 0);
+    let mut parts = Vec::with_capacity(height as usize);
+    let (mut cells_rest, mut bins_rest) = (out.cells.as_mut_slice(), out.bins.as_mut_slice());
+    for v in 0..height as usize {
+        let len =
+            (out.pixel_ptr[(v + 1) * width as usize] - out.pixel_ptr[v * width as usize]) as usize;
+        let (cells_row, tail) = cells_rest.split_at_mut(len);
+        cells_rest = tail;
+        let (bins_row, tail) = bins_rest.split_at_mut(len);
+        bins_rest = tail;
+        parts.push((v, cells_row, bins_row));
+    }
+    parts
+        .into_par_iter()
+        .for_each_init(Vec::new, |scratch, (v, cells_row, bins_row)| {
+            let mut offset = 0;
+            for u in 0..width {
+                scratch.clear();
+                pixel_entries(axes, grid, pose, range, squares, (u, v as u32), scratch);
+                // Pass 1 counted the same traversal, so the lengths agree.
+                let n = scratch.len().min(cells_row.len() - offset);
+                for (k, &(depth_m, cell)) in scratch[..n].iter().enumerate() {
+                    cells_row[offset + k] = cell;
+                    bins_row[offset + k] = range.bin(depth_m);
+                }
+                offset += n;
+            }
+        });
 }

@@ -133,7 +133,7 @@ pub fn linear_fraction(
     if !outside_peak {
         return 1.0;
     }
-    if !(t_boundary > 0.0) {
+    if t_boundary.is_nan() || t_boundary <= 0.0 {
         return 0.0;
     }
     (1.0 - 1.0 / t_boundary).clamp(0.0, 1.0)

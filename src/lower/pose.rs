@@ -171,7 +171,7 @@ pub fn mount_position(sensor: &Sensor, s: &[f64]) -> Result<Vec3, PoseError> {
 /// `weight` per pair when two centres coincide. A separation of 0 (or less)
 /// disables it.
 pub fn separation_penalty(positions_m: &[Vec3], objective: &Objective) -> f64 {
-    if !(objective.separation_m > 0.0) {
+    if objective.separation_m.is_nan() || objective.separation_m <= 0.0 {
         return 0.0;
     }
     let mut total = 0.0;

@@ -242,7 +242,7 @@ pub fn for_each_cell_inside(grid: &Grid, shape: &Shape, mut visit: impl FnMut(us
     let mut first = [0usize; 3];
     let mut last = [0usize; 3];
     for a in 0..3 {
-        if grid.dims[a] == 0 || !(lo[a] <= hi[a]) {
+        if grid.dims[a] == 0 || lo[a].is_nan() || hi[a].is_nan() || lo[a] > hi[a] {
             return;
         }
         let lo_index = ((lo[a] - grid.origin_m[a]) / grid.cell_m).ceil();
@@ -251,7 +251,7 @@ pub fn for_each_cell_inside(grid: &Grid, shape: &Shape, mut visit: impl FnMut(us
         // dropping a centre that lies exactly on them; `contains` decides.
         let lo_index = (lo_index - 1.0).max(0.0);
         let hi_index = (hi_index + 1.0).min((grid.dims[a] - 1) as f64);
-        if !(lo_index <= hi_index) {
+        if lo_index.is_nan() || hi_index.is_nan() || lo_index > hi_index {
             return;
         }
         first[a] = lo_index as usize;

@@ -117,26 +117,18 @@ pub fn cell_interval(
     (enter < exit).then_some((enter, exit))
 }
 
-/// Visits, in order of increasing t, every cell the ray crosses within
-/// `[t_lo, t_hi]` (see the module doc), calling `visit(ix, iy, iz)` once per
-/// cell. Non-finite origins or directions cross nothing.
-#[inline]
-pub fn traverse(
-    axes: &GridAxes,
-    ray: &Ray,
-    t_lo: f64,
-    t_hi: f64,
-    mut visit: impl FnMut(usize, usize, usize),
-) {
+/// The part `[t_start, t_end)` of `[t_lo, t_hi]` in which the ray is inside
+/// the grid box, and the cell index of every axis the ray does not move
+/// along; `None` when that part is empty.
+fn clip(axes: &GridAxes, ray: &Ray, t_lo: f64, t_hi: f64) -> Option<(f64, f64, [usize; 3])> {
     let finite = ray.origin_m.iter().chain(&ray.dir).all(|v| v.is_finite());
     if !finite || axes.dims.contains(&0) || t_lo.is_nan() || t_hi.is_nan() {
-        return;
+        return None;
     }
     let mut index = [0usize; 3];
     let mut t_start = t_lo;
     let mut t_end = t_hi;
-    // The box entry and exit, and the cell of an axis the ray does not move along.
-    for a in 0..3 {
+    for (a, cell) in index.iter_mut().enumerate() {
         let n = axes.dims[a];
         let d = ray.dir[a];
         if d > 0.0 {
@@ -149,15 +141,51 @@ pub fn traverse(
             let o = ray.origin_m[a];
             let faces = &axes.faces[a];
             if !(faces[0] <= o && o < faces[n]) {
-                return;
+                return None;
             }
             // The first face above o, minus one: b(i) <= o < b(i + 1).
-            index[a] = faces.partition_point(|&f| f <= o) - 1;
+            *cell = faces.partition_point(|&f| f <= o) - 1;
         }
     }
-    if !(t_start < t_end) {
-        return;
+    (t_start < t_end).then_some((t_start, t_end, index))
+}
+
+/// An upper bound on the number of cells `traverse` visits, in O(1): one
+/// plus the faces crossed per axis between the clipped ends, estimated from
+/// the end points with two cells of slack per axis, and never more than
+/// `nx + ny + nz`, which bounds the cells any line crosses.
+pub fn visit_bound(axes: &GridAxes, ray: &Ray, t_lo: f64, t_hi: f64) -> usize {
+    let Some((t_start, t_end, _)) = clip(axes, ray, t_lo, t_hi) else {
+        return 0;
+    };
+    let mut bound = 1usize;
+    for a in 0..3 {
+        let h = axes.faces[a][1] - axes.faces[a][0];
+        let cell_at = |t: f64| ((ray.origin_m[a] + t * ray.dir[a] - axes.faces[a][0]) / h).floor();
+        let crossed = (cell_at(t_end) - cell_at(t_start)).abs();
+        bound += if crossed.is_finite() {
+            crossed.min(1e9) as usize + 2
+        } else {
+            axes.dims[a]
+        };
     }
+    bound.min(axes.dims.iter().sum())
+}
+
+/// Visits, in order of increasing t, every cell the ray crosses within
+/// `[t_lo, t_hi]` (see the module doc), calling `visit(ix, iy, iz)` once per
+/// cell. Non-finite origins or directions cross nothing.
+#[inline]
+pub fn traverse(
+    axes: &GridAxes,
+    ray: &Ray,
+    t_lo: f64,
+    t_hi: f64,
+    mut visit: impl FnMut(usize, usize, usize),
+) {
+    let Some((t_start, t_end, mut index)) = clip(axes, ray, t_lo, t_hi) else {
+        return;
+    };
     // The cell of each moving axis at t_start: enter(i) <= t_start < exit(i).
     let mut next_time = [f64::INFINITY; 3];
     let mut step = [0isize; 3];
@@ -195,33 +223,59 @@ pub fn traverse(
         }
         index[a] = i;
     }
+    // One axis at a time: at a tie the cell entered first has an interval of
+    // zero length and is skipped by `t_next > t_current`, which gives the same
+    // cells as stepping every tied axis at once.
+    //
+    // Which axis steps next is data-dependent and would mispredict a branch
+    // about once in three steps; the loop below selects with comparisons and
+    // conditional moves instead, recomputing the three next face times (L1
+    // loads) and keeping the stepped one. The state lives in scalars so it
+    // stays in registers.
+    let [faces_x, faces_y, faces_z] = &axes.faces;
+    let [nx, ny, nz] = axes.dims;
+    let [mut ix, mut iy, mut iz] = index;
+    let [mut tx, mut ty, mut tz] = next_time;
+    let [ox, oy, oz] = ray.origin_m;
+    let [inv_x, inv_y, inv_z] = ray.inv_dir;
+    // Per axis: the index change of a step and the face ahead (0 or 1 above
+    // the index). An axis that does not move never has the smallest time.
+    let delta = step.map(|s| s as usize);
+    let ahead = step.map(|s| (s > 0) as usize);
     let mut t_current = t_start;
     loop {
-        let t_next = next_time[0].min(next_time[1]).min(next_time[2]).min(t_end);
+        let x_first = (tx <= ty) & (tx <= tz);
+        let y_first = !x_first & (ty <= tz);
+        let z_first = !x_first & !y_first;
+        let t_face = if x_first {
+            tx
+        } else if y_first {
+            ty
+        } else {
+            tz
+        };
+        let t_next = if t_face < t_end { t_face } else { t_end };
         if t_next > t_current {
-            visit(index[0], index[1], index[2]);
+            visit(ix, iy, iz);
         }
         if t_next >= t_end {
             return;
         }
-        // Step every axis whose face is crossed at t_next (ties together).
-        for a in 0..3 {
-            if next_time[a] == t_next {
-                if step[a] > 0 {
-                    if index[a] + 1 >= axes.dims[a] {
-                        return;
-                    }
-                    index[a] += 1;
-                    next_time[a] = ray.face_time(axes, a, index[a] + 1);
-                } else {
-                    if index[a] == 0 {
-                        return;
-                    }
-                    index[a] -= 1;
-                    next_time[a] = ray.face_time(axes, a, index[a]);
-                }
-            }
+        ix = ix.wrapping_add(delta[0] & (x_first as usize).wrapping_neg());
+        iy = iy.wrapping_add(delta[1] & (y_first as usize).wrapping_neg());
+        iz = iz.wrapping_add(delta[2] & (z_first as usize).wrapping_neg());
+        if ix >= nx || iy >= ny || iz >= nz {
+            return;
         }
+        let fx = faces_x[(ix + ahead[0]).min(nx)];
+        let fy = faces_y[(iy + ahead[1]).min(ny)];
+        let fz = faces_z[(iz + ahead[2]).min(nz)];
+        let new_tx = (fx - ox) * inv_x;
+        let new_ty = (fy - oy) * inv_y;
+        let new_tz = (fz - oz) * inv_z;
+        tx = if x_first { new_tx } else { tx };
+        ty = if y_first { new_ty } else { ty };
+        tz = if z_first { new_tz } else { tz };
         t_current = t_next;
     }
 }
