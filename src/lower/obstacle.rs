@@ -51,11 +51,13 @@ pub fn obstacle_prior(scenario: &Scenario, grid: &Grid) -> Vec<f64> {
 /// The combined probability of the occupancy sources at one point:
 /// `1 - prod(1 - p_source)`, clamped to `[0, 1]`.
 pub fn occupancy_at(sources: &[Occupancy], workcell: &Workcell, point_m: Vec3) -> f64 {
-    let mut free = 1.0;
+    // `p + q (1 - p)` is `1 - (1 - p)(1 - q)` written so that a single
+    // source keeps its exact value and a certain one stays exactly 1.
+    let mut combined: f64 = 0.0;
     for source in sources {
-        free *= 1.0 - source_value(source, workcell, point_m);
+        combined += source_value(source, workcell, point_m) * (1.0 - combined);
     }
-    (1.0 - free).clamp(0.0, 1.0)
+    combined.clamp(0.0, 1.0)
 }
 
 /// One source's value at a point, in `[0, peak]` (0 outside its height band).

@@ -184,3 +184,202 @@ pub fn separation_penalty(positions_m: &[Vec3], objective: &Objective) -> f64 {
     }
     objective.separation_weight * total
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ir::{Affine, SensorKind};
+    use crate::lower::geom::{column, mat_vec};
+    use crate::lower::testing;
+
+    fn one_sensor(sensor: Sensor) -> Scenario {
+        let mut scenario = testing::scenario([0.0; 3], [1.0; 3], 0.1);
+        scenario.params.push(testing::param("s", 0.0, 1.0, 0.25));
+        scenario.sensors.push(sensor);
+        scenario
+    }
+
+    fn assert_rotation(m: &crate::ir::Mat3) {
+        let (x, y, z) = (column(m, 0), column(m, 1), column(m, 2));
+        for (a, b) in [(x, y), (y, z), (z, x)] {
+            assert!(dot(a, b).abs() < 1e-12);
+        }
+        for a in [x, y, z] {
+            assert!((norm(a) - 1.0).abs() < 1e-12);
+        }
+        // Right-handed: x cross y = z.
+        let c = cross(x, y);
+        assert!((0..3).all(|i| (c[i] - z[i]).abs() < 1e-12));
+    }
+
+    /// Projects a world point with K [R^T | -R^T F].
+    fn project(pose: &SensorPose, point_m: Vec3) -> (f64, f64) {
+        let local = crate::lower::geom::mat_t_vec(&pose.rotation, sub(point_m, pose.position_m));
+        let image = mat_vec(&pose.k, local);
+        (image[0] / image[2], image[1] / image[2])
+    }
+
+    #[test]
+    fn look_at_puts_the_target_at_the_image_centre_and_up_at_the_top() {
+        let sensor = testing::sensor(
+            "d",
+            SensorKind::Depth,
+            640,
+            480,
+            [2.0, 0.5, 1.5],
+            [0.0, 0.5, 0.5],
+        );
+        let pose = sensor_pose(&one_sensor(sensor.clone()), 0, &[0.25]).unwrap();
+        assert_rotation(&pose.rotation);
+        let (u, v) = project(&pose, [0.0, 0.5, 0.5]);
+        assert!((u - 320.0).abs() < 1e-9 && (v - 240.0).abs() < 1e-9);
+        // A point above the target appears above the centre (smaller v).
+        assert!(project(&pose, [0.0, 0.5, 1.0]).1 < 240.0);
+        // K from the fields of view.
+        let fx = 320.0 / (sensor.fov_h_rad / 2.0).tan();
+        let fy = 240.0 / (sensor.fov_v_rad / 2.0).tan();
+        assert_eq!(
+            pose.k,
+            [[fx, 0.0, 320.0], [0.0, fy, 240.0], [0.0, 0.0, 1.0]]
+        );
+        // The corner ray of the image makes half the horizontal fov with the axis in x.
+        let (u_edge, _) = project(
+            &pose,
+            add(
+                pose.position_m,
+                add(
+                    column(&pose.rotation, 2),
+                    scale(column(&pose.rotation, 0), (sensor.fov_h_rad / 2.0).tan()),
+                ),
+            ),
+        );
+        assert!((u_edge - 640.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_axis_parallel_to_up_falls_back_to_plus_y() {
+        let sensor = testing::sensor(
+            "down",
+            SensorKind::Presence,
+            64,
+            48,
+            [0.5, 0.5, 2.0],
+            [0.5, 0.5, 0.0],
+        );
+        let pose = sensor_pose(&one_sensor(sensor), 0, &[0.0]).unwrap();
+        assert_rotation(&pose.rotation);
+        assert_eq!(column(&pose.rotation, 2), [0.0, 0.0, -1.0]);
+        // With +y as up, image x = axis cross y = (0, 0, -1) x (0, 1, 0) = +x.
+        let x = column(&pose.rotation, 0);
+        assert!((x[0] - 1.0).abs() < 1e-12, "{x:?}");
+        // Axis along +y with up +y: the second fallback (+x) is used.
+        assert_rotation(&rotation_from_axis_and_up([0.0, 1.0, 0.0], [0.0, 1.0, 0.0]));
+    }
+
+    #[test]
+    fn a_target_at_the_position_is_an_error() {
+        let sensor = testing::sensor(
+            "bad",
+            SensorKind::Depth,
+            64,
+            48,
+            [0.5, 0.5, 0.5],
+            [0.5, 0.5, 0.5],
+        );
+        let error = sensor_pose(&one_sensor(sensor), 0, &[0.0]).unwrap_err();
+        assert!(matches!(error, PoseError::TargetAtPosition { .. }));
+        assert!(matches!(
+            sensor_pose(
+                &one_sensor(testing::sensor(
+                    "x",
+                    SensorKind::Depth,
+                    4,
+                    4,
+                    [0.0; 3],
+                    [1.0; 3]
+                )),
+                3,
+                &[]
+            ),
+            Err(PoseError::NoSuchSensor(3))
+        ));
+    }
+
+    #[test]
+    fn circle_rectangle_and_pan_tilt_mounts() {
+        let mut sensor = testing::sensor("c", SensorKind::Depth, 64, 48, [0.0; 3], [0.0, 0.0, 1.0]);
+        sensor.mount = Mount::Circle {
+            centre_m: [0.0, 0.0, 1.5],
+            radius_m: 1.7,
+            normal: [0.0, 0.0, 1.0],
+            start_dir: [1.0, 0.0, 0.0],
+            from_rad: 0.0,
+            to_rad: 2.0 * std::f64::consts::PI,
+            at: Affine::param(0),
+        };
+        let scenario = one_sensor(sensor.clone());
+        let at_quarter = sensor_pose(&scenario, 0, &[0.25]).unwrap().position_m;
+        assert!(
+            (at_quarter[0]).abs() < 1e-12
+                && (at_quarter[1] - 1.7).abs() < 1e-12
+                && at_quarter[2] == 1.5
+        );
+        assert!(matches!(
+            sensor_pose(&scenario, 0, &[]),
+            Err(PoseError::MissingParameters { .. })
+        ));
+
+        sensor.mount = Mount::Rectangle {
+            origin_m: [1.0, 0.0, 0.0],
+            u: [0.0, 1.0, 0.0],
+            v: [0.0, 0.0, 1.0],
+            a: Affine {
+                constant: 0.1,
+                terms: vec![(0, 2.0)],
+            },
+            b: Affine::constant(0.3),
+        };
+        let p = sensor_pose(&one_sensor(sensor.clone()), 0, &[0.25])
+            .unwrap()
+            .position_m;
+        assert_eq!(p, [1.0, 0.6, 0.3]);
+
+        sensor.orientation = Orientation::PanTilt {
+            pan: Affine::constant(std::f64::consts::FRAC_PI_2),
+            tilt: Affine::constant(-0.5),
+        };
+        let pose = sensor_pose(&one_sensor(sensor), 0, &[0.25]).unwrap();
+        let z = column(&pose.rotation, 2);
+        assert!(
+            z[0].abs() < 1e-12
+                && (z[1] - 0.5f64.cos()).abs() < 1e-12
+                && (z[2] + 0.5f64.sin()).abs() < 1e-12
+        );
+        assert_rotation(&pose.rotation);
+    }
+
+    #[test]
+    fn separation_penalty_values() {
+        let mut objective = Objective::default();
+        let positions = [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [3.0, 0.0, 0.0]];
+        assert_eq!(
+            separation_penalty(&positions, &objective),
+            0.0,
+            "disabled at separation 0"
+        );
+        objective.separation_m = 1.0;
+        objective.separation_weight = 2.0;
+        // Only the first pair is closer than 1 m: 2 * (1 - 0.5)^2.
+        assert!((separation_penalty(&positions, &objective) - 0.5).abs() < 1e-15);
+        // A direct loop over the pairs.
+        let direct: f64 = (0..3)
+            .flat_map(|i| (i + 1..3).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let d = norm(sub(positions[i], positions[j]));
+                2.0 * (1.0 - d).max(0.0).powi(2)
+            })
+            .sum();
+        assert_eq!(separation_penalty(&positions, &objective), direct);
+        assert_eq!(separation_penalty(&[[1.0; 3], [1.0; 3]], &objective), 2.0);
+    }
+}
