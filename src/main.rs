@@ -15,6 +15,8 @@ struct Cli {
 enum Command {
     /// Check scenario files and report every problem at once.
     Check(cellc::cli::check::Args),
+    /// Lower a scenario at one value of s and write the compiled model.
+    Lower(cellc::cli::lower::Args),
 }
 
 fn main() -> ExitCode {
@@ -28,5 +30,6 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Check(args) => cellc::cli::check::run(args),
+        Command::Lower(args) => cellc::cli::lower::run(args),
     }
 }

@@ -4,3 +4,4 @@
 
 pub mod check;
 pub mod common;
+pub mod lower;

@@ -1,3 +1,4 @@
 //! Output: JSON results, tables, file exports.
 
 pub mod diagnostics;
+pub mod export;

@@ -1,0 +1,159 @@
+//! The `cellc lower` command: checks a scenario, lowers it at one value of
+//! s (grid, priors, per-sensor incidence) and writes the compiled model for
+//! inspection in numpy, scipy, MATLAB or Julia (layout: docs/ir.md).
+
+use crate::check::check_file;
+use crate::cli::common::{ScenarioArgs, parse_image_size, resolve_at};
+use crate::ir::{Dimension, Scenario};
+use crate::lower::{Grid, lower_sensor, priors, sensor_pose, separation_penalty};
+use crate::report::diagnostics::{Style, render_human};
+use crate::report::export::{
+    GridFile, ObjectiveFile, SensorFile, SensorsFile, write_incidence_mtx, write_json,
+    write_npy_f64, write_slices_npy,
+};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Lower a scenario at one value of s and write the compiled model.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// The directory to write into (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// Reads and checks the scenario, applies `--cell-size` and
+/// `--image-size`, and resolves `--at`: what every command that lowers
+/// starts with. Diagnostics and argument errors go to stderr; the error
+/// value is the exit code to return.
+pub fn load(args: &ScenarioArgs) -> Result<(Scenario, Vec<f64>), ExitCode> {
+    let checked = check_file(&args.file);
+    let style = Style {
+        colour: std::io::stderr().is_terminal(),
+        width: 100,
+    };
+    for d in &checked.diagnostics {
+        eprint!("{}", render_human(d, &checked.sources, style));
+    }
+    let has_errors = checked.has_errors();
+    let Some(mut scenario) = checked.scenario.filter(|_| !has_errors) else {
+        eprintln!(
+            "error: {} has errors; nothing was lowered",
+            args.file.display()
+        );
+        return Err(ExitCode::from(1));
+    };
+    let usage = |message: String| {
+        eprintln!("error: {message}");
+        ExitCode::from(2)
+    };
+    if let Some(text) = &args.cell_size {
+        let cell_m = crate::units::parse_quantity(text, Dimension::Length)
+            .map_err(|e| usage(format!("--cell-size {e}")))?;
+        if cell_m <= 0.0 {
+            return Err(usage(format!(
+                "--cell-size {text}: the cell side must be positive"
+            )));
+        }
+        scenario = scenario.with_cell_size(cell_m);
+    }
+    if let Some(text) = &args.image_size {
+        let (width, height) = parse_image_size(text).map_err(&usage)?;
+        scenario = scenario.with_image_size(width, height);
+    }
+    let s = resolve_at(&scenario, &args.at).map_err(usage)?;
+    Ok((scenario, s))
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let (scenario, s) = match load(&args.scenario) {
+        Ok(loaded) => loaded,
+        Err(code) => return code,
+    };
+    match lower_and_write(&scenario, &s, &args.out) {
+        Ok(summary) => {
+            print!("{summary}");
+            ExitCode::SUCCESS
+        }
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Lowers `scenario` at `s` and writes every file of docs/ir.md into
+/// `out`, one sensor at a time (so only one incidence is in memory).
+/// Returns the summary to print.
+pub fn lower_and_write(scenario: &Scenario, s: &[f64], out: &Path) -> Result<String, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let io = |path: &Path| {
+        let shown = path.display().to_string();
+        move |e: std::io::Error| format!("cannot write {shown}: {e}")
+    };
+    let grid = Grid::from_workcell(&scenario.workcell);
+    let mut summary = format!(
+        "{}: {} x {} x {} = {} cells of {} m\n",
+        scenario.name,
+        grid.dims[0],
+        grid.dims[1],
+        grid.dims[2],
+        grid.n_cells(),
+        grid.cell_m
+    );
+    if grid.n_cells() > u32::MAX as usize {
+        return Err(format!(
+            "{} cells are more than cellc indexes (2^32); use a larger --cell-size",
+            grid.n_cells()
+        ));
+    }
+    let path = out.join("grid.json");
+    write_json(&path, &GridFile::from(&grid)).map_err(io(&path))?;
+
+    let started = Instant::now();
+    let priors = priors(scenario, &grid, std::io::stderr().is_terminal());
+    summary += &format!("priors: {:.2} s\n", started.elapsed().as_secs_f64());
+    let path = out.join("p_obstacle.npy");
+    write_npy_f64(&path, &priors.p_obstacle).map_err(io(&path))?;
+    let path = out.join("p_robot.npy");
+    write_npy_f64(&path, &priors.p_robot).map_err(io(&path))?;
+
+    let mut sensors = Vec::new();
+    let mut positions_m = Vec::new();
+    for (index, sensor) in scenario.sensors.iter().enumerate() {
+        let pose = sensor_pose(scenario, index, s).map_err(|e| e.to_string())?;
+        let started = Instant::now();
+        let incidence = lower_sensor(&grid, sensor, &pose);
+        let elapsed = started.elapsed().as_secs_f64();
+        let file = SensorFile::new(sensor, &pose, &grid);
+        let path = out.join(&file.incidence_file);
+        write_incidence_mtx(&path, &incidence, &sensor.name).map_err(io(&path))?;
+        let rows = incidence.row_pixels_and_bins();
+        let path = out.join(&file.slices_file);
+        write_slices_npy(&path, &rows).map_err(io(&path))?;
+        let seen = incidence.seen().iter().filter(|&&v| v).count();
+        summary += &format!(
+            "sensor {}: {} x {} px, {} slices, {} entries, {} cells seen, lowered in {:.3} s\n",
+            sensor.name,
+            sensor.width_px,
+            sensor.height_px,
+            rows.len(),
+            incidence.n_entries(),
+            seen,
+            elapsed
+        );
+        positions_m.push(pose.position_m);
+        sensors.push(file);
+    }
+    let path = out.join("sensors.json");
+    write_json(&path, &SensorsFile { sensors }).map_err(io(&path))?;
+    let penalty = separation_penalty(&positions_m, &scenario.objective);
+    let path = out.join("objective.json");
+    write_json(&path, &ObjectiveFile::new(scenario, s, penalty)).map_err(io(&path))?;
+    summary += &format!("wrote {}\n", out.display());
+    Ok(summary)
+}

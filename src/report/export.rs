@@ -1,0 +1,334 @@
+//! Output: the compiled model of `cellc lower` as files numpy, scipy, MATLAB
+//! and Julia read (layout in docs/ir.md): JSON for the grid, the sensors and
+//! the objective, `.npy` for per-cell and per-row arrays (the npyz crate),
+//! Matrix Market coordinate pattern for each incidence matrix A (a small
+//! writer and reader here: no maintained crate writes the pattern format
+//! without pulling in a whole sparse-matrix library). The readers exist for
+//! the round-trip tests.
+
+use crate::ir::{Mat3, Objective, Scenario, Sensor, SensorKind, Vec3};
+use crate::lower::{Grid, Incidence, SensorPose};
+use serde::{Deserialize, Serialize};
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, BufWriter, Write};
+use std::path::Path;
+
+/// `grid.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GridFile {
+    /// Centre of cell 0.
+    pub origin_m: Vec3,
+    pub cell_m: f64,
+    pub dims: [usize; 3],
+}
+
+impl From<&Grid> for GridFile {
+    fn from(grid: &Grid) -> Self {
+        GridFile {
+            origin_m: grid.origin_m,
+            cell_m: grid.cell_m,
+            dims: grid.dims,
+        }
+    }
+}
+
+/// One sensor of `sensors.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorFile {
+    pub name: String,
+    /// `"depth"` or `"presence"`.
+    pub kind: String,
+    pub width: u32,
+    pub height: u32,
+    #[serde(rename = "K")]
+    pub k: Mat3,
+    /// Columns are the sensor's x (right), y (down), z (optical axis) in the world.
+    #[serde(rename = "R_world_from_sensor")]
+    pub r_world_from_sensor: Mat3,
+    pub position_m: Vec3,
+    /// `[min, max]`; `max` is `null` for a presence sensor without a range
+    /// (no upper limit).
+    pub range_m: (f64, Option<f64>),
+    pub slice_m: f64,
+    /// k x k sub-rays per pixel.
+    pub subrays: u32,
+    /// The file names of this sensor's incidence and row labels.
+    pub incidence_file: String,
+    pub slices_file: String,
+}
+
+/// `sensors.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorsFile {
+    pub sensors: Vec<SensorFile>,
+}
+
+/// `objective.json`: the cost's constants and the separation penalty at the
+/// lowered s.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObjectiveFile {
+    pub k: f64,
+    pub eps: f64,
+    pub scale_by_n: bool,
+    /// `"union"` or `"mean"`.
+    pub aggregate: String,
+    pub separation_m: f64,
+    pub separation_weight: f64,
+    /// The parameter values the model was lowered at (SI units), in
+    /// declaration order.
+    pub s: Vec<ParamValue>,
+    pub penalty: f64,
+}
+
+/// One parameter value of `objective.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParamValue {
+    pub name: String,
+    pub value: f64,
+}
+
+/// A file-name-safe form of a sensor name (letters, digits, `_`, `-`).
+pub fn file_stem(name: &str) -> String {
+    let stem: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if stem.is_empty() {
+        "sensor".into()
+    } else {
+        stem
+    }
+}
+
+impl SensorFile {
+    pub fn new(sensor: &Sensor, pose: &SensorPose, grid: &Grid) -> Self {
+        let range = crate::lower::incidence::RangeAndSlices::of(sensor, grid);
+        let stem = file_stem(&sensor.name);
+        SensorFile {
+            name: sensor.name.clone(),
+            kind: match sensor.kind {
+                SensorKind::Depth => "depth".into(),
+                SensorKind::Presence => "presence".into(),
+            },
+            width: sensor.width_px,
+            height: sensor.height_px,
+            k: pose.k,
+            r_world_from_sensor: pose.rotation,
+            position_m: pose.position_m,
+            range_m: (
+                range.range_min_m,
+                range.range_max_m.is_finite().then_some(range.range_max_m),
+            ),
+            slice_m: range.slice_m,
+            subrays: range.subrays,
+            incidence_file: format!("{stem}.incidence.mtx"),
+            slices_file: format!("{stem}.slices.npy"),
+        }
+    }
+}
+
+impl ObjectiveFile {
+    pub fn new(scenario: &Scenario, s: &[f64], penalty: f64) -> Self {
+        let objective: &Objective = &scenario.objective;
+        ObjectiveFile {
+            k: objective.k,
+            eps: objective.eps,
+            scale_by_n: objective.scale_by_n,
+            aggregate: match objective.aggregate {
+                crate::ir::Aggregate::Union => "union".into(),
+                crate::ir::Aggregate::Mean => "mean".into(),
+            },
+            separation_m: objective.separation_m,
+            separation_weight: objective.separation_weight,
+            s: scenario
+                .params
+                .iter()
+                .zip(s)
+                .map(|(p, &value)| ParamValue {
+                    name: p.name.clone(),
+                    value,
+                })
+                .collect(),
+            penalty,
+        }
+    }
+}
+
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> io::Result<()> {
+    let mut writer = BufWriter::new(File::create(path)?);
+    serde_json::to_writer_pretty(&mut writer, value).map_err(io::Error::other)?;
+    writer.write_all(b"\n")?;
+    writer.flush()
+}
+
+pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> io::Result<T> {
+    serde_json::from_reader(BufReader::new(File::open(path)?)).map_err(io::Error::other)
+}
+
+/// A float64 array of shape (N,).
+pub fn write_npy_f64(path: &Path, values: &[f64]) -> io::Result<()> {
+    use npyz::WriterBuilder;
+    let mut writer = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(&[values.len() as u64])
+        .writer(BufWriter::new(File::create(path)?))
+        .begin_nd()?;
+    writer.extend(values.iter().copied())?;
+    writer.finish()
+}
+
+pub fn read_npy_f64(path: &Path) -> io::Result<Vec<f64>> {
+    let npy = npyz::NpyFile::new(BufReader::new(File::open(path)?))?;
+    npy.into_vec::<f64>()
+}
+
+/// `NAME.slices.npy`: int64 of shape (rows, 2), per row of A the pixel index
+/// `v * width + u` and the depth bin.
+pub fn write_slices_npy(path: &Path, rows: &[(u32, u32)]) -> io::Result<()> {
+    use npyz::WriterBuilder;
+    let mut writer = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(&[rows.len() as u64, 2])
+        .writer(BufWriter::new(File::create(path)?))
+        .begin_nd()?;
+    writer.extend(
+        rows.iter()
+            .flat_map(|&(pixel, bin)| [pixel as i64, bin as i64]),
+    )?;
+    writer.finish()
+}
+
+/// The rows of a `NAME.slices.npy`.
+pub fn read_slices_npy(path: &Path) -> io::Result<Vec<(u32, u32)>> {
+    let npy = npyz::NpyFile::new(BufReader::new(File::open(path)?))?;
+    if npy.shape().len() != 2 || npy.shape()[1] != 2 {
+        return Err(io::Error::other(format!(
+            "expected shape (rows, 2), found {:?}",
+            npy.shape()
+        )));
+    }
+    let flat = npy.into_vec::<i64>()?;
+    let to_u32 =
+        |v: i64| u32::try_from(v).map_err(|_| io::Error::other(format!("value {v} out of range")));
+    flat.chunks_exact(2)
+        .map(|pair| Ok((to_u32(pair[0])?, to_u32(pair[1])?)))
+        .collect()
+}
+
+/// Appends the decimal digits of `value` to `out` (faster than `write!` for
+/// the tens of millions of entries of a full-resolution A).
+fn push_decimal(out: &mut Vec<u8>, mut value: u64) {
+    let mut digits = [0u8; 20];
+    let mut n = 0;
+    loop {
+        digits[n] = b'0' + (value % 10) as u8;
+        value /= 10;
+        n += 1;
+        if value == 0 {
+            break;
+        }
+    }
+    out.extend(digits[..n].iter().rev());
+}
+
+/// `NAME.incidence.mtx`: A as a Matrix Market coordinate pattern matrix,
+/// one-based `row column` pairs, rows in order and the columns of each row
+/// increasing (the order of `Incidence::to_faer`).
+pub fn write_incidence_mtx(
+    path: &Path,
+    incidence: &Incidence,
+    sensor_name: &str,
+) -> io::Result<()> {
+    let rows = incidence.rows();
+    let mut writer = BufWriter::with_capacity(1 << 20, File::create(path)?);
+    writeln!(writer, "%%MatrixMarket matrix coordinate pattern general")?;
+    writeln!(
+        writer,
+        "% cellc incidence of sensor {sensor_name}: rows = depth slices (pixel-major, then increasing depth), columns = cells (x fastest)"
+    )?;
+    writeln!(
+        writer,
+        "{} {} {}",
+        rows.len(),
+        incidence.n_cells,
+        incidence.n_entries()
+    )?;
+    let mut line = Vec::with_capacity(1 << 16);
+    let mut columns = Vec::new();
+    for (r, row) in rows.iter().enumerate() {
+        columns.clear();
+        columns.extend_from_slice(&incidence.cells[row.start as usize..row.end as usize]);
+        columns.sort_unstable();
+        for &cell in &columns {
+            push_decimal(&mut line, r as u64 + 1);
+            line.push(b' ');
+            push_decimal(&mut line, cell as u64 + 1);
+            line.push(b'\n');
+        }
+        if line.len() > (1 << 16) - 64 {
+            writer.write_all(&line)?;
+            line.clear();
+        }
+    }
+    writer.write_all(&line)?;
+    writer.flush()
+}
+
+/// A Matrix Market coordinate pattern matrix: its size and zero-based
+/// `(row, column)` entries in file order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PatternMatrix {
+    pub n_rows: usize,
+    pub n_cols: usize,
+    pub entries: Vec<(u32, u32)>,
+}
+
+pub fn read_pattern_mtx(path: &Path) -> io::Result<PatternMatrix> {
+    let bad = |what: String| io::Error::new(io::ErrorKind::InvalidData, what);
+    let mut lines = BufReader::new(File::open(path)?).lines();
+    let header = lines.next().ok_or_else(|| bad("empty file".into()))??;
+    if !header.starts_with("%%MatrixMarket matrix coordinate pattern") {
+        return Err(bad(format!(
+            "not a coordinate pattern Matrix Market file: `{header}`"
+        )));
+    }
+    let mut size = None;
+    let mut entries = Vec::new();
+    for line in lines {
+        let line = line?;
+        if line.starts_with('%') || line.trim().is_empty() {
+            continue;
+        }
+        let numbers: Vec<u64> = line
+            .split_whitespace()
+            .map(|t| {
+                t.parse::<u64>()
+                    .map_err(|_| bad(format!("bad number in `{line}`")))
+            })
+            .collect::<Result<_, _>>()?;
+        match (size, numbers.as_slice()) {
+            (None, &[rows, cols, nnz]) => {
+                size = Some((rows as usize, cols as usize));
+                entries.reserve(nnz as usize);
+            }
+            (Some((rows, cols)), &[r, c])
+                if r >= 1 && c >= 1 && r as usize <= rows && c as usize <= cols =>
+            {
+                entries.push(((r - 1) as u32, (c - 1) as u32));
+            }
+            _ => return Err(bad(format!("unexpected line `{line}`"))),
+        }
+    }
+    let (n_rows, n_cols) = size.ok_or_else(|| bad("no size line".into()))?;
+    Ok(PatternMatrix {
+        n_rows,
+        n_cols,
+        entries,
+    })
+}
