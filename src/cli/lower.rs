@@ -8,8 +8,8 @@ use crate::ir::{Dimension, Scenario};
 use crate::lower::{Grid, lower_sensor, priors, sensor_pose, separation_penalty};
 use crate::report::diagnostics::{Style, render_human};
 use crate::report::export::{
-    GridFile, ObjectiveFile, SensorFile, SensorsFile, write_incidence_mtx, write_json,
-    write_npy_f64, write_slices_npy,
+    GridFile, ObjectiveFile, SensorFile, SensorsFile, write_incidence_mtx,
+    write_incidence_slices_npy, write_json, write_npy_f64,
 };
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -132,16 +132,15 @@ pub fn lower_and_write(scenario: &Scenario, s: &[f64], out: &Path) -> Result<Str
         let file = SensorFile::new(sensor, &pose, &grid);
         let path = out.join(&file.incidence_file);
         write_incidence_mtx(&path, &incidence, &sensor.name).map_err(io(&path))?;
-        let rows = incidence.row_pixels_and_bins();
         let path = out.join(&file.slices_file);
-        write_slices_npy(&path, &rows).map_err(io(&path))?;
+        write_incidence_slices_npy(&path, &incidence).map_err(io(&path))?;
         let seen = incidence.seen().iter().filter(|&&v| v).count();
         summary += &format!(
             "sensor {}: {} x {} px, {} slices, {} entries, {} cells seen, lowered in {:.3} s\n",
             sensor.name,
             sensor.width_px,
             sensor.height_px,
-            rows.len(),
+            incidence.n_rows(),
             incidence.n_entries(),
             seen,
             elapsed

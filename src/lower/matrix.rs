@@ -16,15 +16,16 @@ pub struct SliceRow {
 }
 
 impl Incidence {
-    /// The rows of A in order: pixel-major, then increasing depth.
-    pub fn rows(&self) -> Vec<SliceRow> {
-        let mut rows = Vec::new();
+    /// Calls `visit` for every row of A in order (pixel-major, then
+    /// increasing depth), without collecting them: at full resolution there
+    /// are tens of millions.
+    pub fn for_each_row(&self, mut visit: impl FnMut(SliceRow)) {
         for p in 0..self.n_pixels() {
             let range = self.pixel_entries(p);
             let mut start = range.start;
             for e in range.clone() {
                 if e + 1 == range.end || self.bins[e + 1] != self.bins[start] {
-                    rows.push(SliceRow {
+                    visit(SliceRow {
                         pixel: p as u32,
                         bin: self.bins[start],
                         start: start as u64,
@@ -34,25 +35,27 @@ impl Incidence {
                 }
             }
         }
+    }
+
+    /// The rows of A in order: pixel-major, then increasing depth.
+    pub fn rows(&self) -> Vec<SliceRow> {
+        let mut rows = Vec::new();
+        self.for_each_row(|row| rows.push(row));
         rows
     }
 
     /// The number of rows of A (slices).
     pub fn n_rows(&self) -> usize {
         let mut n = 0;
-        for p in 0..self.n_pixels() {
-            let range = self.pixel_entries(p);
-            n += range
-                .clone()
-                .filter(|&e| e == range.start || self.bins[e] != self.bins[e - 1])
-                .count();
-        }
+        self.for_each_row(|_| n += 1);
         n
     }
 
     /// Per row of A: the pixel index `v * width + u` and the depth bin.
     pub fn row_pixels_and_bins(&self) -> Vec<(u32, u32)> {
-        self.rows().into_iter().map(|r| (r.pixel, r.bin)).collect()
+        let mut labels = Vec::new();
+        self.for_each_row(|r| labels.push((r.pixel, r.bin)));
+        labels
     }
 
     /// E: whether each cell is in some slice (column of A not empty).
@@ -71,21 +74,20 @@ impl Incidence {
     /// the slice. Column indices are sorted within each row, as faer expects.
     /// Indices are u32: an incidence must have fewer than 2^32 entries.
     pub fn to_faer(&self) -> SparseRowMat<u32, f64> {
-        let rows = self.rows();
-        let mut row_ptr = Vec::with_capacity(rows.len() + 1);
-        row_ptr.push(0u32);
+        let mut row_ptr = vec![0u32];
         let mut col_idx = Vec::with_capacity(self.cells.len());
-        for row in &rows {
+        self.for_each_row(|row| {
             let start = col_idx.len();
             col_idx.extend_from_slice(&self.cells[row.start as usize..row.end as usize]);
             col_idx[start..].sort_unstable();
             row_ptr.push(
                 u32::try_from(col_idx.len()).expect("an incidence has fewer than 2^32 entries"),
             );
-        }
+        });
+        let n_rows = row_ptr.len() - 1;
         let values = vec![1.0; col_idx.len()];
         let symbolic =
-            SymbolicSparseRowMat::new_checked(rows.len(), self.n_cells, row_ptr, None, col_idx);
+            SymbolicSparseRowMat::new_checked(n_rows, self.n_cells, row_ptr, None, col_idx);
         SparseRowMat::new(symbolic, values)
     }
 }

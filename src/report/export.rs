@@ -204,6 +204,27 @@ pub fn write_slices_npy(path: &Path, rows: &[(u32, u32)]) -> io::Result<()> {
     writer.finish()
 }
 
+/// `NAME.slices.npy` written straight from an incidence, without collecting
+/// the tens of millions of row labels first.
+pub fn write_incidence_slices_npy(path: &Path, incidence: &Incidence) -> io::Result<()> {
+    use npyz::WriterBuilder;
+    let mut writer = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(&[incidence.n_rows() as u64, 2])
+        .writer(BufWriter::with_capacity(1 << 20, File::create(path)?))
+        .begin_nd()?;
+    let mut result = Ok(());
+    incidence.for_each_row(|row| {
+        if result.is_ok() {
+            result = writer
+                .push(&(row.pixel as i64))
+                .and_then(|_| writer.push(&(row.bin as i64)));
+        }
+    });
+    result?;
+    writer.finish()
+}
+
 /// The rows of a `NAME.slices.npy`.
 pub fn read_slices_npy(path: &Path) -> io::Result<Vec<(u32, u32)>> {
     let npy = npyz::NpyFile::new(BufReader::new(File::open(path)?))?;
@@ -245,7 +266,7 @@ pub fn write_incidence_mtx(
     incidence: &Incidence,
     sensor_name: &str,
 ) -> io::Result<()> {
-    let rows = incidence.rows();
+    let n_rows = incidence.n_rows();
     let mut writer = BufWriter::with_capacity(1 << 20, File::create(path)?);
     writeln!(writer, "%%MatrixMarket matrix coordinate pattern general")?;
     writeln!(
@@ -255,27 +276,34 @@ pub fn write_incidence_mtx(
     writeln!(
         writer,
         "{} {} {}",
-        rows.len(),
+        n_rows,
         incidence.n_cells,
         incidence.n_entries()
     )?;
     let mut line = Vec::with_capacity(1 << 16);
     let mut columns = Vec::new();
-    for (r, row) in rows.iter().enumerate() {
+    let mut result = Ok(());
+    let mut r = 0u64;
+    incidence.for_each_row(|row| {
+        r += 1;
+        if result.is_err() {
+            return;
+        }
         columns.clear();
         columns.extend_from_slice(&incidence.cells[row.start as usize..row.end as usize]);
         columns.sort_unstable();
         for &cell in &columns {
-            push_decimal(&mut line, r as u64 + 1);
+            push_decimal(&mut line, r);
             line.push(b' ');
             push_decimal(&mut line, cell as u64 + 1);
             line.push(b'\n');
         }
         if line.len() > (1 << 16) - 64 {
-            writer.write_all(&line)?;
+            result = writer.write_all(&line);
             line.clear();
         }
-    }
+    });
+    result?;
     writer.write_all(&line)?;
     writer.flush()
 }
