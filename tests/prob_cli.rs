@@ -110,12 +110,13 @@ fn exports_read_back() {
     write_exports(dir.path(), &evaluator, &fields).unwrap();
     let bytes = std::fs::read(dir.path().join("p_so.npy")).unwrap();
     let npy = npyz::NpyFile::new(&bytes[..]).unwrap();
-    assert_eq!(npy.shape(), &[2, 2, 3]);
+    assert_eq!(npy.shape(), &[12]);
     let values: Vec<f64> = npy.into_vec().unwrap();
     assert_eq!(values, fields.p_so);
     let vtk = std::fs::read(dir.path().join("fields.vtk")).unwrap();
     let text = String::from_utf8_lossy(&vtk);
-    for name in ["p_ga", "p_vda", "p_so", "p_uo", "p_o", "p_r"] {
+    assert!(dir.path().join("grid.json").exists());
+    for name in ["p_ga", "p_vda", "p_so", "p_uo", "p_obstacle", "p_robot"] {
         assert!(text.contains(&format!("SCALARS {name} double 1")));
         assert!(dir.path().join(format!("{name}.npy")).exists());
     }
@@ -161,7 +162,7 @@ fn the_binary_evaluates_the_paper_example() {
         &["--stdin"],
         "{\"s\": {\"s_d\": 0.25}}\n{\"s\": {\"s_d\": 3}}\n{\"s\": [0.5]}\n",
     );
-    assert!(out.status.success());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let lines: Vec<Value> = String::from_utf8(out.stdout)
         .unwrap()
         .lines()

@@ -25,9 +25,10 @@ pub struct Args {
     /// (`"40cm"`); names not given take the `--at` or start values.
     #[arg(long, conflicts_with = "out")]
     pub stdin: bool,
-    /// Also write p_ga.npy, p_vda.npy, p_so.npy, p_uo.npy, the priors
-    /// p_o.npy and p_r.npy, and fields.vtk with all six (cell order x
-    /// fastest; arrays shaped [nz, ny, nx]) to this directory.
+    /// Also write p_ga.npy, p_vda.npy, p_so.npy, p_uo.npy beside the priors
+    /// p_obstacle.npy, p_robot.npy and grid.json (the layout of `cellc
+    /// lower --out`, docs/ir.md: float64 (N,), x fastest), and fields.vtk
+    /// with all six for ParaView, to this directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
 }
@@ -279,35 +280,32 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
     out
 }
 
-/// Writes the fused fields and the priors as .npy arrays shaped
-/// [nz, ny, nx] and as one VTK image file.
+/// Writes the fused fields and the priors in the layout of `cellc lower
+/// --out` (docs/ir.md: `grid.json`, float64 arrays of shape (N,) in cell
+/// order, `p_obstacle.npy`, `p_robot.npy`), plus `p_ga.npy`, `p_vda.npy`,
+/// `p_so.npy`, `p_uo.npy`, and all six fields in one VTK image file
+/// `fields.vtk`. The incidence matrices are left to `cellc lower` (at the
+/// paper's resolution they take gigabytes as text).
 pub fn write_exports(
     dir: &Path,
     evaluator: &Evaluator,
     fields: &CellFields,
 ) -> std::io::Result<()> {
-    use npyz::WriterBuilder;
+    use crate::report::export::{GridFile, write_json, write_npy_f64};
     std::fs::create_dir_all(dir)?;
     let grid = evaluator.grid();
+    write_json(&dir.join("grid.json"), &GridFile::from(grid))?;
     let priors = evaluator.priors();
     let named: [(&str, &[f64]); 6] = [
         ("p_ga", &fields.p_ga),
         ("p_vda", &fields.p_vda),
         ("p_so", &fields.p_so),
         ("p_uo", &fields.p_uo),
-        ("p_o", &priors.p_obstacle),
-        ("p_r", &priors.p_robot),
+        ("p_obstacle", &priors.p_obstacle),
+        ("p_robot", &priors.p_robot),
     ];
-    let [nx, ny, nz] = grid.dims;
     for (name, values) in named {
-        let file = std::fs::File::create(dir.join(format!("{name}.npy")))?;
-        let mut writer = npyz::WriteOptions::<f64>::new()
-            .default_dtype()
-            .shape(&[nz as u64, ny as u64, nx as u64])
-            .writer(std::io::BufWriter::new(file))
-            .begin_nd()?;
-        writer.extend(values.iter().copied())?;
-        writer.finish()?;
+        write_npy_f64(&dir.join(format!("{name}.npy")), values)?;
     }
     crate::report::vtk::write_fields(&dir.join("fields.vtk"), grid, &named)
 }

@@ -5,3 +5,4 @@
 pub mod check;
 pub mod common;
 pub mod eval;
+pub mod lower;

@@ -1,4 +1,5 @@
 //! Output: JSON results, tables, file exports.
 
 pub mod diagnostics;
+pub mod export;
 pub mod vtk;
