@@ -19,6 +19,8 @@ enum Command {
     Lower(cellc::cli::lower::Args),
     /// Evaluate the cost J(s) of a placement (or of a stream of placements).
     Eval(cellc::cli::eval::Args),
+    /// Find the placement s* that minimises J(s) subject to the constraints.
+    Solve(cellc::cli::solve::Args),
 }
 
 fn main() -> ExitCode {
@@ -34,5 +36,6 @@ fn main() -> ExitCode {
         Command::Check(args) => cellc::cli::check::run(args),
         Command::Lower(args) => cellc::cli::lower::run(args),
         Command::Eval(args) => cellc::cli::eval::run(args),
+        Command::Solve(args) => cellc::cli::solve::run(args),
     }
 }

@@ -6,3 +6,4 @@ pub mod check;
 pub mod common;
 pub mod eval;
 pub mod lower;
+pub mod solve;

@@ -326,7 +326,25 @@ pub(crate) fn pull_inside(problem: &Problem, s0: &[f64], scale: &[f64]) -> Optio
             .map(|i| s[i].clamp(problem.lower[i], problem.upper[i]))
             .collect()
     };
-    let projected = clamp(&p.project(s0, scale)?);
+    let mut projected = clamp(&p.project(s0, scale)?);
+    // Clarabel stops about 1e-8 short of a face: snap coordinates that
+    // close to a bound onto it, when the point stays feasible.
+    let snapped: Vec<f64> = (0..n)
+        .map(|i| {
+            let (lo, hi, v) = (problem.lower[i], problem.upper[i], projected[i]);
+            let near = 1e-7 * (hi - lo).max(1e-12);
+            if (v - lo).abs() <= near {
+                lo
+            } else if (hi - v).abs() <= near {
+                hi
+            } else {
+                v
+            }
+        })
+        .collect();
+    if p.contains(&snapped, START_TOLERANCE) {
+        projected = snapped;
+    }
     if p.contains(&projected, START_TOLERANCE) {
         return Some(projected);
     }

@@ -1,0 +1,486 @@
+//! The `cellc solve` command: minimises J(s) over the scenario's constraints
+//! with the solver of `crate::solve`, with progress on stderr, checkpoints,
+//! Ctrl-C that keeps the best point, and a table or JSON of the result.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{Map, Value, json};
+
+use crate::cli::common::{ScenarioArgs, parse_image_size, resolve_at};
+use crate::ir::{ConstraintKind, Dimension, Scenario};
+use crate::prob::{Evaluation, Evaluator};
+use crate::solve::{
+    Checkpoint, Objective, Observer, Options, Polling, Problem, Progress, SolveError, SolveResult,
+    StopReason,
+};
+
+/// Find the placement s* that minimises J(s) subject to the constraints.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Print the result as one JSON object (docs/solver.md) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the JSON result to this file.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Save the search state to this file after every iteration.
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: Option<PathBuf>,
+    /// Continue from a checkpoint (and keep checkpointing to it unless
+    /// --checkpoint names another file).
+    #[arg(long, value_name = "FILE")]
+    pub resume: Option<PathBuf>,
+    /// Project an infeasible start onto the constraints (with a warning)
+    /// instead of refusing it.
+    #[arg(long)]
+    pub project_start: bool,
+    /// Number of starts: the scenario's start, then N - 1 seeded points.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub starts: u64,
+    /// Seed of the extra starts.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Evaluation budget (default: the scenario's, else 2000).
+    #[arg(long, value_name = "N")]
+    pub max_evaluations: Option<usize>,
+    /// Final mesh size, in parameter ranges (default: the scenario's, else 0.01).
+    #[arg(long, value_name = "X")]
+    pub tolerance: Option<f64>,
+    /// Threads for the poll evaluations (0: all cores). Results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Poll opportunistically, in chunks of BATCH points.
+    #[arg(long, value_name = "BATCH", value_parser = clap::value_parser!(u64).range(1..))]
+    pub opportunistic: Option<u64>,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    match run_inner(&args) {
+        Ok(code) => code,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// J(s) from the cost engine; an evaluation error is a failed evaluation.
+struct Cost<'a>(&'a Evaluator);
+
+impl Objective for Cost<'_> {
+    fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
+        self.0.evaluate(s).map(|e| e.j).map_err(|e| e.to_string())
+    }
+}
+
+fn run_inner(args: &Args) -> Result<ExitCode, String> {
+    let clock = Instant::now();
+    let scenario = load_scenario(&args.scenario)?;
+    let mut problem = Problem::from_scenario(&scenario);
+    problem.start = resolve_at(&scenario, &args.scenario.at)?;
+    let tolerance = args.tolerance.unwrap_or(scenario.solver.mesh_tolerance);
+    if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
+        return Err(format!(
+            "--tolerance {tolerance}: the mesh tolerance must lie in (0, 1)"
+        ));
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    install_ctrlc(stop.clone());
+    let options = Options {
+        mesh_tolerance: tolerance,
+        max_evaluations: args
+            .max_evaluations
+            .unwrap_or(scenario.solver.max_evaluations),
+        polling: match args.opportunistic {
+            Some(batch) => Polling::Opportunistic {
+                batch: batch as usize,
+            },
+            None => Polling::Complete,
+        },
+        starts: args.starts as usize,
+        seed: args.seed,
+        threads: args.threads,
+        project_start: args.project_start,
+        stop: Some(stop.clone()),
+        ..Options::default()
+    };
+    let interactive = std::io::stderr().is_terminal();
+    let evaluator = Evaluator::new(&scenario, interactive).map_err(|e| e.to_string())?;
+    let cost = Cost(&evaluator);
+    let mut observer = Reporter::new(args.checkpoint.clone().or(args.resume.clone()), interactive);
+    let outcome = match &args.resume {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("reading {}: {e}", path.display()))?;
+            let checkpoint =
+                Checkpoint::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+            eprintln!(
+                "resuming from {} ({} iterations, {} evaluations done)",
+                path.display(),
+                checkpoint.iterations(),
+                checkpoint.evaluations()
+            );
+            crate::solve::resume(&problem, &cost, &options, &mut observer, &checkpoint)
+        }
+        None => crate::solve::solve(&problem, &cost, &options, &mut observer),
+    };
+    observer.bar.finish_and_clear();
+    let result = outcome.map_err(|e| describe_error(&scenario, &e))?;
+    for warning in &result.warnings {
+        eprintln!("warning: {warning}");
+    }
+    if let Some(message) = &observer.write_error {
+        eprintln!("warning: {message}");
+    }
+    let evaluation = evaluator
+        .evaluate(&result.best_point)
+        .map_err(|e| format!("evaluating the best point: {e}"))?;
+    let seconds = clock.elapsed().as_secs_f64();
+    let document = result_json(&scenario, &problem, &result, &evaluation, seconds);
+    if let Some(path) = &args.out {
+        let text = serde_json::to_string_pretty(&document).unwrap_or_default();
+        std::fs::write(path, text + "\n")
+            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    }
+    let output = if args.json {
+        serde_json::to_string_pretty(&document).unwrap_or_default() + "\n"
+    } else {
+        result_table(&scenario, &result, &evaluation, seconds)
+    };
+    // A closed pipe (`cellc solve f | head`) is not an error of ours.
+    let _ = std::io::stdout().write_all(output.as_bytes());
+    if result.stop_reason == StopReason::Interrupted {
+        if let Some(path) = &observer.checkpoint_path {
+            eprintln!(
+                "interrupted: the checkpoint {} is kept; --resume it to go on",
+                path.display()
+            );
+        }
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The first Ctrl-C raises the stop flag (the search ends after the
+/// evaluations in flight); a second one exits at once.
+fn install_ctrlc(stop: Arc<AtomicBool>) {
+    let _ = ctrlc::set_handler(move || {
+        if stop.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\nstopping after the evaluations in flight (Ctrl-C again to quit at once)");
+    });
+}
+
+/// Reads, checks and overrides the scenario; diagnostics go to stderr.
+fn load_scenario(args: &ScenarioArgs) -> Result<Scenario, String> {
+    let checked = crate::check::check_file(&args.file);
+    let style = crate::report::diagnostics::Style {
+        colour: std::io::stderr().is_terminal()
+            && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
+        width: 100,
+    };
+    for d in &checked.diagnostics {
+        eprint!(
+            "{}",
+            crate::report::diagnostics::render_human(d, &checked.sources, style)
+        );
+    }
+    let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
+    let mut scenario = match checked.scenario {
+        Some(s) if errors == 0 => s,
+        _ => {
+            return Err(format!(
+                "{} could not be checked ({errors} error(s))",
+                args.file.display()
+            ));
+        }
+    };
+    if let Some(text) = &args.cell_size {
+        let cell_m = crate::units::parse_quantity(text, Dimension::Length)
+            .map_err(|e| format!("--cell-size: {e}"))?;
+        if cell_m <= 0.0 {
+            return Err(format!(
+                "--cell-size {text}: the cell side must be positive"
+            ));
+        }
+        scenario = scenario.with_cell_size(cell_m);
+    }
+    if let Some(text) = &args.image_size {
+        let (w, h) = parse_image_size(text).map_err(|e| format!("--image-size: {e}"))?;
+        scenario = scenario.with_image_size(w, h);
+    }
+    Ok(scenario)
+}
+
+/// A solver error in the scenario's words.
+fn describe_error(scenario: &Scenario, error: &SolveError) -> String {
+    use crate::polytope::RowOrigin;
+    let row = |origin: &RowOrigin| match *origin {
+        RowOrigin::Constraint(i) => scenario
+            .constraints
+            .get(i)
+            .map_or_else(|| format!("constraint {i}"), |c| format!("`{}`", c.text)),
+        RowOrigin::Lower(i) => format!("the lower bound of `{}`", scenario.params[i].name),
+        RowOrigin::Upper(i) => format!("the upper bound of `{}`", scenario.params[i].name),
+    };
+    match error {
+        SolveError::InfeasibleStart { violations } => {
+            let rows: Vec<String> = violations
+                .iter()
+                .map(|v| format!("{} (by {:.3e})", row(&v.origin), v.amount))
+                .collect();
+            format!(
+                "the start violates {}; change the start (or --at), or pass --project-start to move it onto the constraints",
+                rows.join(", ")
+            )
+        }
+        SolveError::EmptyPolytope { involved } => {
+            let rows: Vec<String> = involved.iter().map(row).collect();
+            format!(
+                "no placement satisfies these constraints together: {}",
+                rows.join(", ")
+            )
+        }
+        other => other.to_string(),
+    }
+}
+
+/// Progress on stderr and checkpoints to a file after every iteration.
+struct Reporter {
+    bar: ProgressBar,
+    started: Instant,
+    checkpoint_path: Option<PathBuf>,
+    write_error: Option<String>,
+}
+
+impl Reporter {
+    fn new(checkpoint_path: Option<PathBuf>, interactive: bool) -> Self {
+        let bar = if interactive {
+            ProgressBar::new_spinner()
+        } else {
+            ProgressBar::hidden()
+        };
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        );
+        bar.enable_steady_tick(std::time::Duration::from_millis(200));
+        Reporter {
+            bar,
+            started: Instant::now(),
+            checkpoint_path,
+            write_error: None,
+        }
+    }
+}
+
+impl Observer for Reporter {
+    fn progress(&mut self, progress: &Progress<'_>) {
+        let e = progress.entry;
+        let best = e.best_value.map_or("-".to_string(), |v| format!("{v:.6e}"));
+        self.bar.set_message(format!(
+            "iteration {}  best J {best}  mesh {:.4}  evaluations {}  cache hits {}  {:.1} s",
+            e.iteration,
+            e.mesh_size,
+            e.evaluations,
+            e.cache_hits,
+            self.started.elapsed().as_secs_f64()
+        ));
+    }
+
+    fn wants_checkpoints(&self) -> bool {
+        self.checkpoint_path.is_some()
+    }
+
+    fn checkpoint(&mut self, checkpoint: &Checkpoint) {
+        if let Some(path) = &self.checkpoint_path
+            && let Err(e) = write_atomically(path, &checkpoint.to_json())
+        {
+            self.write_error = Some(format!(
+                "could not write the checkpoint {}: {e}",
+                path.display()
+            ));
+        }
+    }
+}
+
+/// Writes to a temporary file beside `path`, then renames it over `path`,
+/// so that an interruption never leaves half a checkpoint.
+fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
+    let mut temporary = path.as_os_str().to_owned();
+    temporary.push(".tmp");
+    let temporary = PathBuf::from(temporary);
+    std::fs::write(&temporary, text)?;
+    std::fs::rename(&temporary, path)
+}
+
+/// SI value -> the parameter's display unit.
+fn display(scenario: &Scenario, i: usize, value: f64) -> f64 {
+    crate::units::from_si(value, &scenario.params[i].display_unit)
+}
+
+/// Factor from display unit to SI of parameter i.
+fn to_si(scenario: &Scenario, i: usize) -> f64 {
+    crate::units::unit(&scenario.params[i].display_unit).map_or(1.0, |u| u.to_si)
+}
+
+fn named(scenario: &Scenario, s: &[f64]) -> Value {
+    let mut map = Map::new();
+    for (i, p) in scenario.params.iter().enumerate() {
+        map.insert(p.name.clone(), json!(display(scenario, i, s[i])));
+    }
+    Value::Object(map)
+}
+
+/// The JSON of docs/solver.md.
+pub fn result_json(
+    scenario: &Scenario,
+    problem: &Problem,
+    result: &SolveResult,
+    evaluation: &Evaluation,
+    seconds: f64,
+) -> Value {
+    let parameters: Vec<Value> = scenario
+        .params
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            json!({
+                "name": p.name,
+                "unit": p.display_unit,
+                "lower": display(scenario, i, p.lower),
+                "upper": display(scenario, i, p.upper),
+                "start": display(scenario, i, problem.start[i]),
+            })
+        })
+        .collect();
+    let rows = |kind: ConstraintKind| -> (Vec<Value>, Vec<Value>) {
+        scenario
+            .constraints
+            .iter()
+            .filter(|c| c.kind == kind)
+            .map(|c| {
+                let coeffs: Vec<f64> = c
+                    .coeffs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, a)| a * to_si(scenario, i))
+                    .collect();
+                (json!(coeffs), json!(c.rhs))
+            })
+            .unzip()
+    };
+    let (a, b) = rows(ConstraintKind::LessEq);
+    let (a_eq, b_eq) = rows(ConstraintKind::Equal);
+    let history: Vec<Value> = result
+        .history
+        .iter()
+        .map(|h| {
+            json!({
+                "iteration": h.iteration,
+                "start": h.start,
+                "evaluations": h.evaluations,
+                "cache_hits": h.cache_hits,
+                "best_J": h.best_value,
+                "mesh_size": h.mesh_size,
+                "step": h.step,
+            })
+        })
+        .collect();
+    let starts: Vec<Value> = result
+        .starts
+        .iter()
+        .map(|s| {
+            json!({
+                "start": named(scenario, &s.start_point),
+                "best": named(scenario, &s.best_point),
+                "J": s.best_value,
+                "iterations": s.iterations,
+            })
+        })
+        .collect();
+    json!({
+        "scenario": scenario.name,
+        "s_star": named(scenario, &result.best_point),
+        "J_star": evaluation.j,
+        "parts": serde_json::to_value(evaluation).unwrap_or(Value::Null),
+        "iterations": result.iterations,
+        "evaluations": result.evaluations,
+        "cache_hits": result.cache_hits,
+        "failed_evaluations": result.failed_evaluations,
+        "infeasible_evaluations": result.infeasible_evaluations,
+        "stop_reason": result.stop_reason,
+        "seconds": seconds,
+        "history": history,
+        "starts": starts,
+        "problem": { "parameters": parameters, "A": a, "b": b, "A_eq": a_eq, "b_eq": b_eq },
+        "warnings": result.warnings,
+    })
+}
+
+/// The final table.
+pub fn result_table(
+    scenario: &Scenario,
+    result: &SolveResult,
+    evaluation: &Evaluation,
+    seconds: f64,
+) -> String {
+    let mut out = String::new();
+    let stop = match result.stop_reason {
+        StopReason::MeshBelowTolerance => "mesh below the tolerance",
+        StopReason::EvaluationBudget => "evaluation budget spent",
+        StopReason::Interrupted => "interrupted (best point so far)",
+    };
+    out.push_str(&format!("cellc solve: {} ({stop})\n\n", scenario.name));
+    out.push_str(&format!(
+        "  {:<16} {:>14} {:<5} {:>12} {:>12} {:>12}\n",
+        "parameter", "s*", "unit", "lower", "upper", "start"
+    ));
+    let start = result
+        .starts
+        .first()
+        .map_or(&result.best_point, |s| &s.start_point);
+    for (i, p) in scenario.params.iter().enumerate() {
+        out.push_str(&format!(
+            "  {:<16} {:>14.6} {:<5} {:>12.4} {:>12.4} {:>12.4}\n",
+            p.name,
+            display(scenario, i, result.best_point[i]),
+            p.display_unit,
+            display(scenario, i, p.lower),
+            display(scenario, i, p.upper),
+            display(scenario, i, start[i]),
+        ));
+    }
+    let c = &evaluation.coverage;
+    out.push_str(&format!(
+        "\n  J*          {:.6e}  (shadow {:.4e}, unobserved {:.4e}, penalty {:.4e})\n",
+        evaluation.j, evaluation.so, evaluation.uo, evaluation.penalty
+    ));
+    out.push_str(&format!(
+        "  coverage    clear {:.1} %, shadowed {:.1} %, unobserved {:.1} %, unviewed {:.1} % of the robot-weighted volume\n",
+        100.0 * c.clear,
+        100.0 * c.shadowed,
+        100.0 * c.unobserved,
+        100.0 * c.unviewed
+    ));
+    out.push_str(&format!(
+        "  search      {} iterations, {} evaluations ({} cache hits, {} failed, {} infeasible), {} start(s), {:.1} s\n",
+        result.iterations,
+        result.evaluations,
+        result.cache_hits,
+        result.failed_evaluations,
+        result.infeasible_evaluations,
+        result.starts.len(),
+        seconds
+    ));
+    out
+}
