@@ -321,6 +321,14 @@ impl<'a> Engine<'a> {
             run.radius = (0.5 * run.radius).max(0.1 * self.options.mesh_tolerance);
             return Ok(false);
         }
+        // Clarabel's interior point stops about 1e-8 short of a face; when
+        // the step's own ray meets a face just beyond it, land on the face.
+        let reach_face = self.space.max_step(&run.y, &step);
+        let length = if reach_face > 1.0 && reach_face <= 1.0 + 1e-6 {
+            length * reach_face
+        } else {
+            length
+        };
         let Some(candidate) = self.space.clipped_step(&run.y, &step, length, min_length) else {
             return Ok(false);
         };
