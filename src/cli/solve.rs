@@ -369,13 +369,22 @@ pub fn result_json(
             .iter()
             .filter(|c| c.kind == kind)
             .map(|c| {
+                // In display units: a_i * to_si_i, then the whole row divided
+                // by the factor of its first parameter's unit, so that a row
+                // over centimetres reads in centimetres (a positive scaling:
+                // the same set of points).
+                let factor = c
+                    .coeffs
+                    .iter()
+                    .position(|a| *a != 0.0)
+                    .map_or(1.0, |i| to_si(scenario, i));
                 let coeffs: Vec<f64> = c
                     .coeffs
                     .iter()
                     .enumerate()
-                    .map(|(i, a)| a * to_si(scenario, i))
+                    .map(|(i, a)| a * to_si(scenario, i) / factor)
                     .collect();
-                (json!(coeffs), json!(c.rhs))
+                (json!(coeffs), json!(c.rhs / factor))
             })
             .unzip()
     };

@@ -321,17 +321,12 @@ impl<'a> Engine<'a> {
             run.radius = (0.5 * run.radius).max(0.1 * self.options.mesh_tolerance);
             return Ok(false);
         }
-        // Clarabel's interior point stops about 1e-8 short of a face; when
-        // the step's own ray meets a face just beyond it, land on the face.
-        let reach_face = self.space.max_step(&run.y, &step);
-        let length = if reach_face > 1.0 && reach_face <= 1.0 + 1e-6 {
-            length * reach_face
-        } else {
-            length
-        };
         let Some(candidate) = self.space.clipped_step(&run.y, &step, length, min_length) else {
             return Ok(false);
         };
+        // Clarabel stops about 1e-8 short of the faces the step converges
+        // to: land on them (s* then reads 135 cm, not 134.999997 cm).
+        let candidate = self.space.snap_to_faces(&candidate, 1e-7);
         let value = self.evaluate(std::slice::from_ref(&candidate))?[0];
         let success = better(value, run.value);
         let step_inf = step.iter().fold(0.0f64, |a, v| a.max(v.abs()));

@@ -165,6 +165,42 @@ impl Space {
         Some(y.iter().zip(d).map(|(a, b)| a + t * b).collect())
     }
 
+    /// `y` moved onto the faces it lies within `tolerance` of (inside),
+    /// by the least correction that makes those rows exactly active
+    /// (`delta = N (N^T N)^-1 slack`); `y` itself when those faces are
+    /// dependent or the moved point would leave another row. Clarabel's
+    /// interior point stops about 1e-8 short of the faces it converges to.
+    pub fn snap_to_faces(&self, y: &[f64], tolerance: f64) -> Vec<f64> {
+        let near: Vec<(usize, f64)> = self
+            .rows
+            .iter()
+            .enumerate()
+            .map(|(i, row)| (i, self.slack(row, y)))
+            .filter(|(_, slack)| *slack > 0.0 && *slack <= tolerance)
+            .collect();
+        if near.is_empty() || near.len() > self.dim() {
+            return y.to_vec();
+        }
+        let m = self.dim();
+        let k = near.len();
+        let normals = nalgebra::DMatrix::from_fn(m, k, |i, j| self.rows[near[j].0].normal[i]);
+        let slacks = nalgebra::DVector::from_fn(k, |j, _| near[j].1);
+        let Some(inverse) = (normals.transpose() * &normals).try_inverse() else {
+            return y.to_vec();
+        };
+        let delta = &normals * (inverse * slacks);
+        let moved: Vec<f64> = (0..m).map(|i| y[i] + delta[i]).collect();
+        let inside = self
+            .rows
+            .iter()
+            .all(|row| self.slack(row, &moved) >= -1e-15);
+        if inside && delta.iter().all(|v| v.is_finite()) {
+            moved
+        } else {
+            y.to_vec()
+        }
+    }
+
     /// The rows within `epsilon` of `y`, ordered by slack then index.
     pub fn nearly_active(&self, y: &[f64], epsilon: f64) -> Vec<usize> {
         let mut active: Vec<(f64, usize)> = self
@@ -443,6 +479,18 @@ mod tests {
                 .collect::<Vec<_>>(),
         );
         assert!((s[0] + s[1] - 6.0).abs() < 1e-12, "{s:?}");
+    }
+
+    #[test]
+    fn snapping_lands_on_both_faces_of_a_corner() {
+        let problem = Problem::in_box(vec![0.0; 2], vec![1.0; 2], vec![0.5, 0.5], &[]);
+        let space = Space::new(&problem, &problem.start);
+        let y = space.to_y(&[1.0 - 1e-9, 1e-9]);
+        let s = space.to_s(&space.snap_to_faces(&y, 1e-7));
+        assert_eq!(s, vec![1.0, 0.0]);
+        // Farther than the tolerance: unchanged.
+        let y = space.to_y(&[1.0 - 1e-3, 0.5]);
+        assert_eq!(space.snap_to_faces(&y, 1e-7), y);
     }
 
     #[test]
