@@ -9,6 +9,7 @@
 
 pub mod check;
 pub mod cli;
+pub mod collide;
 pub mod diag;
 pub mod ir;
 pub mod lower;

@@ -1,0 +1,183 @@
+//! Stage "collide": the on-line multi-sensor collision check of the paper's
+//! section III (MODEL.md section 8), computed in the sensors' image planes
+//! without any 3-D reconstruction.
+//!
+//! The data flow, one file per step:
+//! - `snapshot`: the scene at one instant (the human as shapes, q_now, the
+//!   placement), read from a small JSON file and resolved against a scenario.
+//! - `raycast`: exact ray-shape intervals, the only geometry the maps need.
+//! - `render`: per sensor, the obstacle map O_PM / O_DM of the snapshot (with
+//!   the pixels where the robot at q_now is seen omitted) and the manipulator
+//!   maps M_PM(q) / M_DM(q) of one configuration.
+//! - `maps`: the compact form of manipulator maps (pixel box plus run-length
+//!   rows of depth codes), sets of them over a configuration grid, the tests
+//!   [3] and [4] and the fusion [5] with early exit.
+//! - `cache`: manipulator map sets on disk, keyed by a stable hash of the
+//!   robot, the sensor poses and the configurations.
+//! - `volume` and `images`: what a person looks at (the fused pseudo obstacle
+//!   as a VTK volume, PNG images of the maps).
+//!
+//! **Depth codes.** Every comparison is done on integer codes, so that the
+//! check is exact, fast and independent of the float path that produced the
+//! maps: `code(d) = 0` for `d < rho_min`, else `1 + floor((d - rho_min) /
+//! resolution)` (capped at `NEVER - 1`). An obstacle pixel's code is the code
+//! of its nearest surface (so O_DM is that depth rounded down to the
+//! resolution, a conservative quantisation), a manipulator pixel's code is
+//! the code of M_DM. Test [4], `M_DM >= O_DM`, is then `code(M) >= code(O)`
+//! exactly. Presence sensors use code 0 for every robot pixel and for every
+//! obstacle pixel that is set, `NEVER` elsewhere, so [3] is the same
+//! comparison. Empty rays, omitted pixels and (for presence sensors) static
+//! background hold `NEVER`, which no manipulator code reaches.
+
+pub mod cache;
+pub mod images;
+pub mod maps;
+pub mod raycast;
+pub mod render;
+pub mod snapshot;
+pub mod volume;
+
+use crate::ir::{Scenario, SensorKind, Vec3};
+use crate::lower::SensorPose;
+use crate::lower::geom::{mat_t_vec, sub};
+
+/// The code that no manipulator pixel reaches: empty rays, omitted pixels,
+/// background.
+pub const NEVER: u16 = u16::MAX;
+
+/// One sensor as the collision check sees it: its pose at the placement, its
+/// image and its depth window.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SensorView {
+    pub name: String,
+    pub kind: SensorKind,
+    pub width_px: u32,
+    pub height_px: u32,
+    pub pose: SensorPose,
+    /// The depth window `[range_min_m, range_max_m)`: the declared range, or
+    /// `[0, infinity)` for a presence sensor without one.
+    pub range_min_m: f64,
+    pub range_max_m: f64,
+    /// The depth resolution of the codes (depth sensors: the declared
+    /// resolution, else the slice width; presence sensors: unused, 1 m).
+    pub resolution_m: f64,
+}
+
+impl SensorView {
+    /// The view of sensor `index` of `scenario` at placement `s`.
+    pub fn new(scenario: &Scenario, index: usize, s: &[f64]) -> Result<Self, String> {
+        let sensor = scenario
+            .sensors
+            .get(index)
+            .ok_or_else(|| format!("there is no sensor number {index}"))?;
+        let pose = crate::lower::sensor_pose(scenario, index, s).map_err(|e| e.to_string())?;
+        if sensor.width_px == 0
+            || sensor.width_px > 16384
+            || sensor.height_px == 0
+            || sensor.height_px > 16384
+        {
+            return Err(format!(
+                "sensor `{}`: image sides must be from 1 to 16384 pixels",
+                sensor.name
+            ));
+        }
+        let (range_min_m, range_max_m) = sensor.range_m.unwrap_or((0.0, f64::INFINITY));
+        if !(range_min_m >= 0.0 && range_min_m < range_max_m) {
+            return Err(format!(
+                "sensor `{}`: the range must satisfy 0 <= min < max",
+                sensor.name
+            ));
+        }
+        let resolution_m = match sensor.kind {
+            SensorKind::Depth => sensor.resolution_m.unwrap_or(sensor.slice_m),
+            SensorKind::Presence => 1.0,
+        };
+        if !(resolution_m > 0.0 && resolution_m.is_finite()) {
+            return Err(format!(
+                "sensor `{}`: the depth resolution must be positive",
+                sensor.name
+            ));
+        }
+        Ok(SensorView {
+            name: sensor.name.clone(),
+            kind: sensor.kind,
+            width_px: sensor.width_px,
+            height_px: sensor.height_px,
+            pose,
+            range_min_m,
+            range_max_m,
+            resolution_m,
+        })
+    }
+
+    /// Every sensor of the scenario at placement `s`.
+    pub fn all(scenario: &Scenario, s: &[f64]) -> Result<Vec<Self>, String> {
+        (0..scenario.sensors.len())
+            .map(|i| Self::new(scenario, i, s))
+            .collect()
+    }
+
+    pub fn n_pixels(&self) -> usize {
+        self.width_px as usize * self.height_px as usize
+    }
+
+    /// The unit world direction of pixel `(u, v)`'s central ray.
+    #[inline]
+    pub fn ray(&self, u: u32, v: u32) -> Option<Vec3> {
+        crate::lower::ray_direction(&self.pose, u as f64 + 0.5, v as f64 + 0.5)
+    }
+
+    /// The image point `(u, v)` (pixel units) and the optical-axis
+    /// coordinate z of a world point; `None` when it is not in front of the
+    /// sensor.
+    pub fn project(&self, point_m: Vec3) -> Option<(f64, f64, f64)> {
+        let p = mat_t_vec(&self.pose.rotation, sub(point_m, self.pose.position_m));
+        if !(p[2] > 1e-9) {
+            return None;
+        }
+        let k = &self.pose.k;
+        let (x, y) = (p[0] / p[2], p[1] / p[2]);
+        Some((
+            k[0][0] * x + k[0][1] * y + k[0][2],
+            k[1][1] * y + k[1][2],
+            p[2],
+        ))
+    }
+
+    /// Whether a depth lies in the window `[range_min_m, range_max_m)`.
+    #[inline]
+    pub fn in_window(&self, depth_m: f64) -> bool {
+        self.range_min_m <= depth_m && depth_m < self.range_max_m
+    }
+
+    /// The comparison code of a depth (see the module documentation).
+    #[inline]
+    pub fn depth_code(&self, depth_m: f64) -> u16 {
+        match self.kind {
+            SensorKind::Presence => 0,
+            SensorKind::Depth => {
+                if !(depth_m >= self.range_min_m) {
+                    return 0;
+                }
+                let bin = ((depth_m - self.range_min_m) / self.resolution_m).floor();
+                if bin >= (NEVER - 2) as f64 {
+                    NEVER - 1
+                } else {
+                    1 + bin as u16
+                }
+            }
+        }
+    }
+
+    /// The depth a code stands for: the lower end of its bin (O_DM as a
+    /// depth sensor reports it), `range_max_m` for `NEVER`.
+    pub fn code_depth_m(&self, code: u16) -> f64 {
+        if code == NEVER {
+            self.range_max_m
+        } else if code == 0 {
+            self.range_min_m
+        } else {
+            self.range_min_m + (code - 1) as f64 * self.resolution_m
+        }
+    }
+}

@@ -1,0 +1,378 @@
+//! On-line collision check: rendering by exact ray casting. Per sensor, the
+//! obstacle map of a snapshot (O_PM / O_DM, with the robot's own pixels
+//! omitted) and the manipulator maps M_PM(q) / M_DM(q) of one configuration.
+//!
+//! Only each pixel's central ray is cast (MODEL.md section 3: pixel centres
+//! at `+0.5`), against only the shapes whose projected bounding box covers
+//! the pixel. Pixels are independent, so the maps have the same bits for any
+//! number of threads.
+
+use super::raycast::ray_interval;
+use super::{NEVER, SensorView};
+use crate::ir::{SensorKind, Shape};
+use crate::lower::shape::bounding_box;
+use rayon::prelude::*;
+
+/// A half-open rectangle of pixels `u0..u1` x `v0..v1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct PixelBox {
+    pub u0: u32,
+    pub v0: u32,
+    pub u1: u32,
+    pub v1: u32,
+}
+
+impl PixelBox {
+    pub fn is_empty(&self) -> bool {
+        self.u0 >= self.u1 || self.v0 >= self.v1
+    }
+
+    pub fn full(view: &SensorView) -> Self {
+        PixelBox {
+            u0: 0,
+            v0: 0,
+            u1: view.width_px,
+            v1: view.height_px,
+        }
+    }
+
+    pub fn contains(&self, u: u32, v: u32) -> bool {
+        self.u0 <= u && u < self.u1 && self.v0 <= v && v < self.v1
+    }
+
+    pub fn union(self, other: PixelBox) -> PixelBox {
+        if self.is_empty() {
+            return other;
+        }
+        if other.is_empty() {
+            return self;
+        }
+        PixelBox {
+            u0: self.u0.min(other.u0),
+            v0: self.v0.min(other.v0),
+            u1: self.u1.max(other.u1),
+            v1: self.v1.max(other.v1),
+        }
+    }
+
+    pub fn intersects(&self, other: &PixelBox) -> bool {
+        !self.is_empty()
+            && !other.is_empty()
+            && self.u0 < other.u1
+            && other.u0 < self.u1
+            && self.v0 < other.v1
+            && other.v0 < self.v1
+    }
+}
+
+/// The pixels whose central ray may meet `shape`: the projection of the
+/// corners of its world bounding box (a convex set in front of the sensor
+/// projects into the hull of its corners' images), widened by one pixel.
+/// The whole image when the box reaches behind the sensor; empty when it is
+/// wholly behind.
+pub fn pixel_box(view: &SensorView, shape: &Shape) -> PixelBox {
+    let (lo, hi) = bounding_box(shape);
+    let mut u_range = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut v_range = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut behind = 0;
+    for corner in 0..8 {
+        let point = [
+            if corner & 1 == 0 { lo[0] } else { hi[0] },
+            if corner & 2 == 0 { lo[1] } else { hi[1] },
+            if corner & 4 == 0 { lo[2] } else { hi[2] },
+        ];
+        match view.project(point) {
+            Some((u, v, _)) if u.is_finite() && v.is_finite() => {
+                u_range = (u_range.0.min(u), u_range.1.max(u));
+                v_range = (v_range.0.min(v), v_range.1.max(v));
+            }
+            _ => behind += 1,
+        }
+    }
+    if behind == 8 {
+        // Is the whole box behind the focal plane, or did it fail to project
+        // for another reason (non-finite numbers)? Either way no ray of the
+        // image can be sure to miss it unless every corner is strictly behind.
+        let all_behind = (0..8).all(|corner| {
+            let point = [
+                if corner & 1 == 0 { lo[0] } else { hi[0] },
+                if corner & 2 == 0 { lo[1] } else { hi[1] },
+                if corner & 4 == 0 { lo[2] } else { hi[2] },
+            ];
+            let p = crate::lower::geom::mat_t_vec(
+                &view.pose.rotation,
+                crate::lower::geom::sub(point, view.pose.position_m),
+            );
+            p[2] < 0.0
+        });
+        return if all_behind {
+            PixelBox::default()
+        } else {
+            PixelBox::full(view)
+        };
+    }
+    if behind > 0 {
+        return PixelBox::full(view);
+    }
+    let clamp = |x: f64, limit: u32| x.clamp(0.0, limit as f64) as u32;
+    // Pixel u's centre is u + 0.5: the pixels with centres in [a, b] are
+    // ceil(a - 0.5) ..= floor(b - 0.5); one pixel of slack on each side.
+    PixelBox {
+        u0: clamp((u_range.0 - 0.5).ceil() - 1.0, view.width_px),
+        u1: clamp((u_range.1 - 0.5).floor() + 2.0, view.width_px),
+        v0: clamp((v_range.0 - 0.5).ceil() - 1.0, view.height_px),
+        v1: clamp((v_range.1 - 0.5).floor() + 2.0, view.height_px),
+    }
+}
+
+/// What the nearest surface on a pixel's ray belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[repr(u8)]
+pub enum Seen {
+    /// No surface within the depth window's far end.
+    Nothing = 0,
+    /// A static obstacle of the scenario (a wall).
+    Static = 1,
+    /// The human of the snapshot.
+    Human = 2,
+    /// The robot at q_now: the pixel is omitted from the check.
+    Robot = 3,
+}
+
+/// The shapes a snapshot shows, in world coordinates.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Scene {
+    pub static_shapes: Vec<Shape>,
+    pub human: Vec<Shape>,
+    /// The robot's bodies at q_now (padding included).
+    pub robot_now: Vec<Shape>,
+}
+
+/// One sensor's obstacle map of a snapshot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleMap {
+    pub width_px: u32,
+    pub height_px: u32,
+    pub kind: SensorKind,
+    /// Row-major, `v * width + u`: what the nearest surface is.
+    pub seen: Vec<Seen>,
+    /// The depth of the nearest surface, `f32::INFINITY` when there is none
+    /// before the far end of the window.
+    pub surface_m: Vec<f32>,
+    /// The comparison codes, the omission applied (`NEVER` on omitted,
+    /// empty and background pixels).
+    pub codes: Vec<u16>,
+    /// The box of the pixels whose code is not `NEVER` (empty if none): a
+    /// manipulator map outside it cannot be flagged.
+    pub active: PixelBox,
+}
+
+impl ObstacleMap {
+    /// O_PM: the pixel shows the human (presence sensors), or any surface
+    /// nearer than the far end of the range (depth sensors), before omission.
+    pub fn presence(&self, pixel: usize) -> bool {
+        match self.kind {
+            SensorKind::Presence => self.seen[pixel] == Seen::Human,
+            SensorKind::Depth => self.seen[pixel] != Seen::Nothing,
+        }
+    }
+
+    /// Whether the pixel is scanned by the check (the robot at q_now is not
+    /// what it shows).
+    pub fn kept(&self, pixel: usize) -> bool {
+        self.seen[pixel] != Seen::Robot
+    }
+
+    /// Pixels omitted because they show the robot (the variable dark area).
+    pub fn n_omitted(&self) -> usize {
+        self.seen.iter().filter(|&&s| s == Seen::Robot).count()
+    }
+}
+
+/// The shapes of `shapes` whose pixel boxes hold row `v`, as indices.
+fn shapes_on_row(boxes: &[PixelBox], v: u32, out: &mut Vec<usize>) {
+    out.clear();
+    out.extend(
+        boxes
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| !b.is_empty() && b.v0 <= v && v < b.v1)
+            .map(|(i, _)| i),
+    );
+}
+
+/// The obstacle map of `scene` for one sensor. The nearest surface along
+/// each central ray decides the pixel; on a tie the human wins over a wall,
+/// and both over the robot, so that an exact contact is never hidden.
+///
+/// - Presence sensors (background subtraction): O_PM is set where the human
+///   is the nearest surface before the far end of the range; walls are
+///   background (code `NEVER`), a human behind a wall is not seen.
+/// - Depth sensors: O_DM is the depth of the nearest surface (walls
+///   included: a depth camera measures them), rounded down to the
+///   resolution; a surface nearer than `rho_min` gives `rho_min` (the
+///   sensor is blind behind it, so the whole window counts as occluded);
+///   an empty ray gives `rho_max`.
+/// - Pixels whose nearest surface is the robot at q_now are omitted.
+pub fn obstacle_map(view: &SensorView, scene: &Scene) -> ObstacleMap {
+    let classes: Vec<(Seen, &Shape)> = scene
+        .human
+        .iter()
+        .map(|s| (Seen::Human, s))
+        .chain(scene.static_shapes.iter().map(|s| (Seen::Static, s)))
+        .chain(scene.robot_now.iter().map(|s| (Seen::Robot, s)))
+        .collect();
+    let boxes: Vec<PixelBox> = classes.iter().map(|(_, s)| pixel_box(view, s)).collect();
+    let width = view.width_px as usize;
+    let mut pixels = vec![(Seen::Nothing, f64::INFINITY); view.n_pixels()];
+    pixels
+        .par_chunks_mut(width)
+        .enumerate()
+        .for_each_init(Vec::new, |on_row, (v, row)| {
+            let v = v as u32;
+            shapes_on_row(&boxes, v, on_row);
+            if on_row.is_empty() {
+                return;
+            }
+            for (u, pixel) in row.iter_mut().enumerate() {
+                let u = u as u32;
+                let Some(dir) = view.ray(u, v) else { continue };
+                let mut best = (Seen::Nothing, view.range_max_m);
+                for &i in on_row.iter() {
+                    if !boxes[i].contains(u, v) {
+                        continue;
+                    }
+                    let Some(hit) = ray_interval(classes[i].1, view.pose.position_m, dir)
+                        .and_then(|h| h.forward())
+                    else {
+                        continue;
+                    };
+                    if hit.t_in < best.1 {
+                        best = (classes[i].0, hit.t_in);
+                    }
+                }
+                if best.0 != Seen::Nothing {
+                    *pixel = best;
+                }
+            }
+        });
+    let mut active = PixelBox::default();
+    let mut codes = Vec::with_capacity(pixels.len());
+    let mut seen = Vec::with_capacity(pixels.len());
+    let mut surface_m = Vec::with_capacity(pixels.len());
+    for (index, &(class, depth)) in pixels.iter().enumerate() {
+        let code = match (view.kind, class) {
+            (_, Seen::Nothing | Seen::Robot) => NEVER,
+            (SensorKind::Presence, Seen::Static) => NEVER,
+            (SensorKind::Presence, Seen::Human) => 0,
+            // A surface before rho_min is reported at rho_min: code 1.
+            (SensorKind::Depth, _) => view.depth_code(depth).max(1),
+        };
+        if code != NEVER {
+            let (u, v) = ((index % width) as u32, (index / width) as u32);
+            active = active.union(PixelBox {
+                u0: u,
+                v0: v,
+                u1: u + 1,
+                v1: v + 1,
+            });
+        }
+        codes.push(code);
+        seen.push(class);
+        surface_m.push(depth as f32);
+    }
+    ObstacleMap {
+        width_px: view.width_px,
+        height_px: view.height_px,
+        kind: view.kind,
+        seen,
+        surface_m,
+        codes,
+        active,
+    }
+}
+
+/// M_DM of one pixel: the largest depth of the robot body on the ray within
+/// the depth window, `None` when the ray does not meet the body there
+/// (M_PM false). A body that crosses the window's far end counts up to it.
+/// `on_row` lists the shapes to test, `boxes` their pixel boxes.
+#[inline]
+pub fn robot_depth(
+    view: &SensorView,
+    shapes: &[Shape],
+    boxes: &[PixelBox],
+    on_row: &[usize],
+    u: u32,
+    v: u32,
+) -> Option<f64> {
+    let dir = view.ray(u, v)?;
+    let mut deepest: Option<f64> = None;
+    for &i in on_row {
+        if !boxes[i].contains(u, v) {
+            continue;
+        }
+        let Some(hit) =
+            ray_interval(&shapes[i], view.pose.position_m, dir).and_then(|h| h.forward())
+        else {
+            continue;
+        };
+        if hit.t_out < view.range_min_m || hit.t_in >= view.range_max_m {
+            continue;
+        }
+        let depth = hit.t_out.min(view.range_max_m);
+        deepest = Some(deepest.map_or(depth, |d: f64| d.max(depth)));
+    }
+    deepest
+}
+
+/// The full-image manipulator maps of one configuration (M_PM is
+/// `depth_m[p] > 0`; M_DM is `depth_m[p]`, 0 where the ray misses), for
+/// images and tests. The check itself uses `maps::CompactMap`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ManipulatorMap {
+    pub width_px: u32,
+    pub height_px: u32,
+    pub depth_m: Vec<f32>,
+}
+
+impl ManipulatorMap {
+    pub fn hit(&self, pixel: usize) -> bool {
+        self.depth_m[pixel] > 0.0
+    }
+}
+
+/// M_PM / M_DM of the robot bodies `shapes` (world coordinates, one
+/// configuration) for one sensor.
+pub fn manipulator_map(view: &SensorView, shapes: &[Shape]) -> ManipulatorMap {
+    let boxes: Vec<PixelBox> = shapes.iter().map(|s| pixel_box(view, s)).collect();
+    let width = view.width_px as usize;
+    let mut depth_m = vec![0.0f32; view.n_pixels()];
+    depth_m
+        .par_chunks_mut(width)
+        .enumerate()
+        .for_each_init(Vec::new, |on_row, (v, row)| {
+            shapes_on_row(&boxes, v as u32, on_row);
+            for (u, d) in row.iter_mut().enumerate() {
+                if let Some(depth) = robot_depth(view, shapes, &boxes, on_row, u as u32, v as u32) {
+                    // A hit at depth 0 (the focal centre inside the body)
+                    // still has to read as a hit.
+                    *d = (depth as f32).max(f32::MIN_POSITIVE);
+                }
+            }
+        });
+    ManipulatorMap {
+        width_px: view.width_px,
+        height_px: view.height_px,
+        depth_m,
+    }
+}
+
+/// The pixel boxes of a set of shapes and the per-row shape lists helper,
+/// shared with `maps`.
+pub(crate) fn boxes_of(view: &SensorView, shapes: &[Shape]) -> Vec<PixelBox> {
+    shapes.iter().map(|s| pixel_box(view, s)).collect()
+}
+
+pub(crate) fn row_shapes(boxes: &[PixelBox], v: u32, out: &mut Vec<usize>) {
+    shapes_on_row(boxes, v, out)
+}
