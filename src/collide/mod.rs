@@ -35,6 +35,7 @@ pub mod maps;
 pub mod raycast;
 pub mod render;
 pub mod snapshot;
+pub mod testing;
 pub mod volume;
 
 use crate::ir::{Scenario, SensorKind, Vec3};
@@ -179,5 +180,56 @@ impl SensorView {
         } else {
             self.range_min_m + (code - 1) as f64 * self.resolution_m
         }
+    }
+}
+
+/// A snapshot made ready for checking: the sensor views at the placement,
+/// the scene's shapes and every sensor's obstacle map.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    pub views: Vec<SensorView>,
+    pub scene: render::Scene,
+    pub obstacles: Vec<render::ObstacleMap>,
+    pub q_now: Vec<f64>,
+}
+
+impl Prepared {
+    /// Renders the obstacle maps of a resolved snapshot. The static shapes
+    /// are the scenario's obstacles; the robot at q_now is part of the scene
+    /// (a real sensor sees it), and its pixels are omitted by the maps.
+    pub fn new(scenario: &Scenario, snapshot: &snapshot::Resolved) -> Result<Prepared, String> {
+        let robot = scenario
+            .robot
+            .as_ref()
+            .ok_or("the scenario declares no robot, so there is nothing to check")?;
+        if scenario.sensors.is_empty() {
+            return Err(
+                "the scenario declares no sensor, so every configuration would be unchecked".into(),
+            );
+        }
+        let views = SensorView::all(scenario, &snapshot.s)?;
+        let scene = render::Scene {
+            static_shapes: scenario.obstacles.iter().map(|o| o.shape.clone()).collect(),
+            human: snapshot.human.clone(),
+            robot_now: crate::lower::robot::bodies_in_world(robot, &snapshot.q_now),
+        };
+        let obstacles = views
+            .iter()
+            .map(|view| render::obstacle_map(view, &scene))
+            .collect();
+        Ok(Prepared {
+            views,
+            scene,
+            obstacles,
+            q_now: snapshot.q_now.clone(),
+        })
+    }
+
+    /// The fused verdict of one configuration, its maps computed on the spot.
+    pub fn check_q(&self, robot: &crate::ir::Robot, q: &[f64], early_exit: bool) -> maps::Verdict {
+        let compact = maps::compact_maps_at(robot, &self.views, q);
+        maps::fuse(self.views.len(), early_exit, |s| {
+            maps::flags(&self.obstacles[s], compact[s].as_ref())
+        })
     }
 }
