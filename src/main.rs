@@ -12,7 +12,10 @@ struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {}
+enum Command {
+    /// Check robot configurations against a snapshot of what the sensors see.
+    Collide(cellc::cli::collide::Args),
+}
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -23,5 +26,7 @@ fn main() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
-    match cli.command {}
+    match cli.command {
+        Command::Collide(args) => cellc::cli::collide::run(args),
+    }
 }

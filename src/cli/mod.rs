@@ -2,4 +2,5 @@
 //! its clap `Args` and its `run`, which does the I/O and rendering around the
 //! library stages. `main.rs` only dispatches.
 
+pub mod collide;
 pub mod common;

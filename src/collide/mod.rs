@@ -16,6 +16,8 @@
 //!   robot, the sensor poses and the configurations.
 //! - `volume` and `images`: what a person looks at (the fused pseudo obstacle
 //!   as a VTK volume, PNG images of the maps).
+//! - `request` and `report`: the configurations a `cellc collide` run asks
+//!   for and the table or JSON it prints.
 //!
 //! **Depth codes.** Every comparison is done on integer codes, so that the
 //! check is exact, fast and independent of the float path that produced the
@@ -29,11 +31,16 @@
 //! comparison. Empty rays, omitted pixels and (for presence sensors) static
 //! background hold `NEVER`, which no manipulator code reaches.
 
+// `!(x > 0.0)` is deliberate throughout: a NaN must take the rejecting branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod cache;
 pub mod images;
 pub mod maps;
 pub mod raycast;
 pub mod render;
+pub mod report;
+pub mod request;
 pub mod snapshot;
 pub mod testing;
 pub mod volume;
