@@ -4,7 +4,7 @@
 //! random shapes (rotated boxes, oblique cylinders, spheres, capsules and
 //! degenerate capsules) and random rays, origins inside and outside.
 
-use cellc::collide::raycast::ray_interval;
+use cellc::collide::raycast::{Castable, ray_interval};
 use cellc::ir::{Mat3, Shape, Vec3};
 use cellc::lower::shape::contains;
 use proptest::prelude::*;
@@ -153,6 +153,19 @@ proptest! {
         let dir = unit(d);
         let origin = [centre[0] - 2.5 * dir[0], centre[1] - 2.5 * dir[1], centre[2] - 2.5 * dir[2]];
         check_against_sampling(&shape, origin, dir, 4000)?;
+    }
+
+    #[test]
+    fn the_bounding_sphere_cull_never_changes_an_interval(shape in shape(), origin in prop::array::uniform3(-2.0f64..2.0), d in prop::array::uniform3(-1.0f64..1.0), aim in 0.0f64..1.0) {
+        // Rays from random origins, half of them aimed near the shape.
+        let (lo, hi) = cellc::lower::shape::bounding_box(&shape);
+        let target: Vec3 = std::array::from_fn(|a| lo[a] + aim * (hi[a] - lo[a]));
+        let towards = [target[0] - origin[0] + 0.1 * d[0], target[1] - origin[1] + 0.1 * d[1], target[2] - origin[2] + 0.1 * d[2]];
+        let castable = Castable::new(&shape);
+        for dir in [unit(d), unit(towards)] {
+            let exact = ray_interval(&shape, origin, dir).and_then(|i| i.forward());
+            prop_assert_eq!(castable.interval(origin, dir).and_then(|i| i.forward()), exact);
+        }
     }
 }
 

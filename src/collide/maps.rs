@@ -107,6 +107,8 @@ fn push_row_runs(v: u32, codes: &[(u32, u16)], map: &mut CompactMap) {
 /// be flagged and are left out.
 pub fn compact_map(view: &SensorView, shapes: &[Shape]) -> CompactMap {
     let boxes = boxes_of(view, shapes);
+    let shapes: Vec<super::raycast::Castable> =
+        shapes.iter().map(super::raycast::Castable::new).collect();
     let reach = boxes
         .iter()
         .fold(PixelBox::default(), |acc, b| acc.union(*b));
@@ -118,7 +120,7 @@ pub fn compact_map(view: &SensorView, shapes: &[Shape]) -> CompactMap {
         row_shapes(&boxes, v, &mut on_row);
         row_codes.clear();
         for u in reach.u0..reach.u1 {
-            if let Some(depth) = robot_depth(view, shapes, &boxes, &on_row, u, v) {
+            if let Some(depth) = robot_depth(view, &shapes, &boxes, &on_row, u, v) {
                 let code = view.depth_code(depth);
                 if depth_sensor && code == 0 {
                     continue;

@@ -202,6 +202,74 @@ pub fn capsule_interval(
     })
 }
 
+/// A shape with its bounding sphere, for casting many rays: a ray that
+/// passes farther from the sphere's centre than its radius (or lies wholly
+/// behind the origin) misses the shape, which a few multiplications decide
+/// before the exact interval is computed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Castable {
+    pub shape: Shape,
+    pub centre_m: Vec3,
+    /// Slightly enlarged, so that rounding never culls a ray that touches.
+    pub radius_m: f64,
+}
+
+impl Castable {
+    pub fn new(shape: &Shape) -> Castable {
+        let (centre_m, radius_m) = match shape {
+            Shape::Box {
+                centre_m,
+                half_extent_m,
+                ..
+            } => (*centre_m, dot(*half_extent_m, *half_extent_m).sqrt()),
+            Shape::Cylinder {
+                base_m,
+                axis,
+                length_m,
+                radius_m,
+            } => {
+                let unit = normalize(*axis).unwrap_or([0.0; 3]);
+                let half = 0.5 * length_m;
+                (
+                    crate::lower::geom::add(*base_m, scale(unit, half)),
+                    (half * half + radius_m * radius_m).sqrt(),
+                )
+            }
+            Shape::Sphere { centre_m, radius_m } => (*centre_m, *radius_m),
+            Shape::Capsule { a_m, b_m, radius_m } => {
+                let ab = sub(*b_m, *a_m);
+                (
+                    crate::lower::geom::add(*a_m, scale(ab, 0.5)),
+                    0.5 * dot(ab, ab).sqrt() + radius_m,
+                )
+            }
+        };
+        let radius_m = if radius_m.is_finite() {
+            radius_m * (1.0 + 1e-9) + 1e-9
+        } else {
+            f64::INFINITY
+        };
+        Castable {
+            shape: shape.clone(),
+            centre_m,
+            radius_m,
+        }
+    }
+
+    /// `ray_interval` of the shape for a unit `dir`, after the sphere test.
+    #[inline]
+    pub fn interval(&self, origin_m: Vec3, dir: Vec3) -> Option<Interval> {
+        let w = sub(self.centre_m, origin_m);
+        let along = dot(w, dir);
+        // Not `!(...)`: a NaN anywhere falls through to the exact test.
+        if along + self.radius_m < 0.0 || dot(w, w) - along * along > self.radius_m * self.radius_m
+        {
+            return None;
+        }
+        ray_interval(&self.shape, origin_m, dir)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,7 +7,7 @@
 //! the pixel. Pixels are independent, so the maps have the same bits for any
 //! number of threads.
 
-use super::raycast::ray_interval;
+use super::raycast::Castable;
 use super::{NEVER, SensorView};
 use crate::ir::{SensorKind, Shape};
 use crate::lower::shape::bounding_box;
@@ -215,14 +215,27 @@ fn shapes_on_row(boxes: &[PixelBox], v: u32, out: &mut Vec<usize>) {
 ///   an empty ray gives `rho_max`.
 /// - Pixels whose nearest surface is the robot at q_now are omitted.
 pub fn obstacle_map(view: &SensorView, scene: &Scene) -> ObstacleMap {
-    let classes: Vec<(Seen, &Shape)> = scene
+    let classes: Vec<(Seen, Castable)> = scene
         .human
         .iter()
-        .map(|s| (Seen::Human, s))
-        .chain(scene.static_shapes.iter().map(|s| (Seen::Static, s)))
-        .chain(scene.robot_now.iter().map(|s| (Seen::Robot, s)))
+        .map(|s| (Seen::Human, Castable::new(s)))
+        .chain(
+            scene
+                .static_shapes
+                .iter()
+                .map(|s| (Seen::Static, Castable::new(s))),
+        )
+        .chain(
+            scene
+                .robot_now
+                .iter()
+                .map(|s| (Seen::Robot, Castable::new(s))),
+        )
         .collect();
-    let boxes: Vec<PixelBox> = classes.iter().map(|(_, s)| pixel_box(view, s)).collect();
+    let boxes: Vec<PixelBox> = classes
+        .iter()
+        .map(|(_, c)| pixel_box(view, &c.shape))
+        .collect();
     let width = view.width_px as usize;
     let mut pixels = vec![(Seen::Nothing, f64::INFINITY); view.n_pixels()];
     pixels
@@ -242,7 +255,9 @@ pub fn obstacle_map(view: &SensorView, scene: &Scene) -> ObstacleMap {
                     if !boxes[i].contains(u, v) {
                         continue;
                     }
-                    let Some(hit) = ray_interval(classes[i].1, view.pose.position_m, dir)
+                    let Some(hit) = classes[i]
+                        .1
+                        .interval(view.pose.position_m, dir)
                         .and_then(|h| h.forward())
                     else {
                         continue;
@@ -299,7 +314,7 @@ pub fn obstacle_map(view: &SensorView, scene: &Scene) -> ObstacleMap {
 #[inline]
 pub fn robot_depth(
     view: &SensorView,
-    shapes: &[Shape],
+    shapes: &[Castable],
     boxes: &[PixelBox],
     on_row: &[usize],
     u: u32,
@@ -311,8 +326,9 @@ pub fn robot_depth(
         if !boxes[i].contains(u, v) {
             continue;
         }
-        let Some(hit) =
-            ray_interval(&shapes[i], view.pose.position_m, dir).and_then(|h| h.forward())
+        let Some(hit) = shapes[i]
+            .interval(view.pose.position_m, dir)
+            .and_then(|h| h.forward())
         else {
             continue;
         };
@@ -345,6 +361,7 @@ impl ManipulatorMap {
 /// configuration) for one sensor.
 pub fn manipulator_map(view: &SensorView, shapes: &[Shape]) -> ManipulatorMap {
     let boxes: Vec<PixelBox> = shapes.iter().map(|s| pixel_box(view, s)).collect();
+    let shapes: Vec<Castable> = shapes.iter().map(Castable::new).collect();
     let width = view.width_px as usize;
     let mut depth_m = vec![0.0f32; view.n_pixels()];
     depth_m
@@ -353,7 +370,8 @@ pub fn manipulator_map(view: &SensorView, shapes: &[Shape]) -> ManipulatorMap {
         .for_each_init(Vec::new, |on_row, (v, row)| {
             shapes_on_row(&boxes, v as u32, on_row);
             for (u, d) in row.iter_mut().enumerate() {
-                if let Some(depth) = robot_depth(view, shapes, &boxes, on_row, u as u32, v as u32) {
+                if let Some(depth) = robot_depth(view, &shapes, &boxes, on_row, u as u32, v as u32)
+                {
                     // A hit at depth 0 (the focal centre inside the body)
                     // still has to read as a hit.
                     *d = (depth as f32).max(f32::MIN_POSITIVE);

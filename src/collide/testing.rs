@@ -110,14 +110,14 @@ pub fn three_sensor_scene() -> (Scenario, Resolved) {
         .obstacles
         .push(wall("wall", [0.2, 0.2, 0.0], [0.26, 2.8, 2.0]));
     let human = vec![
-        standing_human(2.3, 1.0, 0.16),
+        standing_human(2.1, 1.2, 0.16),
         Shape::Sphere {
-            centre_m: [2.3, 1.0, 1.75],
+            centre_m: [2.1, 1.2, 1.75],
             radius_m: 0.12,
         },
         Shape::Capsule {
-            a_m: [2.3, 1.0, 1.35],
-            b_m: [2.0, 1.2, 1.1],
+            a_m: [2.1, 1.2, 1.35],
+            b_m: [1.85, 1.45, 1.1],
             radius_m: 0.05,
         },
     ];
