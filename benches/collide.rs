@@ -37,6 +37,25 @@ fn stats(label: &str, samples_s: &[f64], target_ms: Option<f64>) {
     );
 }
 
+/// CPU seconds used by the whole process so far (user + system, all
+/// threads), from /proc/self/stat at 100 ticks per second; 0 elsewhere.
+fn cpu_s() -> f64 {
+    let Ok(text) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the command name, which is in parentheses.
+    let rest = text.rsplit_once(')').map_or("", |(_, r)| r);
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // utime and stime are fields 14 and 15 of the line, 12 and 13 here.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 fn time<T>(mut f: impl FnMut() -> T) -> (f64, T) {
     let start = Instant::now();
     let out = f();
@@ -52,6 +71,7 @@ fn main() {
 
     // Rendering the obstacle maps of one snapshot.
     let mut render_s = Vec::new();
+    let cpu_before = cpu_s();
     for _ in 0..30 {
         let (t, maps) = time(|| {
             prepared
@@ -64,6 +84,32 @@ fn main() {
         render_s.push(t);
     }
     stats("render O maps, 3 sensors", &render_s, Some(30.0));
+    println!(
+        "  CPU time per render (all threads): {:.1} ms; machine load average now: {}",
+        (cpu_s() - cpu_before) / 30.0 * 1e3,
+        std::fs::read_to_string("/proc/loadavg")
+            .unwrap_or_default()
+            .trim()
+    );
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let single: Vec<f64> = (0..10)
+        .map(|_| {
+            time(|| {
+                one.install(|| {
+                    prepared
+                        .views
+                        .iter()
+                        .map(|v| obstacle_map(v, &prepared.scene))
+                        .count()
+                })
+            })
+            .0
+        })
+        .collect();
+    stats("render O maps, 3 sensors, one thread", &single, None);
     for (view, o) in prepared.views.iter().zip(&prepared.obstacles) {
         let set = o.codes.iter().filter(|&&c| c != NEVER).count();
         println!(

@@ -156,6 +156,25 @@ proptest! {
     }
 
     #[test]
+    fn a_capsule_is_the_hull_of_its_cylinder_and_end_balls(a in point(), b in point(), r in 0.05f64..0.6, origin in prop::array::uniform3(-2.0f64..2.0), d in prop::array::uniform3(-1.0f64..1.0)) {
+        use cellc::collide::raycast::{capsule_interval, cylinder_interval, sphere_interval};
+        let dir = unit(d);
+        let ab = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let length = (ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]).sqrt();
+        let hull = [sphere_interval(a, r, origin, dir), sphere_interval(b, r, origin, dir), cylinder_interval(a, ab, length, r, origin, dir)]
+            .into_iter()
+            .flatten()
+            .reduce(|x, y| cellc::collide::raycast::Interval { t_in: x.t_in.min(y.t_in), t_out: x.t_out.max(y.t_out) });
+        let fast = capsule_interval(a, b, r, origin, dir);
+        match (fast, hull) {
+            (Some(f), Some(h)) => prop_assert!((f.t_in - h.t_in).abs() < 1e-9 && (f.t_out - h.t_out).abs() < 1e-9, "{f:?} vs {h:?}"),
+            (None, None) => {}
+            // A tangent ray may round either way, but only with a vanishing interval.
+            (Some(i), None) | (None, Some(i)) => prop_assert!(i.t_out - i.t_in < 1e-6, "{fast:?} vs {hull:?}"),
+        }
+    }
+
+    #[test]
     fn the_bounding_sphere_cull_never_changes_an_interval(shape in shape(), origin in prop::array::uniform3(-2.0f64..2.0), d in prop::array::uniform3(-1.0f64..1.0), aim in 0.0f64..1.0) {
         // Rays from random origins, half of them aimed near the shape.
         let (lo, hi) = cellc::lower::shape::bounding_box(&shape);

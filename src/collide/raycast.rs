@@ -176,8 +176,13 @@ pub fn cylinder_interval(
     along.intersect(radial)
 }
 
-/// A capsule is the union of the cylinder of its segment and the balls at
-/// both ends; being convex, its interval is the hull of the three pieces'.
+/// A capsule: all points within `radius_m` of the segment `a..b`. It lies
+/// inside the infinite cylinder of the segment's line, so a line that misses
+/// that cylinder misses the capsule (one quadratic decides the common case).
+/// Otherwise each end of the cylinder interval stands if its point projects
+/// onto the segment, and is replaced by the end ball's entry or exit if it
+/// projects beyond an end (the ball's equator disc closes the cylinder
+/// there, so the line meets that ball).
 pub fn capsule_interval(
     a_m: Vec3,
     b_m: Vec3,
@@ -185,16 +190,79 @@ pub fn capsule_interval(
     origin_m: Vec3,
     dir: Vec3,
 ) -> Option<Interval> {
+    if !(radius_m >= 0.0) {
+        return None;
+    }
     let ab = sub(b_m, a_m);
     let length_m = dot(ab, ab).sqrt();
+    if !(length_m > 0.0) {
+        return sphere_interval(a_m, radius_m, origin_m, dir);
+    }
+    let axis = scale(ab, 1.0 / length_m);
+    let w = sub(origin_m, a_m);
+    let (w_along, d_along) = (dot(w, axis), dot(dir, axis));
+    let w_radial = sub(w, scale(axis, w_along));
+    let d_radial = sub(dir, scale(axis, d_along));
+    let a = dot(d_radial, d_radial);
+    let c = dot(w_radial, w_radial) - radius_m * radius_m;
+    let radial = if a > 1e-300 {
+        quadratic_interval(a, dot(w_radial, d_radial), c)?
+    } else if c <= 0.0 {
+        Interval {
+            t_in: f64::NEG_INFINITY,
+            t_out: f64::INFINITY,
+        }
+    } else {
+        return None;
+    };
+    // Where on the axis (0 at a, length at b) the line is at parameter t.
+    let along = |t: f64| {
+        if t.is_infinite() {
+            t * d_along.signum()
+        } else {
+            w_along + t * d_along
+        }
+    };
+    let ball = |end: f64| {
+        if end < 0.0 {
+            sphere_interval(a_m, radius_m, origin_m, dir)
+        } else {
+            sphere_interval(b_m, radius_m, origin_m, dir)
+        }
+    };
+    let (s_in, s_out) = (along(radial.t_in), along(radial.t_out));
+    let inside = |s: f64| (0.0..=length_m).contains(&s);
+    let t_in = if inside(s_in) {
+        Some(radial.t_in)
+    } else {
+        ball(s_in).map(|i| i.t_in)
+    };
+    let t_out = if inside(s_out) {
+        Some(radial.t_out)
+    } else {
+        ball(s_out).map(|i| i.t_out)
+    };
+    match (t_in, t_out) {
+        (Some(t_in), Some(t_out)) if t_in <= t_out => Some(Interval { t_in, t_out }),
+        // Rounding at a tangent contact: the exact hull of the three pieces.
+        _ => capsule_hull(a_m, b_m, length_m, radius_m, origin_m, dir),
+    }
+}
+
+/// The capsule's interval as the hull of its cylinder's and end balls'
+/// intervals (it is convex): the slow, plain form.
+fn capsule_hull(
+    a_m: Vec3,
+    b_m: Vec3,
+    length_m: f64,
+    radius_m: f64,
+    origin_m: Vec3,
+    dir: Vec3,
+) -> Option<Interval> {
     let pieces = [
         sphere_interval(a_m, radius_m, origin_m, dir),
         sphere_interval(b_m, radius_m, origin_m, dir),
-        if length_m > 0.0 {
-            cylinder_interval(a_m, ab, length_m, radius_m, origin_m, dir)
-        } else {
-            None
-        },
+        cylinder_interval(a_m, sub(b_m, a_m), length_m, radius_m, origin_m, dir),
     ];
     pieces.into_iter().flatten().reduce(|x, y| Interval {
         t_in: x.t_in.min(y.t_in),

@@ -249,6 +249,10 @@ pub fn obstacle_map(view: &SensorView, scene: &Scene) -> ObstacleMap {
             }
             for (u, pixel) in row.iter_mut().enumerate() {
                 let u = u as u32;
+                // The ray is computed only for pixels some box holds.
+                if !on_row.iter().any(|&i| boxes[i].contains(u, v)) {
+                    continue;
+                }
                 let Some(dir) = view.ray(u, v) else { continue };
                 let mut best = (Seen::Nothing, view.range_max_m);
                 for &i in on_row.iter() {
@@ -320,6 +324,9 @@ pub fn robot_depth(
     u: u32,
     v: u32,
 ) -> Option<f64> {
+    if !on_row.iter().any(|&i| boxes[i].contains(u, v)) {
+        return None;
+    }
     let dir = view.ray(u, v)?;
     let mut deepest: Option<f64> = None;
     for &i in on_row {
