@@ -13,6 +13,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Check scenario files and report every problem at once.
+    Check(cellc::cli::check::Args),
     /// Check robot configurations against a snapshot of what the sensors see.
     Collide(cellc::cli::collide::Args),
 }
@@ -27,6 +29,7 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
+        Command::Check(args) => cellc::cli::check::run(args),
         Command::Collide(args) => cellc::cli::collide::run(args),
     }
 }
