@@ -224,3 +224,37 @@ fn bad_requests_are_errors_that_say_why() {
     let problems = run_on(&args(&["--snapshot", other.to_str().unwrap()]), scenario).unwrap_err();
     assert!(problems[0].contains("names the scenario"), "{problems:?}");
 }
+
+#[test]
+fn the_shipped_example_snapshot_checks_against_the_paper_scenario_b() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper/b-two-sensors.cell");
+    let snap =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/snapshots/b-operator-reaching.json");
+    let checked = cellc::check::check_file(&file);
+    let scenario = checked.scenario.expect("the paper scenario B checks");
+    let argv = [
+        "collide",
+        file.to_str().unwrap(),
+        "--snapshot",
+        snap.to_str().unwrap(),
+        "--image-size",
+        "160x120",
+        "--q",
+        "q1=-24deg,q2=0deg,q3=0deg",
+        "--q",
+        "q1=90deg,q2=0deg,q3=0deg",
+        "--every-sensor",
+        "--json",
+    ];
+    let args = Cli::try_parse_from(argv).unwrap().args;
+    let report = json(&run_on(&args, scenario).unwrap());
+    let results = report["results"].as_array().unwrap();
+    // Reaching towards the operator: both sensors flag it; the other way: free.
+    assert_eq!(results[0]["free"], false);
+    assert_eq!(
+        results[0]["flagged_by"],
+        serde_json::json!(["depth_cam", "presence_cam"])
+    );
+    assert_eq!(results[1]["free"], true);
+    assert_eq!(report["placement"]["s_p"], 0.9688);
+}
