@@ -103,7 +103,7 @@ fn main() {
                         .views
                         .iter()
                         .map(|v| obstacle_map(v, &prepared.scene))
-                        .count()
+                        .collect::<Vec<_>>()
                 })
             })
             .0

@@ -16,7 +16,7 @@ enum Command {
     /// Check scenario files and report every problem at once.
     Check(cellc::cli::check::Args),
     /// Check robot configurations against a snapshot of what the sensors see.
-    Collide(cellc::cli::collide::Args),
+    Collide(Box<cellc::cli::collide::Args>),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +30,6 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Check(args) => cellc::cli::check::run(args),
-        Command::Collide(args) => cellc::cli::collide::run(args),
+        Command::Collide(args) => cellc::cli::collide::run(*args),
     }
 }

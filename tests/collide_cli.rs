@@ -189,7 +189,7 @@ fn images_and_the_vtk_volume_are_written() {
     // of the cell is cleared.
     assert!(classes.iter().all(|&c| c <= 2));
     assert!(classes.iter().filter(|&&c| c == 0).count() > classes.len() / 3);
-    assert!(classes.iter().any(|&c| c == 1));
+    assert!(classes.contains(&1));
 }
 
 #[test]
