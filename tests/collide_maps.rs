@@ -132,6 +132,13 @@ fn a_precomputed_set_checks_like_maps_computed_on_the_spot_for_any_thread_count(
         (set, verdicts)
     });
     assert_eq!(set_one, set);
+    let maps_one: Vec<_> = one.install(|| {
+        p.views
+            .iter()
+            .map(|v| cellc::collide::render::obstacle_map(v, &p.scene))
+            .collect()
+    });
+    assert_eq!(maps_one, p.obstacles);
     assert_eq!(verdicts_one, set.check_all(&p.obstacles, true));
 }
 

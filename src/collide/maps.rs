@@ -119,8 +119,9 @@ pub fn compact_map(view: &SensorView, shapes: &[Shape]) -> CompactMap {
     for v in reach.v0..reach.v1 {
         row_shapes(&boxes, v, &mut on_row);
         row_codes.clear();
+        let rays = view.row_rays(v);
         for u in reach.u0..reach.u1 {
-            if let Some(depth) = robot_depth(view, &shapes, &boxes, &on_row, u, v) {
+            if let Some(depth) = robot_depth(view, &shapes, &boxes, &on_row, &rays, u, v) {
                 let code = view.depth_code(depth);
                 if depth_sensor && code == 0 {
                     continue;

@@ -129,10 +129,29 @@ impl SensorView {
         self.width_px as usize * self.height_px as usize
     }
 
-    /// The unit world direction of pixel `(u, v)`'s central ray.
+    /// The unit world direction of pixel `(u, v)`'s central ray,
+    /// `R K^-1 (u + 0.5, v + 0.5, 1)` normalised (the same bits as
+    /// `row_rays(v).at(u)`, which the renderers use).
     #[inline]
     pub fn ray(&self, u: u32, v: u32) -> Option<Vec3> {
-        crate::lower::ray_direction(&self.pose, u as f64 + 0.5, v as f64 + 0.5)
+        self.row_rays(v).at(u)
+    }
+
+    /// The parts of the pixel rays of row `v` that do not depend on u:
+    /// `R K^-1 (u + 0.5, v + 0.5, 1) = base + (u + 0.5) step`.
+    #[inline]
+    pub fn row_rays(&self, v: u32) -> RowRays {
+        let k = &self.pose.k;
+        let r = &self.pose.rotation;
+        let y = (v as f64 + 0.5 - k[1][2]) / k[1][1];
+        let x0 = (-k[0][2] - k[0][1] * y) / k[0][0];
+        let inv_fx = 1.0 / k[0][0];
+        let column = |c: usize| [r[0][c], r[1][c], r[2][c]];
+        let (c0, c1, c2) = (column(0), column(1), column(2));
+        RowRays {
+            base: std::array::from_fn(|a| c1[a] * y + c2[a] + c0[a] * x0),
+            step: std::array::from_fn(|a| c0[a] * inv_fx),
+        }
     }
 
     /// The image point `(u, v)` (pixel units) and the optical-axis
@@ -167,7 +186,9 @@ impl SensorView {
                 if !(depth_m >= self.range_min_m) {
                     return 0;
                 }
-                let bin = ((depth_m - self.range_min_m) / self.resolution_m).floor();
+                // Non-negative here, so truncation is the floor (and avoids
+                // a libm call on baseline x86-64).
+                let bin = (depth_m - self.range_min_m) / self.resolution_m;
                 if bin >= (NEVER - 2) as f64 {
                     NEVER - 1
                 } else {
@@ -187,6 +208,22 @@ impl SensorView {
         } else {
             self.range_min_m + (code - 1) as f64 * self.resolution_m
         }
+    }
+}
+
+/// The rays of one image row (see `SensorView::row_rays`).
+#[derive(Debug, Clone, Copy)]
+pub struct RowRays {
+    pub base: Vec3,
+    pub step: Vec3,
+}
+
+impl RowRays {
+    /// The unit direction of pixel `u` of the row.
+    #[inline]
+    pub fn at(&self, u: u32) -> Option<Vec3> {
+        let t = u as f64 + 0.5;
+        crate::lower::geom::normalize(std::array::from_fn(|a| self.base[a] + t * self.step[a]))
     }
 }
 
@@ -238,5 +275,47 @@ impl Prepared {
         maps::fuse(self.views.len(), early_exit, |s| {
             maps::flags(&self.obstacles[s], compact[s].as_ref())
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_rays_agree_with_the_lowering_ray_directions() {
+        let mut scenario = crate::lower::testing::scenario([0.0; 3], [2.0; 3], 0.1);
+        scenario.sensors.push(testing::sensor(
+            "s",
+            SensorKind::Depth,
+            64,
+            48,
+            [0.3, -1.0, 1.7],
+            [1.0, 1.2, 0.4],
+        ));
+        let view = SensorView::new(&scenario, 0, &[]).unwrap();
+        for (u, v) in [(0, 0), (63, 47), (17, 30), (32, 24)] {
+            let ours = view.ray(u, v).unwrap();
+            let lower =
+                crate::lower::ray_direction(&view.pose, u as f64 + 0.5, v as f64 + 0.5).unwrap();
+            assert!(
+                (0..3).all(|a| (ours[a] - lower[a]).abs() < 1e-12),
+                "{ours:?} {lower:?}"
+            );
+            // And the projection of a point on the ray lands in the pixel.
+            let point = [
+                0.3 + 2.0 * ours[0],
+                -1.0 + 2.0 * ours[1],
+                1.7 + 2.0 * ours[2],
+            ];
+            let (pu, pv, _) = view.project(point).unwrap();
+            assert!((pu - (u as f64 + 0.5)).abs() < 1e-9 && (pv - (v as f64 + 0.5)).abs() < 1e-9);
+        }
+        // Depth codes: bins of the resolution above rho_min, 0 below it.
+        assert_eq!(view.depth_code(0.2), 0);
+        assert_eq!(view.depth_code(0.3), 1);
+        assert_eq!(view.depth_code(0.3399), 2);
+        assert_eq!(view.depth_code(0.34), 3);
+        assert_eq!(view.code_depth_m(3), 0.3 + 2.0 * 0.02);
     }
 }

@@ -237,69 +237,80 @@ pub fn obstacle_map(view: &SensorView, scene: &Scene) -> ObstacleMap {
         .map(|(_, c)| pixel_box(view, &c.shape))
         .collect();
     let width = view.width_px as usize;
-    let mut pixels = vec![(Seen::Nothing, f64::INFINITY); view.n_pixels()];
-    pixels
+    let n = view.n_pixels();
+    let (mut seen, mut surface_m, mut codes) = (
+        vec![Seen::Nothing; n],
+        vec![f32::INFINITY; n],
+        vec![NEVER; n],
+    );
+    // Rows are independent; each returns the u-range of its pixels with a
+    // code, and the box is the min/max over rows (order-independent).
+    let active = seen
         .par_chunks_mut(width)
+        .zip(surface_m.par_chunks_mut(width))
+        .zip(codes.par_chunks_mut(width))
         .enumerate()
-        .for_each_init(Vec::new, |on_row, (v, row)| {
-            let v = v as u32;
-            shapes_on_row(&boxes, v, on_row);
-            if on_row.is_empty() {
-                return;
-            }
-            for (u, pixel) in row.iter_mut().enumerate() {
-                let u = u as u32;
-                // The ray is computed only for pixels some box holds.
-                if !on_row.iter().any(|&i| boxes[i].contains(u, v)) {
-                    continue;
+        .map_init(
+            Vec::new,
+            |on_row, (v, ((seen_row, surface_row), code_row))| {
+                let v = v as u32;
+                shapes_on_row(&boxes, v, on_row);
+                let mut row_active = PixelBox::default();
+                if on_row.is_empty() {
+                    return row_active;
                 }
-                let Some(dir) = view.ray(u, v) else { continue };
-                let mut best = (Seen::Nothing, view.range_max_m);
-                for &i in on_row.iter() {
-                    if !boxes[i].contains(u, v) {
+                for u in 0..width {
+                    let u32_u = u as u32;
+                    // The ray is computed only for pixels some box holds.
+                    if !on_row.iter().any(|&i| boxes[i].contains(u32_u, v)) {
                         continue;
                     }
-                    let Some(hit) = classes[i]
-                        .1
-                        .interval(view.pose.position_m, dir)
-                        .and_then(|h| h.forward())
-                    else {
+                    let Some(dir) = view.ray(u32_u, v) else {
                         continue;
                     };
-                    if hit.t_in < best.1 {
-                        best = (classes[i].0, hit.t_in);
+                    let mut best = (Seen::Nothing, view.range_max_m);
+                    for &i in on_row.iter() {
+                        if !boxes[i].contains(u32_u, v) {
+                            continue;
+                        }
+                        let Some(hit) = classes[i]
+                            .1
+                            .interval(view.pose.position_m, dir)
+                            .and_then(|h| h.forward())
+                        else {
+                            continue;
+                        };
+                        if hit.t_in < best.1 {
+                            best = (classes[i].0, hit.t_in);
+                        }
+                    }
+                    let (class, depth) = best;
+                    if class == Seen::Nothing {
+                        continue;
+                    }
+                    let code = match (view.kind, class) {
+                        (_, Seen::Nothing | Seen::Robot) => NEVER,
+                        (SensorKind::Presence, Seen::Static) => NEVER,
+                        (SensorKind::Presence, Seen::Human) => 0,
+                        // A surface before rho_min is reported at rho_min: code 1.
+                        (SensorKind::Depth, _) => view.depth_code(depth).max(1),
+                    };
+                    seen_row[u] = class;
+                    surface_row[u] = depth as f32;
+                    code_row[u] = code;
+                    if code != NEVER {
+                        row_active = row_active.union(PixelBox {
+                            u0: u32_u,
+                            v0: v,
+                            u1: u32_u + 1,
+                            v1: v + 1,
+                        });
                     }
                 }
-                if best.0 != Seen::Nothing {
-                    *pixel = best;
-                }
-            }
-        });
-    let mut active = PixelBox::default();
-    let mut codes = Vec::with_capacity(pixels.len());
-    let mut seen = Vec::with_capacity(pixels.len());
-    let mut surface_m = Vec::with_capacity(pixels.len());
-    for (index, &(class, depth)) in pixels.iter().enumerate() {
-        let code = match (view.kind, class) {
-            (_, Seen::Nothing | Seen::Robot) => NEVER,
-            (SensorKind::Presence, Seen::Static) => NEVER,
-            (SensorKind::Presence, Seen::Human) => 0,
-            // A surface before rho_min is reported at rho_min: code 1.
-            (SensorKind::Depth, _) => view.depth_code(depth).max(1),
-        };
-        if code != NEVER {
-            let (u, v) = ((index % width) as u32, (index / width) as u32);
-            active = active.union(PixelBox {
-                u0: u,
-                v0: v,
-                u1: u + 1,
-                v1: v + 1,
-            });
-        }
-        codes.push(code);
-        seen.push(class);
-        surface_m.push(depth as f32);
-    }
+                row_active
+            },
+        )
+        .reduce(PixelBox::default, PixelBox::union);
     ObstacleMap {
         width_px: view.width_px,
         height_px: view.height_px,
@@ -321,13 +332,14 @@ pub fn robot_depth(
     shapes: &[Castable],
     boxes: &[PixelBox],
     on_row: &[usize],
+    rays: &super::RowRays,
     u: u32,
     v: u32,
 ) -> Option<f64> {
     if !on_row.iter().any(|&i| boxes[i].contains(u, v)) {
         return None;
     }
-    let dir = view.ray(u, v)?;
+    let dir = rays.at(u)?;
     let mut deepest: Option<f64> = None;
     for &i in on_row {
         if !boxes[i].contains(u, v) {
@@ -376,8 +388,10 @@ pub fn manipulator_map(view: &SensorView, shapes: &[Shape]) -> ManipulatorMap {
         .enumerate()
         .for_each_init(Vec::new, |on_row, (v, row)| {
             shapes_on_row(&boxes, v as u32, on_row);
+            let rays = view.row_rays(v as u32);
             for (u, d) in row.iter_mut().enumerate() {
-                if let Some(depth) = robot_depth(view, &shapes, &boxes, on_row, u as u32, v as u32)
+                if let Some(depth) =
+                    robot_depth(view, &shapes, &boxes, on_row, &rays, u as u32, v as u32)
                 {
                     // A hit at depth 0 (the focal centre inside the body)
                     // still has to read as a hit.
