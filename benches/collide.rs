@@ -7,7 +7,7 @@
 //! the precomputed maps. Run with `cargo bench --bench collide`.
 
 use cellc::collide::maps::MapSet;
-use cellc::collide::render::obstacle_map;
+use cellc::collide::render::{obstacle_map, obstacle_map_over};
 use cellc::collide::testing::three_sensor_scene;
 use cellc::collide::{NEVER, Prepared};
 use std::time::Instant;
@@ -69,7 +69,8 @@ fn main() {
     let robot = scenario.robot.clone().unwrap();
     let prepared = Prepared::new(&scenario, &snapshot).unwrap();
 
-    // Rendering the obstacle maps of one snapshot.
+    // Rendering the obstacle maps of one snapshot: on line, over the static
+    // layers (the walls as each fixed sensor sees them, computed once).
     let mut render_s = Vec::new();
     let cpu_before = cpu_s();
     for _ in 0..30 {
@@ -77,13 +78,18 @@ fn main() {
             prepared
                 .views
                 .iter()
-                .map(|v| obstacle_map(v, &prepared.scene))
+                .zip(&prepared.layers)
+                .map(|(v, layer)| obstacle_map_over(v, &prepared.scene, layer))
                 .collect::<Vec<_>>()
         });
         assert_eq!(maps, prepared.obstacles);
         render_s.push(t);
     }
-    stats("render O maps, 3 sensors", &render_s, Some(30.0));
+    stats(
+        "render O maps over the static layers, 3 sensors",
+        &render_s,
+        Some(30.0),
+    );
     println!(
         "  CPU time per render (all threads): {:.1} ms; machine load average now: {}",
         (cpu_s() - cpu_before) / 30.0 * 1e3,
@@ -102,14 +108,33 @@ fn main() {
                     prepared
                         .views
                         .iter()
-                        .map(|v| obstacle_map(v, &prepared.scene))
+                        .zip(&prepared.layers)
+                        .map(|(v, layer)| obstacle_map_over(v, &prepared.scene, layer))
                         .collect::<Vec<_>>()
                 })
             })
             .0
         })
         .collect();
-    stats("render O maps, 3 sensors, one thread", &single, None);
+    stats("  the same, one thread", &single, None);
+    let full: Vec<f64> = (0..10)
+        .map(|_| {
+            let (t, maps) = time(|| {
+                prepared
+                    .views
+                    .iter()
+                    .map(|v| obstacle_map(v, &prepared.scene))
+                    .collect::<Vec<_>>()
+            });
+            assert_eq!(maps, prepared.obstacles);
+            t
+        })
+        .collect();
+    stats(
+        "render O maps from scratch (walls included), 3 sensors",
+        &full,
+        None,
+    );
     for (view, o) in prepared.views.iter().zip(&prepared.obstacles) {
         let set = o.codes.iter().filter(|&&c| c != NEVER).count();
         println!(

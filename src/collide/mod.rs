@@ -233,6 +233,8 @@ impl RowRays {
 pub struct Prepared {
     pub views: Vec<SensorView>,
     pub scene: render::Scene,
+    /// Per sensor, the static walls as it sees them (fixed for a placement).
+    pub layers: Vec<render::StaticLayer>,
     pub obstacles: Vec<render::ObstacleMap>,
     pub q_now: Vec<f64>,
 }
@@ -257,13 +259,19 @@ impl Prepared {
             human: snapshot.human.clone(),
             robot_now: crate::lower::robot::bodies_in_world(robot, &snapshot.q_now),
         };
+        let layers: Vec<render::StaticLayer> = views
+            .iter()
+            .map(|view| render::static_layer(view, &scene.static_shapes))
+            .collect();
         let obstacles = views
             .iter()
-            .map(|view| render::obstacle_map(view, &scene))
+            .zip(&layers)
+            .map(|(view, layer)| render::obstacle_map_over(view, &scene, layer))
             .collect();
         Ok(Prepared {
             views,
             scene,
+            layers,
             obstacles,
             q_now: snapshot.q_now.clone(),
         })

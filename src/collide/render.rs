@@ -215,16 +215,73 @@ fn shapes_on_row(boxes: &[PixelBox], v: u32, out: &mut Vec<usize>) {
 ///   an empty ray gives `rho_max`.
 /// - Pixels whose nearest surface is the robot at q_now are omitted.
 pub fn obstacle_map(view: &SensorView, scene: &Scene) -> ObstacleMap {
+    obstacle_map_over(view, scene, &static_layer(view, &scene.static_shapes))
+}
+
+/// The nearest static surface on every pixel's central ray (infinity where
+/// there is none before the window's far end). Walls do not move and the
+/// sensors are fixed, so an on-line loop computes this once per placement
+/// and renders each snapshot over it with `obstacle_map_over`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StaticLayer {
+    pub depth_m: Vec<f64>,
+}
+
+pub fn static_layer(view: &SensorView, static_shapes: &[Shape]) -> StaticLayer {
+    let castables: Vec<Castable> = static_shapes.iter().map(Castable::new).collect();
+    let boxes = boxes_of(view, static_shapes);
+    let width = view.width_px as usize;
+    let mut depth_m = vec![f64::INFINITY; view.n_pixels()];
+    depth_m
+        .par_chunks_mut(width)
+        .enumerate()
+        .for_each_init(Vec::new, |on_row, (v, row)| {
+            let v = v as u32;
+            shapes_on_row(&boxes, v, on_row);
+            if on_row.is_empty() {
+                return;
+            }
+            let rays = view.row_rays(v);
+            for (u, depth) in row.iter_mut().enumerate() {
+                let u = u as u32;
+                if !on_row.iter().any(|&i| boxes[i].contains(u, v)) {
+                    continue;
+                }
+                let Some(dir) = rays.at(u) else { continue };
+                for &i in on_row.iter() {
+                    if boxes[i].contains(u, v)
+                        && let Some(hit) = castables[i]
+                            .interval(view.pose.position_m, dir)
+                            .and_then(|h| h.forward())
+                        && hit.t_in < view.range_max_m
+                    {
+                        *depth = depth.min(hit.t_in);
+                    }
+                }
+            }
+        });
+    StaticLayer { depth_m }
+}
+
+/// Which of two surfaces at the same depth a pixel shows: the human over a
+/// wall over the robot, so that an exact contact is never hidden.
+fn priority(class: Seen) -> u8 {
+    match class {
+        Seen::Human => 3,
+        Seen::Static => 2,
+        Seen::Robot => 1,
+        Seen::Nothing => 0,
+    }
+}
+
+/// The obstacle map of the snapshot's moving shapes (the human, the robot
+/// at q_now; `scene.static_shapes` is ignored) over a precomputed static
+/// layer. The same map as `obstacle_map` of the whole scene.
+pub fn obstacle_map_over(view: &SensorView, scene: &Scene, layer: &StaticLayer) -> ObstacleMap {
     let classes: Vec<(Seen, Castable)> = scene
         .human
         .iter()
         .map(|s| (Seen::Human, Castable::new(s)))
-        .chain(
-            scene
-                .static_shapes
-                .iter()
-                .map(|s| (Seen::Static, Castable::new(s))),
-        )
         .chain(
             scene
                 .robot_now
@@ -249,39 +306,44 @@ pub fn obstacle_map(view: &SensorView, scene: &Scene) -> ObstacleMap {
         .par_chunks_mut(width)
         .zip(surface_m.par_chunks_mut(width))
         .zip(codes.par_chunks_mut(width))
+        .zip(layer.depth_m.par_chunks(width))
         .enumerate()
         .map_init(
             Vec::new,
-            |on_row, (v, ((seen_row, surface_row), code_row))| {
+            |on_row, (v, (((seen_row, surface_row), code_row), static_row))| {
                 let v = v as u32;
                 shapes_on_row(&boxes, v, on_row);
+                let rays = view.row_rays(v);
                 let mut row_active = PixelBox::default();
-                if on_row.is_empty() {
-                    return row_active;
-                }
                 for u in 0..width {
                     let u32_u = u as u32;
-                    // The ray is computed only for pixels some box holds.
-                    if !on_row.iter().any(|&i| boxes[i].contains(u32_u, v)) {
-                        continue;
-                    }
-                    let Some(dir) = view.ray(u32_u, v) else {
-                        continue;
+                    let static_depth = static_row.get(u).copied().unwrap_or(f64::INFINITY);
+                    let mut best = if static_depth < view.range_max_m {
+                        (Seen::Static, static_depth)
+                    } else {
+                        (Seen::Nothing, view.range_max_m)
                     };
-                    let mut best = (Seen::Nothing, view.range_max_m);
-                    for &i in on_row.iter() {
-                        if !boxes[i].contains(u32_u, v) {
-                            continue;
-                        }
-                        let Some(hit) = classes[i]
-                            .1
-                            .interval(view.pose.position_m, dir)
-                            .and_then(|h| h.forward())
-                        else {
-                            continue;
-                        };
-                        if hit.t_in < best.1 {
-                            best = (classes[i].0, hit.t_in);
+                    // The ray is computed only for pixels some box holds.
+                    if on_row.iter().any(|&i| boxes[i].contains(u32_u, v))
+                        && let Some(dir) = rays.at(u32_u)
+                    {
+                        for &i in on_row.iter() {
+                            if !boxes[i].contains(u32_u, v) {
+                                continue;
+                            }
+                            let Some(hit) = classes[i]
+                                .1
+                                .interval(view.pose.position_m, dir)
+                                .and_then(|h| h.forward())
+                            else {
+                                continue;
+                            };
+                            let class = classes[i].0;
+                            if hit.t_in < best.1
+                                || (hit.t_in == best.1 && priority(class) > priority(best.0))
+                            {
+                                best = (class, hit.t_in);
+                            }
                         }
                     }
                     let (class, depth) = best;
