@@ -203,6 +203,15 @@ fn bad_requests_are_errors_that_say_why() {
     .unwrap_err();
     assert!(problems[0].contains("no joint `elbow`"), "{problems:?}");
     let problems = run_on(
+        &args(&["--snapshot", &snap, "--q", "q2=100deg"]),
+        scenario.clone(),
+    )
+    .unwrap_err();
+    assert!(
+        problems[0].contains("outside the joint's range"),
+        "{problems:?}"
+    );
+    let problems = run_on(
         &args(&["--snapshot", &snap, "--around-current", "3"]),
         scenario.clone(),
     )

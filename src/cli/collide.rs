@@ -192,6 +192,22 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
     if args.all {
         let configs = grid_configs(robot, args.grid.as_deref())?;
         let dir = (!args.no_cache).then_some(args.cache.as_path());
+        let cached = dir.is_some_and(|d| {
+            let key = crate::collide::cache::cache_key(robot, &prepared.views, &configs);
+            crate::collide::cache::cache_path(d, &key).exists()
+        });
+        if !cached && configs.len() > 100 {
+            eprintln!(
+                "computing the manipulator maps of {} configurations for {} sensors{}",
+                configs.len(),
+                prepared.views.len(),
+                if dir.is_some() {
+                    " (cached for the next run)"
+                } else {
+                    ""
+                }
+            );
+        }
         let built = std::time::Instant::now();
         let (set, origin, warning) = load_or_build(robot, &prepared.views, configs, dir);
         let build_s = built.elapsed().as_secs_f64();

@@ -297,20 +297,24 @@ impl MapSet {
     /// Computes the maps of `configs` for every view, in parallel over
     /// configurations; the result does not depend on the thread count.
     pub fn build(robot: &Robot, views: &[SensorView], configs: Vec<Vec<f64>>) -> MapSet {
-        let per_config: Vec<Vec<CompactMap>> = configs
-            .par_iter()
-            .map(|q| compact_maps_at(robot, views, q))
-            .collect();
         let mut set = MapSet {
             n_sensors: views.len(),
-            configs,
             ..MapSet::default()
         };
-        for maps in per_config {
-            for map in maps {
-                set.push(map);
+        // In blocks, so that at most one block of maps exists twice (as
+        // computed and as appended) at any time.
+        for block in configs.chunks(256) {
+            let per_config: Vec<Vec<CompactMap>> = block
+                .par_iter()
+                .map(|q| compact_maps_at(robot, views, q))
+                .collect();
+            for maps in per_config {
+                for map in maps {
+                    set.push(map);
+                }
             }
         }
+        set.configs = configs;
         set
     }
 

@@ -2,6 +2,9 @@
 //! checks: `--q` lists (joints by name, with units), the neighbourhood of
 //! q_now (`--around-current STEP`) and the grid of `--all`.
 
+// `!(x <= y)` is deliberate: a NaN must take the rejecting branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::snapshot::{Value, joint_value};
 use crate::ir::{Dimension, JointKind, Robot};
 
@@ -35,6 +38,16 @@ pub fn parse_q(robot: &Robot, q_now: &[f64], text: &str) -> Result<Vec<f64>, Vec
             &Value::Text(value.trim().to_string()),
         )
         .map_err(|e| one(format!("--q `{item}`: {e}")))?;
+        let (lo, hi) = robot.joints[index].range;
+        if !(lo - 1e-12 <= q[index] && q[index] <= hi + 1e-12) {
+            let (lo, hi, unit) = match robot.joints[index].kind {
+                JointKind::Revolute => (lo.to_degrees(), hi.to_degrees(), "deg"),
+                JointKind::Prismatic => (lo * 100.0, hi * 100.0, "cm"),
+            };
+            return Err(one(format!(
+                "--q `{item}`: outside the joint's range {lo:.4}{unit} .. {hi:.4}{unit}"
+            )));
+        }
     }
     Ok(q)
 }
