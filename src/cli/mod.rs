@@ -5,3 +5,4 @@
 pub mod check;
 pub mod collide;
 pub mod common;
+pub mod lower;
