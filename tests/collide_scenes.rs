@@ -191,3 +191,34 @@ fn a_depth_sensor_passes_the_arm_in_front_of_the_human_but_not_behind() {
     // ... so the fusion frees the first and not the second.
     assert!(front.free && !back.free);
 }
+
+#[test]
+fn a_surface_nearer_than_rho_min_blinds_a_depth_sensor_and_an_empty_ray_never_flags() {
+    let mut scenario = cell_with_arm();
+    scenario.sensors.push(sensor(
+        "side",
+        SensorKind::Depth,
+        80,
+        60,
+        [3.4, 1.5, 0.8],
+        [1.5, 1.5, 0.8],
+    ));
+    // Nothing but the robot in view: no configuration is flagged.
+    let empty = prepared(&scenario, Vec::new(), deg(AWAY));
+    for q in [deg([0.0, 0.0, 0.0]), deg([30.0, -45.0, 60.0])] {
+        assert!(empty.check_q(robot(&scenario), &q, true).free);
+    }
+    // A hand 20 cm in front of the lens (rho_min is 30 cm) covers the image:
+    // the sensor cannot see past it, so every configuration in view is flagged.
+    let hand = vec![cellc::ir::Shape::Sphere {
+        centre_m: [3.2, 1.5, 0.8],
+        radius_m: 0.15,
+    }];
+    let blind = prepared(&scenario, hand, deg(AWAY));
+    assert!(blind.obstacles[0].codes.iter().filter(|&&c| c == 1).count() > 80 * 60 / 2);
+    assert!(
+        !blind
+            .check_q(robot(&scenario), &deg([0.0, 0.0, 0.0]), true)
+            .free
+    );
+}
