@@ -17,6 +17,8 @@ enum Command {
     Check(cellc::cli::check::Args),
     /// Lower a scenario at one value of s and write the compiled model.
     Lower(cellc::cli::lower::Args),
+    /// Evaluate the cost J(s) of a placement (or of a stream of placements).
+    Eval(cellc::cli::eval::Args),
     /// Check robot configurations against a snapshot of what the sensors see.
     Collide(Box<cellc::cli::collide::Args>),
 }
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Check(args) => cellc::cli::check::run(args),
         Command::Lower(args) => cellc::cli::lower::run(args),
+        Command::Eval(args) => cellc::cli::eval::run(args),
         Command::Collide(args) => cellc::cli::collide::run(*args),
     }
 }

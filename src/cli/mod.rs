@@ -5,4 +5,5 @@
 pub mod check;
 pub mod collide;
 pub mod common;
+pub mod eval;
 pub mod lower;
