@@ -71,11 +71,9 @@ pub struct Workcell {
 impl Workcell {
     /// Number of cells along each axis.
     pub fn dims(&self) -> [usize; 3] {
-        let mut d = [0usize; 3];
-        for a in 0..3 {
-            d[a] = ((self.max_m[a] - self.min_m[a]) / self.cell_m).round() as usize + 1;
-        }
-        d
+        std::array::from_fn(|a| {
+            ((self.max_m[a] - self.min_m[a]) / self.cell_m).round() as usize + 1
+        })
     }
 
     /// Total number of cells N.

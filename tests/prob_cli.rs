@@ -162,7 +162,11 @@ fn the_binary_evaluates_the_paper_example() {
         &["--stdin"],
         "{\"s\": {\"s_d\": 0.25}}\n{\"s\": {\"s_d\": 3}}\n{\"s\": [0.5]}\n",
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let lines: Vec<Value> = String::from_utf8(out.stdout)
         .unwrap()
         .lines()

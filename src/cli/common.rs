@@ -34,18 +34,6 @@ pub fn parse_image_size(text: &str) -> Result<(u32, u32), String> {
     Ok((parse(w)?, parse(h)?))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn image_sizes() {
-        assert_eq!(parse_image_size("160x120").unwrap(), (160, 120));
-        assert!(parse_image_size("160").is_err());
-        assert!(parse_image_size("0x120").is_err());
-    }
-}
-
 /// The parameter vector for `--at NAME=VALUE ...`: start values, with the
 /// given ones replaced. Values take the parameter's dimension (`0.5`,
 /// `-40cm`, `30deg`).
@@ -68,4 +56,16 @@ pub fn resolve_at(scenario: &crate::ir::Scenario, at: &[String]) -> Result<Vec<f
             .map_err(|e| format!("`--at {item}`: {e}"))?;
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn image_sizes() {
+        assert_eq!(parse_image_size("160x120").unwrap(), (160, 120));
+        assert!(parse_image_size("160").is_err());
+        assert!(parse_image_size("0x120").is_err());
+    }
 }

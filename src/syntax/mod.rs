@@ -360,7 +360,10 @@ mod tests {
 
     #[test]
     fn byte_order_mark_and_crlf_are_blanks() {
-        let (file, diagnostics) = parse(0, "\u{feff}param a in 0 .. 1 start 0.5\r\nparam b in 0 .. 1\r\n");
+        let (file, diagnostics) = parse(
+            0,
+            "\u{feff}param a in 0 .. 1 start 0.5\r\nparam b in 0 .. 1\r\n",
+        );
         assert!(diagnostics.is_empty(), "{diagnostics:?}");
         assert_eq!(file.items.len(), 2);
     }
