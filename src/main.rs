@@ -21,6 +21,8 @@ enum Command {
     Eval(cellc::cli::eval::Args),
     /// Check robot configurations against a snapshot of what the sensors see.
     Collide(Box<cellc::cli::collide::Args>),
+    /// Find the placement s* that minimises J(s) subject to the constraints.
+    Solve(cellc::cli::solve::Args),
 }
 
 fn main() -> ExitCode {
@@ -37,5 +39,6 @@ fn main() -> ExitCode {
         Command::Lower(args) => cellc::cli::lower::run(args),
         Command::Eval(args) => cellc::cli::eval::run(args),
         Command::Collide(args) => cellc::cli::collide::run(*args),
+        Command::Solve(args) => cellc::cli::solve::run(args),
     }
 }

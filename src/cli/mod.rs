@@ -7,3 +7,4 @@ pub mod collide;
 pub mod common;
 pub mod eval;
 pub mod lower;
+pub mod solve;
