@@ -108,20 +108,27 @@ fn pixel_entries(
             }
         });
     }
-    // Sort by squared depth (nearly sorted already), then take square roots
-    // and sort by (depth, cell) again: two squared depths can round to the
-    // same depth, and the tie must then go by cell index. The second sort
-    // is linear on sorted input.
+    // Sort by squared depth (nearly sorted already), then take square roots:
+    // two squared depths can round to the same depth, and the tie must then
+    // go by cell index.
     let entries = &mut out[start..];
     if range.subrays > 1 {
         entries.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     } else {
         insertion_sort(entries);
     }
+    // Square roots are monotone, so only equal depths can be out of order
+    // (by cell index); sort again only when that happens (rarely).
+    let mut previous = (f64::NEG_INFINITY, 0u32);
+    let mut out_of_order = false;
     for entry in entries.iter_mut() {
         entry.0 = entry.0.sqrt();
+        out_of_order |= entry.0 == previous.0 && entry.1 < previous.1;
+        previous = *entry;
     }
-    insertion_sort(entries);
+    if out_of_order {
+        insertion_sort(entries);
+    }
     if range.subrays > 1 {
         // The union over sub-rays: equal cells are adjacent now.
         let mut write = start;
@@ -498,4 +505,37 @@ fn lower_exact_two_pass(
                 offset += n;
             }
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The squared-depth window decides exactly as the square root does,
+        /// also for squared depths within a few ulps of either end.
+        #[test]
+        fn depth_window_is_exact_near_its_ends(
+            range_min_m in 0.0f64..2.0,
+            length_m in 0.01f64..5.0,
+            end in any::<bool>(),
+            ulps in -64i64..64,
+        ) {
+            let range = RangeAndSlices { range_min_m, range_max_m: range_min_m + length_m, slice_m: 0.02, subrays: 1 };
+            let window = DepthWindow::new(&range);
+            let edge = if end { range.range_max_m } else { range.range_min_m };
+            let edge_sq = edge * edge;
+            let depth_sq = f64::from_bits((edge_sq.to_bits() as i64 + ulps).max(0) as u64);
+            let depth_m = depth_sq.sqrt();
+            prop_assert_eq!(window.holds(depth_sq), range.range_min_m <= depth_m && depth_m < range.range_max_m);
+        }
+    }
+
+    #[test]
+    fn equal_depths_are_ordered_by_cell_index() {
+        let mut entries = vec![(1.0, 7), (1.0, 3), (2.0, 1), (0.5, 9)];
+        insertion_sort(&mut entries);
+        assert_eq!(entries, vec![(0.5, 9), (1.0, 3), (1.0, 7), (2.0, 1)]);
+    }
 }
