@@ -183,67 +183,109 @@ pub fn traverse(
     t_hi: f64,
     mut visit: impl FnMut(usize, usize, usize),
 ) {
-    let Some((t_start, t_end, mut index)) = clip(axes, ray, t_lo, t_hi) else {
-        return;
-    };
-    // The cell of each moving axis at t_start: enter(i) <= t_start < exit(i).
-    let mut next_time = [f64::INFINITY; 3];
-    let mut step = [0isize; 3];
-    for a in 0..3 {
-        let n = axes.dims[a];
-        let d = ray.dir[a];
-        if d == 0.0 {
-            continue;
+    let mut walk = Walk::new(axes, ray, t_lo, t_hi);
+    while !walk.done {
+        if let Some([x, y, z]) = walk.step(axes) {
+            visit(x, y, z);
         }
-        let position = ray.origin_m[a] + t_start * d;
-        let guess = ((position - axes.faces[a][0]) / (axes.faces[a][1] - axes.faces[a][0])).floor();
-        let mut i = if guess.is_finite() {
-            guess.clamp(0.0, (n - 1) as f64) as usize
-        } else {
-            0
-        };
-        if d > 0.0 {
-            while i + 1 < n && ray.face_time(axes, a, i + 1) <= t_start {
-                i += 1;
-            }
-            while i > 0 && ray.face_time(axes, a, i) > t_start {
-                i -= 1;
-            }
-            next_time[a] = ray.face_time(axes, a, i + 1);
-            step[a] = 1;
-        } else {
-            while i > 0 && ray.face_time(axes, a, i) <= t_start {
-                i -= 1;
-            }
-            while i + 1 < n && ray.face_time(axes, a, i + 1) > t_start {
-                i += 1;
-            }
-            next_time[a] = ray.face_time(axes, a, i);
-            step[a] = -1;
-        }
-        index[a] = i;
     }
-    // One axis at a time: at a tie the cell entered first has an interval of
-    // zero length and is skipped by `t_next > t_current`, which gives the same
-    // cells as stepping every tied axis at once.
-    //
-    // Which axis steps next is data-dependent and would mispredict a branch
-    // about once in three steps; the loop below selects with comparisons and
-    // conditional moves instead, recomputing the three next face times (L1
-    // loads) and keeping the stepped one. The state lives in scalars so it
-    // stays in registers.
-    let [faces_x, faces_y, faces_z] = &axes.faces;
-    let [nx, ny, nz] = axes.dims;
-    let [mut ix, mut iy, mut iz] = index;
-    let [mut tx, mut ty, mut tz] = next_time;
-    let [ox, oy, oz] = ray.origin_m;
-    let [inv_x, inv_y, inv_z] = ray.inv_dir;
-    // Per axis: the index change of a step and the face ahead (0 or 1 above
-    // the index). An axis that does not move never has the smallest time.
-    let delta = step.map(|s| s as usize);
-    let ahead = step.map(|s| (s > 0) as usize);
-    let mut t_current = t_start;
-    loop {
+}
+
+/// The state of one ray's traversal, advanced one face crossing at a time
+/// by `Walk::step`. Callers that traverse several rays interleave their
+/// walks: each step is a chain of dependent operations (compare, select,
+/// load the next face, subtract, multiply), and independent rays let the
+/// processor overlap those chains.
+#[derive(Debug, Clone)]
+pub struct Walk {
+    /// No more cells.
+    pub done: bool,
+    index: [usize; 3],
+    next_time: [f64; 3],
+    t_current: f64,
+    t_end: f64,
+    /// Per axis: the index change of a step (wrapping -1 for a negative
+    /// direction) and the face ahead of the cell (0 or 1 above its index).
+    delta: [usize; 3],
+    ahead: [usize; 3],
+    origin_m: Vec3,
+    inv_dir: Vec3,
+}
+
+impl Walk {
+    /// The walk of `ray` within `[t_lo, t_hi]`, positioned at its first cell.
+    pub fn new(axes: &GridAxes, ray: &Ray, t_lo: f64, t_hi: f64) -> Self {
+        let mut walk = Walk {
+            done: true,
+            index: [0; 3],
+            next_time: [f64::INFINITY; 3],
+            t_current: 0.0,
+            t_end: 0.0,
+            delta: [0; 3],
+            ahead: [0; 3],
+            origin_m: ray.origin_m,
+            inv_dir: ray.inv_dir,
+        };
+        let Some((t_start, t_end, mut index)) = clip(axes, ray, t_lo, t_hi) else {
+            return walk;
+        };
+        // The cell of each moving axis at t_start: enter(i) <= t_start < exit(i).
+        for a in 0..3 {
+            let n = axes.dims[a];
+            let d = ray.dir[a];
+            if d == 0.0 {
+                continue;
+            }
+            let position = ray.origin_m[a] + t_start * d;
+            let guess =
+                ((position - axes.faces[a][0]) / (axes.faces[a][1] - axes.faces[a][0])).floor();
+            let mut i = if guess.is_finite() {
+                guess.clamp(0.0, (n - 1) as f64) as usize
+            } else {
+                0
+            };
+            if d > 0.0 {
+                while i + 1 < n && ray.face_time(axes, a, i + 1) <= t_start {
+                    i += 1;
+                }
+                while i > 0 && ray.face_time(axes, a, i) > t_start {
+                    i -= 1;
+                }
+                walk.next_time[a] = ray.face_time(axes, a, i + 1);
+                walk.delta[a] = 1;
+                walk.ahead[a] = 1;
+            } else {
+                while i > 0 && ray.face_time(axes, a, i) <= t_start {
+                    i -= 1;
+                }
+                while i + 1 < n && ray.face_time(axes, a, i + 1) > t_start {
+                    i += 1;
+                }
+                walk.next_time[a] = ray.face_time(axes, a, i);
+                walk.delta[a] = usize::MAX;
+            }
+            index[a] = i;
+        }
+        walk.index = index;
+        walk.t_current = t_start;
+        walk.t_end = t_end;
+        walk.done = false;
+        walk
+    }
+
+    /// Crosses the next face: returns the cell left behind if the ray was
+    /// inside it for a positive length, and sets `done` after the last cell.
+    ///
+    /// One axis at a time: at a tie the cell entered first has an interval
+    /// of zero length and is not returned, which gives the same cells as
+    /// stepping every tied axis at once. The axis is chosen with comparisons
+    /// and selects rather than branches (which would mispredict about once
+    /// in three steps); the three next face times are recomputed (L1 loads)
+    /// and the stepped one kept.
+    #[inline(always)]
+    pub fn step(&mut self, axes: &GridAxes) -> Option<[usize; 3]> {
+        let [tx, ty, tz] = self.next_time;
+        let [ix, iy, iz] = self.index;
         let x_first = (tx <= ty) & (tx <= tz);
         let y_first = !x_first & (ty <= tz);
         let z_first = !x_first & !y_first;
@@ -254,28 +296,35 @@ pub fn traverse(
         } else {
             tz
         };
-        let t_next = if t_face < t_end { t_face } else { t_end };
-        if t_next > t_current {
-            visit(ix, iy, iz);
+        let t_next = if t_face < self.t_end {
+            t_face
+        } else {
+            self.t_end
+        };
+        let crossed = (t_next > self.t_current).then_some([ix, iy, iz]);
+        if t_next >= self.t_end {
+            self.done = true;
+            return crossed;
         }
-        if t_next >= t_end {
-            return;
-        }
-        ix = ix.wrapping_add(delta[0] & (x_first as usize).wrapping_neg());
-        iy = iy.wrapping_add(delta[1] & (y_first as usize).wrapping_neg());
-        iz = iz.wrapping_add(delta[2] & (z_first as usize).wrapping_neg());
+        let ix = ix.wrapping_add(self.delta[0] & (x_first as usize).wrapping_neg());
+        let iy = iy.wrapping_add(self.delta[1] & (y_first as usize).wrapping_neg());
+        let iz = iz.wrapping_add(self.delta[2] & (z_first as usize).wrapping_neg());
+        let [nx, ny, nz] = axes.dims;
         if ix >= nx || iy >= ny || iz >= nz {
-            return;
+            self.done = true;
+            return crossed;
         }
-        let fx = faces_x[(ix + ahead[0]).min(nx)];
-        let fy = faces_y[(iy + ahead[1]).min(ny)];
-        let fz = faces_z[(iz + ahead[2]).min(nz)];
-        let new_tx = (fx - ox) * inv_x;
-        let new_ty = (fy - oy) * inv_y;
-        let new_tz = (fz - oz) * inv_z;
-        tx = if x_first { new_tx } else { tx };
-        ty = if y_first { new_ty } else { ty };
-        tz = if z_first { new_tz } else { tz };
-        t_current = t_next;
+        let [faces_x, faces_y, faces_z] = &axes.faces;
+        let new_tx = (faces_x[(ix + self.ahead[0]).min(nx)] - self.origin_m[0]) * self.inv_dir[0];
+        let new_ty = (faces_y[(iy + self.ahead[1]).min(ny)] - self.origin_m[1]) * self.inv_dir[1];
+        let new_tz = (faces_z[(iz + self.ahead[2]).min(nz)] - self.origin_m[2]) * self.inv_dir[2];
+        self.next_time = [
+            if x_first { new_tx } else { tx },
+            if y_first { new_ty } else { ty },
+            if z_first { new_tz } else { tz },
+        ];
+        self.index = [ix, iy, iz];
+        self.t_current = t_next;
+        crossed
     }
 }
