@@ -230,7 +230,7 @@ impl Walk {
             return walk;
         };
         // The cell of each moving axis at t_start: enter(i) <= t_start < exit(i).
-        for a in 0..3 {
+        for (a, cell) in index.iter_mut().enumerate() {
             let n = axes.dims[a];
             let d = ray.dir[a];
             if d == 0.0 {
@@ -264,7 +264,7 @@ impl Walk {
                 walk.next_time[a] = ray.face_time(axes, a, i);
                 walk.delta[a] = usize::MAX;
             }
-            index[a] = i;
+            *cell = i;
         }
         walk.index = index;
         walk.t_current = t_start;
