@@ -304,7 +304,10 @@ pub fn lower_into(
     out.n_cells = grid.n_cells();
     out.width = width;
     out.height = height;
-    if n_pixels == 0 {
+    // Cell indices are u32 (the contract with `prob`); a grid of 2^32 cells
+    // or more cannot be indexed, so it gets no entries (`cellc lower`
+    // refuses such grids with a message before lowering).
+    if n_pixels == 0 || grid.n_cells() > u32::MAX as usize {
         out.pixel_ptr.clear();
         out.pixel_ptr.push(0);
         out.cells.clear();
