@@ -2,3 +2,4 @@
 
 pub mod diagnostics;
 pub mod export;
+pub mod vtk;
