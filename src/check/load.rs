@@ -15,6 +15,8 @@ pub(super) struct Loader {
     pub(super) diagnostics: Vec<Diagnostic>,
     /// Canonical paths already loaded, to break cycles and repeats.
     pub(super) seen: Vec<PathBuf>,
+    broken_blocks: Vec<Span>,
+    unparsed_params: Vec<String>,
 }
 
 impl Loader {
@@ -83,6 +85,8 @@ impl Loader {
         self.sources.files.push(SourceFile { path: label, text });
         self.diagnostics.extend(diagnostics);
         let _ = used_at;
+        self.broken_blocks.extend(parsed.broken_blocks);
+        self.unparsed_params.extend(parsed.unparsed_params);
         for item in parsed.items {
             if let ast::Item::Use(path) = &item {
                 self.follow_use(path, dir.as_deref(), depth);
@@ -145,6 +149,10 @@ impl Loader {
             .iter()
             .any(|d| [codes::IO, codes::NOT_UTF8, codes::TOO_LARGE_FILE].contains(&d.code));
         checker.had_parse_errors = self.diagnostics.iter().any(|d| d.code == codes::PARSE);
+        checker.broken_blocks = std::mem::take(&mut self.broken_blocks);
+        checker
+            .poisoned_params
+            .extend(std::mem::take(&mut self.unparsed_params));
         let scenario = if self.sources.files.is_empty() || unreadable {
             None
         } else {

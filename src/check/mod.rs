@@ -108,8 +108,10 @@ pub struct Checker {
     param_spans: Vec<ParamSpans>,
     param_index: HashMap<String, usize>,
     param_used: Vec<bool>,
-    /// Parameters whose declaration was wrong (and reported).
+    /// Parameters whose declaration was wrong or did not parse (reported).
     poisoned_params: std::collections::HashSet<String>,
+    /// Blocks with a statement that did not parse (see `ast::File`).
+    broken_blocks: Vec<Span>,
     /// The span of each sensor's `mount` statement, by sensor name.
     mount_spans: HashMap<String, Span>,
     /// A missing item may only have failed to parse: do not report it again.
@@ -153,6 +155,9 @@ impl Checker {
 
     /// Reports a required field that is missing from a block.
     pub fn missing(&mut self, block: Span, what: &str, example: &str) {
+        if self.broken_blocks.contains(&block) {
+            return; // the field may be the statement that did not parse
+        }
         let head = Span {
             end: block.start.saturating_add(1).min(block.end),
             ..block

@@ -100,6 +100,11 @@ pub enum Comparison {
 #[derive(Debug, Clone, PartialEq)]
 pub struct File {
     pub items: Vec<Item>,
+    /// Spans of the blocks with a statement that did not parse: a field
+    /// missing there may only be misspelt, so the checker does not report it.
+    pub broken_blocks: Vec<Span>,
+    /// Names of `param` items that did not parse.
+    pub unparsed_params: Vec<String>,
 }
 
 // The AST is built once per file and read once: variant sizes do not matter.

@@ -6,14 +6,19 @@
 
 use super::Rule;
 use super::ast::*;
+use crate::diag::Diagnostic;
 use crate::ir::Span;
 use pest::iterators::{Pair, Pairs};
+use std::cell::RefCell;
 
 /// Turns pairs into AST nodes, offsetting spans by the item's position in
 /// the file.
 pub(super) struct Builder {
     pub file: u32,
     pub base: usize,
+    /// Diagnostics of statements that did not parse, and their blocks.
+    errors: RefCell<Vec<Diagnostic>>,
+    broken: RefCell<Vec<Span>>,
 }
 
 pub(super) type P<'i> = Pair<'i, Rule>;
@@ -39,6 +44,36 @@ pub(super) fn next<'i>(pairs: &mut Pairs<'i, Rule>) -> P<'i> {
 }
 
 impl Builder {
+    pub(super) fn new(file: u32, base: usize) -> Self {
+        Builder {
+            file,
+            base,
+            errors: RefCell::new(Vec::new()),
+            broken: RefCell::new(Vec::new()),
+        }
+    }
+
+    /// The diagnostics of bad statements and the spans of their blocks.
+    pub(super) fn finish(self) -> (Vec<Diagnostic>, Vec<Span>) {
+        (self.errors.into_inner(), self.broken.into_inner())
+    }
+
+    /// Handles a child of a block: `None` (after reporting it) for a
+    /// statement that did not parse, the pair otherwise.
+    pub(super) fn good<'i>(&self, pair: P<'i>, entry: Rule, block: Span) -> Option<P<'i>> {
+        if pair.as_rule() != Rule::bad_stmt {
+            return Some(pair);
+        }
+        let start = self.base + pair.as_span().start();
+        self.errors.borrow_mut().push(super::statement_error(
+            self.file,
+            start,
+            pair.as_str(),
+            entry,
+        ));
+        self.broken.borrow_mut().push(block);
+        None
+    }
     /// The pair's span, without the blanks and comments pest's implicit
     /// whitespace may leave at its end.
     pub(super) fn span(&self, pair: &P) -> Span {
@@ -193,6 +228,9 @@ impl Builder {
         let mut name = None;
         let mut stmts = Vec::new();
         for child in pair.into_inner() {
+            let Some(child) = self.good(child, Rule::workcell_stmt_entry, span) else {
+                continue;
+            };
             let child_span = self.span(&child);
             match child.as_rule() {
                 Rule::string => name = Some(self.string(child)),
@@ -283,7 +321,10 @@ impl Builder {
         let mut inner = pair.into_inner();
         let _keyword = next(&mut inner);
         let name = self.text(&next(&mut inner));
-        let shapes = inner.map(|s| self.shape(s)).collect();
+        let shapes = inner
+            .filter_map(|s| self.good(s, Rule::shape_entry, span))
+            .map(|s| self.shape(s))
+            .collect();
         Obstacle { name, shapes, span }
     }
 
@@ -291,7 +332,10 @@ impl Builder {
         let span = self.span(&pair);
         let mut inner = pair.into_inner();
         let name = self.text(&next(&mut inner));
-        let stmts = inner.map(|s| self.occupancy_stmt(s)).collect();
+        let stmts = inner
+            .filter_map(|s| self.good(s, Rule::occupancy_stmt_entry, span))
+            .map(|s| self.occupancy_stmt(s))
+            .collect();
         Occupancy { name, stmts, span }
     }
 

@@ -10,7 +10,10 @@ impl Builder {
         let span = self.span(&pair);
         let mut inner = pair.into_inner();
         let name = self.text(&next(&mut inner));
-        let stmts = inner.map(|s| self.robot_stmt(s)).collect();
+        let stmts = inner
+            .filter_map(|s| self.good(s, Rule::robot_stmt_entry, span))
+            .map(|s| self.robot_stmt(s))
+            .collect();
         Robot { name, stmts, span }
     }
 
@@ -188,7 +191,10 @@ impl Builder {
             },
             span: self.span(&kind_pair),
         };
-        let stmts = parts.map(|s| self.sensor_stmt(s)).collect();
+        let stmts = parts
+            .filter_map(|s| self.good(s, Rule::sensor_stmt_entry, span))
+            .map(|s| self.sensor_stmt(s))
+            .collect();
         Sensor {
             name,
             kind,
@@ -309,6 +315,7 @@ impl Builder {
         let span = self.span(&pair);
         let stmts = pair
             .into_inner()
+            .filter_map(|s| self.good(s, Rule::objective_stmt_entry, span))
             .map(|s| {
                 let s_span = self.span(&s);
                 let rule = s.as_rule();
@@ -342,6 +349,7 @@ impl Builder {
         let span = self.span(&pair);
         let stmts = pair
             .into_inner()
+            .filter_map(|s| self.good(s, Rule::solver_stmt_entry, span))
             .map(|s| {
                 let s_span = self.span(&s);
                 let rule = s.as_rule();

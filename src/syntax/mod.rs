@@ -45,19 +45,34 @@ pub fn parse(file: u32, text: &str) -> (ast::File, Vec<Diagnostic>) {
     DETAIL.call_once(|| pest::set_error_detail(true));
     let mut items = Vec::new();
     let mut diagnostics = Vec::new();
+    let mut broken_blocks = Vec::new();
+    let mut unparsed_params = Vec::new();
     for (start, end) in split_items(text) {
         let chunk = &text[start..end];
         match CellParser::parse(Rule::item, chunk) {
             Ok(mut pairs) => {
-                let builder = build::Builder { file, base: start };
+                let builder = build::Builder::new(file, start);
                 if let Some(item) = pairs.next().and_then(|p| builder.item(p)) {
                     items.push(item);
                 }
+                let (errors, broken) = builder.finish();
+                diagnostics.extend(errors);
+                broken_blocks.extend(broken);
             }
-            Err(error) => diagnostics.push(parse_error(file, text, start, chunk, &error)),
+            Err(error) => {
+                diagnostics.push(parse_error(file, start, chunk, &error, true));
+                if let Some(name) = declared_param_name(chunk) {
+                    unparsed_params.push(name);
+                }
+            }
         }
     }
-    (ast::File { items }, diagnostics)
+    let file = ast::File {
+        items,
+        broken_blocks,
+        unparsed_params,
+    };
+    (file, diagnostics)
 }
 
 /// Splits the text into byte ranges of top-level items. An item starts at
@@ -188,12 +203,47 @@ fn rule_words(rule: Rule) -> Option<&'static str> {
     })
 }
 
+/// The name of a `param NAME ...` item that did not parse, so that the
+/// checker does not report its uses as undeclared.
+fn declared_param_name(chunk: &str) -> Option<String> {
+    let rest = chunk.strip_prefix("param")?;
+    let rest = rest.trim_start();
+    let name: String = rest
+        .chars()
+        .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+        .collect();
+    (!name.is_empty()).then_some(name)
+}
+
+/// Parses the text of a statement that failed in its block on its own, with
+/// the block's entry rule, to say what was expected there.
+pub(crate) fn statement_error(file: u32, base: usize, text: &str, entry: Rule) -> Diagnostic {
+    match CellParser::parse(entry, text) {
+        Err(error) => parse_error(file, base, text, &error, false),
+        // The statement parses alone but not in its place (two statements
+        // on one line without a separator, for example).
+        Ok(_) => Diagnostic::error(
+            PARSE_ERROR,
+            format!("unexpected `{}`", found_text(text)),
+            Span {
+                file,
+                start: base as u32,
+                end: (base + found_text(text).len().max(1).min(text.len())) as u32,
+            },
+            "not expected here",
+        )
+        .with_help("separate statements with a line break or `;`"),
+    }
+}
+
+/// A diagnostic for a pest error in `chunk`, which starts at byte `base` of
+/// the file.
 fn parse_error(
     file: u32,
-    text: &str,
     base: usize,
     chunk: &str,
     error: &pest::error::Error<Rule>,
+    top_level: bool,
 ) -> Diagnostic {
     let mut offset = match error.location {
         pest::error::InputLocation::Pos(p) => p,
@@ -213,7 +263,7 @@ fn parse_error(
             let token = token.to_string();
             let is_char_range = token.chars().count() == 4 && token.get(1..3) == Some("..");
             // Characters inside numbers, names and comments are noise here.
-            let inner = ["#", "_", ".", "e", "E", "\"", "\n"].contains(&token.as_str());
+            let inner = ["#", "_", ".", "e", "E", "\"", "\n", "\u{feff}"].contains(&token.as_str());
             if !is_char_range && !inner && token != "BUILTIN_RULE" && !token.trim().is_empty() {
                 expected.push(format!("`{token}`"));
             }
@@ -236,17 +286,17 @@ fn parse_error(
     } else {
         expected.join(", ")
     };
-    let found = found_text(&chunk[offset.min(chunk.len())..]);
-    let start = base + offset.min(chunk.len());
-    let len = found.len().max(if start < text.len() { 1 } else { 0 });
-    let mut end = (start + len).min(text.len());
-    while !text.is_char_boundary(end) {
+    let offset = offset.min(chunk.len());
+    let found = found_text(&chunk[offset..]);
+    let len = found.len().max(if offset < chunk.len() { 1 } else { 0 });
+    let mut end = (offset + len).min(chunk.len());
+    while !chunk.is_char_boundary(end) {
         end += 1;
     }
     let span = Span {
         file,
-        start: start as u32,
-        end: end as u32,
+        start: (base + offset) as u32,
+        end: (base + end) as u32,
     };
     let (message, label) = if found.is_empty() {
         (
@@ -263,7 +313,7 @@ fn parse_error(
     if !shown.is_empty() {
         diagnostic = diagnostic.with_help(format!("expected {shown}"));
     }
-    if offset == 0 {
+    if offset == 0 && top_level {
         diagnostic = diagnostic.with_help(format!(
             "expected {}; a top-level item starts with one of {}",
             if shown.is_empty() {
@@ -360,7 +410,10 @@ mod tests {
 
     #[test]
     fn byte_order_mark_and_crlf_are_blanks() {
-        let (file, diagnostics) = parse(0, "\u{feff}param a in 0 .. 1 start 0.5\r\nparam b in 0 .. 1\r\n");
+        let (file, diagnostics) = parse(
+            0,
+            "\u{feff}param a in 0 .. 1 start 0.5\r\nparam b in 0 .. 1\r\n",
+        );
         assert!(diagnostics.is_empty(), "{diagnostics:?}");
         assert_eq!(file.items.len(), 2);
     }
