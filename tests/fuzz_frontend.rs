@@ -162,6 +162,10 @@ fn hostile_inputs_give_diagnostics() {
     let deep_parens = format!("constraint {}a <= 1\n", "(".repeat(100_000));
     let deep_braces = format!("workcell {}\n", "{".repeat(100_000));
     let huge = "workcell { extent x 0 m .. 1e308 m, y 0 m .. 1e308 m, z 0 m .. 1e308 m; cell 1e-300 m }\nsensor s: depth { image 99999999999999999999 x 1 }\n";
+    // Inputs that once made recovery quadratic: blank lines after an item
+    // with an open brace, and a line of open braces inside a block.
+    let blank_lines = format!("sensor s: depth {{\n{}", "\n  # c\n".repeat(2 << 20));
+    let brace_line = format!("sensor s: depth {{\n  image {}\n}}\n", "{(".repeat(200_000));
     let tiny_cell =
         "workcell { extent x 0 m .. 100 m, y 0 m .. 100 m, z 0 m .. 100 m; cell 1 mm }\n";
     for text in [

@@ -97,14 +97,22 @@ fn split_items(text: &str) -> Vec<(usize, usize)> {
                 continue;
             }
             b'\n' => {
-                if let Some(s) = start
-                    && let Some(next) = next_item_start(bytes, i + 1, depth == 0)
-                {
-                    ranges.push((s, trim_end(bytes, s, i)));
-                    start = None;
-                    depth = 0;
-                    i = next;
-                    continue;
+                if let Some(s) = start {
+                    match next_item_start(bytes, i + 1, depth == 0) {
+                        Ok(next) => {
+                            ranges.push((s, trim_end(bytes, s, i)));
+                            start = None;
+                            depth = 0;
+                            i = next;
+                            continue;
+                        }
+                        // The lines skipped are blank or comments: going on
+                        // from there keeps the split linear in the text.
+                        Err(reached) => {
+                            i = reached;
+                            continue;
+                        }
+                    }
                 }
             }
             b' ' | b'\t' | b'\r' => {}
@@ -137,9 +145,10 @@ fn split_items(text: &str) -> Vec<(usize, usize)> {
 }
 
 /// Where the next item starts after a line break at `from`, if the next
-/// non-blank, non-comment text opens one. With `indented_ok` false, only a
-/// keyword in the first column counts.
-fn next_item_start(bytes: &[u8], from: usize, indented_ok: bool) -> Option<usize> {
+/// non-blank, non-comment text opens one (`Ok`); otherwise `Err` with the
+/// position of that text, where scanning resumes. With `indented_ok` false,
+/// only a keyword in the first column counts.
+fn next_item_start(bytes: &[u8], from: usize, indented_ok: bool) -> Result<usize, usize> {
     let mut i = from;
     let mut line_start = from;
     loop {
@@ -147,7 +156,7 @@ fn next_item_start(bytes: &[u8], from: usize, indented_ok: bool) -> Option<usize
             i += 1;
         }
         if i >= bytes.len() {
-            return Some(bytes.len());
+            return Ok(bytes.len());
         }
         match bytes[i] {
             b'\n' => {
@@ -161,7 +170,7 @@ fn next_item_start(bytes: &[u8], from: usize, indented_ok: bool) -> Option<usize
             }
             _ => {
                 if !indented_ok && i != line_start {
-                    return None;
+                    return Err(i);
                 }
                 let rest = &bytes[i..];
                 let opens = TOP_LEVEL_KEYWORDS.iter().any(|k| {
@@ -170,7 +179,7 @@ fn next_item_start(bytes: &[u8], from: usize, indented_ok: bool) -> Option<usize
                             .get(k.len())
                             .is_none_or(|c| !(c.is_ascii_alphanumeric() || *c == b'_'))
                 });
-                return opens.then_some(i);
+                return if opens { Ok(i) } else { Err(i) };
             }
         }
     }
