@@ -180,6 +180,8 @@ fn hostile_inputs_give_diagnostics() {
         &long_garbage,
         &deep_parens,
         &deep_braces,
+        &blank_lines,
+        &brace_line,
         huge,
         tiny_cell,
     ] {
