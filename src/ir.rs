@@ -207,22 +207,12 @@ pub enum JointKind {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Elementary {
-    Translate {
-        axis: Axis,
-        m: f64,
-    },
-    Rotate {
-        axis: Axis,
-        rad: f64,
-    },
+    Translate { axis: Axis, m: f64 },
+    Rotate { axis: Axis, rad: f64 },
     /// The joint variable `q[joint]` (plus `offset`): a rotation about
     /// `axis` for a revolute joint (radians), a translation along it for a
     /// prismatic one (metres).
-    Joint {
-        joint: usize,
-        axis: Axis,
-        offset: f64,
-    },
+    Joint { joint: usize, axis: Axis, offset: f64 },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -322,21 +312,13 @@ pub struct Affine {
 
 impl Affine {
     pub fn constant(c: f64) -> Self {
-        Affine {
-            constant: c,
-            terms: Vec::new(),
-        }
+        Affine { constant: c, terms: Vec::new() }
     }
     pub fn param(index: usize) -> Self {
-        Affine {
-            constant: 0.0,
-            terms: vec![(index, 1.0)],
-        }
+        Affine { constant: 0.0, terms: vec![(index, 1.0)] }
     }
     pub fn eval(&self, s: &[f64]) -> f64 {
-        self.terms
-            .iter()
-            .fold(self.constant, |acc, &(i, c)| acc + c * s[i])
+        self.terms.iter().fold(self.constant, |acc, &(i, c)| acc + c * s[i])
     }
 }
 
@@ -500,11 +482,7 @@ pub struct SolverSettings {
 
 impl Default for SolverSettings {
     fn default() -> Self {
-        SolverSettings {
-            mesh_tolerance: 0.01,
-            max_evaluations: 2000,
-            span: None,
-        }
+        SolverSettings { mesh_tolerance: 0.01, max_evaluations: 2000, span: None }
     }
 }
 

@@ -10,8 +10,8 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
-    SupportedConeT, ZeroConeT,
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+    ZeroConeT,
 };
 
 use crate::ir::{ConstraintKind, Scenario};
@@ -73,11 +73,7 @@ impl Polytope {
         let mut inequalities = Vec::new();
         let mut equalities = Vec::new();
         for (i, c) in scenario.constraints.iter().enumerate() {
-            let row = Row {
-                coeffs: c.coeffs.clone(),
-                rhs: c.rhs,
-                origin: RowOrigin::Constraint(i),
-            };
+            let row = Row { coeffs: c.coeffs.clone(), rhs: c.rhs, origin: RowOrigin::Constraint(i) };
             match c.kind {
                 ConstraintKind::LessEq => inequalities.push(row),
                 ConstraintKind::Equal => equalities.push(row),
@@ -86,23 +82,11 @@ impl Polytope {
         for (i, p) in scenario.params.iter().enumerate() {
             let mut e = vec![0.0; dim];
             e[i] = -1.0;
-            inequalities.push(Row {
-                coeffs: e.clone(),
-                rhs: -p.lower,
-                origin: RowOrigin::Lower(i),
-            });
+            inequalities.push(Row { coeffs: e.clone(), rhs: -p.lower, origin: RowOrigin::Lower(i) });
             e[i] = 1.0;
-            inequalities.push(Row {
-                coeffs: e,
-                rhs: p.upper,
-                origin: RowOrigin::Upper(i),
-            });
+            inequalities.push(Row { coeffs: e, rhs: p.upper, origin: RowOrigin::Upper(i) });
         }
-        Polytope {
-            dim,
-            inequalities,
-            equalities,
-        }
+        Polytope { dim, inequalities, equalities }
     }
 
     /// Rows violated at `s` by more than `tol` (relative to the row's scale).
@@ -111,17 +95,9 @@ impl Polytope {
         let mut visit = |row: &Row, equality: bool| {
             let lhs: f64 = row.coeffs.iter().zip(s).map(|(a, x)| a * x).sum();
             let scale = 1.0 + row.rhs.abs() + row.coeffs.iter().map(|a| a.abs()).sum::<f64>();
-            let excess = if equality {
-                (lhs - row.rhs).abs()
-            } else {
-                lhs - row.rhs
-            };
+            let excess = if equality { (lhs - row.rhs).abs() } else { lhs - row.rhs };
             if excess > tol * scale {
-                out.push(Violation {
-                    origin: row.origin,
-                    amount: excess,
-                    equality,
-                });
+                out.push(Violation { origin: row.origin, amount: excess, equality });
             }
         };
         self.inequalities.iter().for_each(|r| visit(r, false));
@@ -140,9 +116,7 @@ impl Polytope {
         let q = vec![0.0; self.dim];
         match self.solve_over(&zero_hessian, &q, &[]) {
             Outcome::Solved(x) => Feasibility::Feasible(x),
-            Outcome::Infeasible => Feasibility::Infeasible {
-                involved: self.irreducible_infeasible_rows(),
-            },
+            Outcome::Infeasible => Feasibility::Infeasible { involved: self.irreducible_infeasible_rows() },
             Outcome::Other(status) => Feasibility::Unknown(status),
         }
     }
@@ -167,11 +141,7 @@ impl Polytope {
                 _ => i += 1,
             }
         }
-        kept.inequalities
-            .iter()
-            .chain(&kept.equalities)
-            .map(|r| r.origin)
-            .collect()
+        kept.inequalities.iter().chain(&kept.equalities).map(|r| r.origin).collect()
     }
 
     /// The point of the polytope nearest to `s0` in the metric
@@ -184,9 +154,7 @@ impl Polytope {
                 row
             })
             .collect();
-        let g: Vec<f64> = (0..self.dim)
-            .map(|i| -2.0 * s0[i] / (scale[i] * scale[i]))
-            .collect();
+        let g: Vec<f64> = (0..self.dim).map(|i| -2.0 * s0[i] / (scale[i] * scale[i])).collect();
         self.minimize_quadratic(&h, &g, &[])
     }
 
@@ -245,11 +213,7 @@ impl Polytope {
         if !ineq.is_empty() {
             cones.push(NonnegativeConeT(ineq.len()));
         }
-        let settings = match DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(200)
-            .build()
-        {
+        let settings = match DefaultSettingsBuilder::default().verbose(false).max_iter(200).build() {
             Ok(s) => s,
             Err(e) => return Outcome::Other(format!("clarabel settings: {e}")),
         };
@@ -260,12 +224,8 @@ impl Polytope {
         solver.solve();
         let status = solver.solution.status;
         match status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                Outcome::Solved(solver.solution.x.clone())
-            }
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                Outcome::Infeasible
-            }
+            SolverStatus::Solved | SolverStatus::AlmostSolved => Outcome::Solved(solver.solution.x.clone()),
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Outcome::Infeasible,
             other => Outcome::Other(format!("{other:?}")),
         }
     }
@@ -286,23 +246,11 @@ mod tests {
         for i in 0..2 {
             let mut e = vec![0.0; 2];
             e[i] = -1.0;
-            rows.push(Row {
-                coeffs: e.clone(),
-                rhs: 0.0,
-                origin: RowOrigin::Lower(i),
-            });
+            rows.push(Row { coeffs: e.clone(), rhs: 0.0, origin: RowOrigin::Lower(i) });
             e[i] = 1.0;
-            rows.push(Row {
-                coeffs: e,
-                rhs: 1.0,
-                origin: RowOrigin::Upper(i),
-            });
+            rows.push(Row { coeffs: e, rhs: 1.0, origin: RowOrigin::Upper(i) });
         }
-        Polytope {
-            dim: 2,
-            inequalities: rows,
-            equalities: Vec::new(),
-        }
+        Polytope { dim: 2, inequalities: rows, equalities: Vec::new() }
     }
 
     #[test]
@@ -317,11 +265,7 @@ mod tests {
     fn contradiction_names_its_rows() {
         let mut p = unit_square();
         // s0 + s1 >= 3 cannot hold in the unit square.
-        p.inequalities.push(Row {
-            coeffs: vec![-1.0, -1.0],
-            rhs: -3.0,
-            origin: RowOrigin::Constraint(0),
-        });
+        p.inequalities.push(Row { coeffs: vec![-1.0, -1.0], rhs: -3.0, origin: RowOrigin::Constraint(0) });
         match p.feasibility() {
             Feasibility::Infeasible { involved } => {
                 assert!(involved.contains(&RowOrigin::Constraint(0)));
@@ -337,24 +281,14 @@ mod tests {
     fn projection_lands_on_the_nearest_face() {
         let p = unit_square();
         let x = p.project(&[2.0, 0.5], &[1.0, 1.0]).unwrap();
-        assert!(
-            (x[0] - 1.0).abs() < 1e-6 && (x[1] - 0.5).abs() < 1e-6,
-            "{x:?}"
-        );
+        assert!((x[0] - 1.0).abs() < 1e-6 && (x[1] - 0.5).abs() < 1e-6, "{x:?}");
     }
 
     #[test]
     fn equality_is_respected() {
         let mut p = unit_square();
-        p.equalities.push(Row {
-            coeffs: vec![1.0, -1.0],
-            rhs: 0.0,
-            origin: RowOrigin::Constraint(0),
-        });
+        p.equalities.push(Row { coeffs: vec![1.0, -1.0], rhs: 0.0, origin: RowOrigin::Constraint(0) });
         let x = p.project(&[1.0, 0.0], &[1.0, 1.0]).unwrap();
-        assert!(
-            (x[0] - 0.5).abs() < 1e-6 && (x[1] - 0.5).abs() < 1e-6,
-            "{x:?}"
-        );
+        assert!((x[0] - 0.5).abs() < 1e-6 && (x[1] - 0.5).abs() < 1e-6, "{x:?}");
     }
 }

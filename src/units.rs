@@ -13,31 +13,11 @@ pub struct Unit {
 }
 
 pub const UNITS: &[Unit] = &[
-    Unit {
-        name: "mm",
-        dimension: Dimension::Length,
-        to_si: 1e-3,
-    },
-    Unit {
-        name: "cm",
-        dimension: Dimension::Length,
-        to_si: 1e-2,
-    },
-    Unit {
-        name: "m",
-        dimension: Dimension::Length,
-        to_si: 1.0,
-    },
-    Unit {
-        name: "deg",
-        dimension: Dimension::Angle,
-        to_si: std::f64::consts::PI / 180.0,
-    },
-    Unit {
-        name: "rad",
-        dimension: Dimension::Angle,
-        to_si: 1.0,
-    },
+    Unit { name: "mm", dimension: Dimension::Length, to_si: 1e-3 },
+    Unit { name: "cm", dimension: Dimension::Length, to_si: 1e-2 },
+    Unit { name: "m", dimension: Dimension::Length, to_si: 1.0 },
+    Unit { name: "deg", dimension: Dimension::Angle, to_si: std::f64::consts::PI / 180.0 },
+    Unit { name: "rad", dimension: Dimension::Angle, to_si: 1.0 },
 ];
 
 /// Looks a unit up by its name.
@@ -88,9 +68,7 @@ pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, String> {
             dimension_name(u.dimension),
             dimension_name(dimension)
         )),
-        None => Err(format!(
-            "`{unit_name}` is not a unit cellc knows (mm, cm, m, deg, rad)"
-        )),
+        None => Err(format!("`{unit_name}` is not a unit cellc knows (mm, cm, m, deg, rad)")),
     }
 }
 
@@ -115,25 +93,14 @@ mod tests {
     fn parses_lengths_and_angles() {
         assert!((parse_quantity("6cm", Dimension::Length).unwrap() - 0.06).abs() < 1e-15);
         assert!((parse_quantity("6 cm", Dimension::Length).unwrap() - 0.06).abs() < 1e-15);
-        assert!(
-            (parse_quantity("180deg", Dimension::Angle).unwrap() - std::f64::consts::PI).abs()
-                < 1e-15
-        );
+        assert!((parse_quantity("180deg", Dimension::Angle).unwrap() - std::f64::consts::PI).abs() < 1e-15);
         assert_eq!(parse_quantity("0.5", Dimension::None).unwrap(), 0.5);
     }
 
     #[test]
     fn rejects_missing_or_wrong_units() {
-        assert!(
-            parse_quantity("6", Dimension::Length)
-                .unwrap_err()
-                .contains("needs a unit")
-        );
-        assert!(
-            parse_quantity("6deg", Dimension::Length)
-                .unwrap_err()
-                .contains("an angle")
-        );
+        assert!(parse_quantity("6", Dimension::Length).unwrap_err().contains("needs a unit"));
+        assert!(parse_quantity("6deg", Dimension::Length).unwrap_err().contains("an angle"));
         assert!(parse_quantity("6 furlong", Dimension::Length).is_err());
         assert!(parse_quantity("cm", Dimension::Length).is_err());
     }

@@ -21,9 +21,9 @@ pub struct ScenarioArgs {
 
 /// Parses `160x120` into `(160, 120)`.
 pub fn parse_image_size(text: &str) -> Result<(u32, u32), String> {
-    let (w, h) = text.split_once(['x', 'X']).ok_or_else(|| {
-        format!("`{text}` is not an image size; write it as WIDTHxHEIGHT, for example 160x120")
-    })?;
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{text}` is not an image size; write it as WIDTHxHEIGHT, for example 160x120"))?;
     let parse = |t: &str| {
         t.trim()
             .parse::<u32>()
@@ -58,14 +58,10 @@ pub fn resolve_at(scenario: &crate::ir::Scenario, at: &[String]) -> Result<Vec<f
         let name = name.trim();
         let index = scenario.param_index(name).ok_or_else(|| {
             let known: Vec<&str> = scenario.params.iter().map(|p| p.name.as_str()).collect();
-            format!(
-                "`--at {item}`: no parameter `{name}`; the scenario declares: {}",
-                known.join(", ")
-            )
+            format!("`--at {item}`: no parameter `{name}`; the scenario declares: {}", known.join(", "))
         })?;
         let dimension = scenario.params[index].dimension;
-        s[index] = crate::units::parse_quantity(value, dimension)
-            .map_err(|e| format!("`--at {item}`: {e}"))?;
+        s[index] = crate::units::parse_quantity(value, dimension).map_err(|e| format!("`--at {item}`: {e}"))?;
     }
     Ok(s)
 }

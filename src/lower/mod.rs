@@ -19,11 +19,7 @@ pub struct Grid {
 
 impl Grid {
     pub fn from_workcell(workcell: &crate::ir::Workcell) -> Self {
-        Grid {
-            origin_m: workcell.min_m,
-            cell_m: workcell.cell_m,
-            dims: workcell.dims(),
-        }
+        Grid { origin_m: workcell.min_m, cell_m: workcell.cell_m, dims: workcell.dims() }
     }
 
     pub fn n_cells(&self) -> usize {
