@@ -19,6 +19,8 @@ enum Command {
     Lower(cellc::cli::lower::Args),
     /// Evaluate the cost J(s) of a placement (or of a stream of placements).
     Eval(cellc::cli::eval::Args),
+    /// Check robot configurations against a snapshot of what the sensors see.
+    Collide(Box<cellc::cli::collide::Args>),
     /// Find the placement s* that minimises J(s) subject to the constraints.
     Solve(cellc::cli::solve::Args),
 }
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Command::Check(args) => cellc::cli::check::run(args),
         Command::Lower(args) => cellc::cli::lower::run(args),
         Command::Eval(args) => cellc::cli::eval::run(args),
+        Command::Collide(args) => cellc::cli::collide::run(*args),
         Command::Solve(args) => cellc::cli::solve::run(args),
     }
 }

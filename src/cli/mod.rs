@@ -3,6 +3,7 @@
 //! library stages. `main.rs` only dispatches.
 
 pub mod check;
+pub mod collide;
 pub mod common;
 pub mod eval;
 pub mod lower;
