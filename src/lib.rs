@@ -10,8 +10,10 @@
 pub mod check;
 pub mod cli;
 pub mod diag;
+pub mod fmt;
 pub mod ir;
 pub mod lower;
+pub mod lsp;
 pub mod polytope;
 pub mod prob;
 pub mod report;

@@ -15,6 +15,10 @@ struct Cli {
 enum Command {
     /// Check scenario files and report every problem at once.
     Check(cellc::cli::check::Args),
+    /// Format scenario files in the canonical layout.
+    Fmt(cellc::cli::fmt::Args),
+    /// Run the language server over stdio (for editors).
+    Lsp(cellc::cli::lsp::Args),
 }
 
 fn main() -> ExitCode {
@@ -28,5 +32,7 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Check(args) => cellc::cli::check::run(args),
+        Command::Fmt(args) => cellc::cli::fmt::run(args),
+        Command::Lsp(args) => cellc::cli::lsp::run(args),
     }
 }

@@ -4,3 +4,5 @@
 
 pub mod check;
 pub mod common;
+pub mod fmt;
+pub mod lsp;

@@ -368,8 +368,10 @@ impl Builder {
 
     pub(super) fn constraint(&self, pair: P) -> Constraint {
         let span = self.span(&pair);
-        let text = pair
-            .as_str()
+        // Without a trailing comment, which pest's implicit whitespace may
+        // leave in the pair.
+        let written = pair.as_str();
+        let text = written[..trimmed_len(written)]
             .trim_start_matches("constraint")
             .trim()
             .to_string();

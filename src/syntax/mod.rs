@@ -17,7 +17,7 @@ use std::sync::Once;
 
 #[derive(pest_derive::Parser)]
 #[grammar = "../grammar/cell.pest"]
-struct CellParser;
+pub(crate) struct CellParser;
 
 /// The words that open a top-level item.
 pub const TOP_LEVEL_KEYWORDS: &[&str] = &[
@@ -66,7 +66,7 @@ pub fn parse(file: u32, text: &str) -> (ast::File, Vec<Diagnostic>) {
 /// brace, or at the very start of a line (so that a missing `}` costs one
 /// item, not the rest of the file). Comments and strings are skipped while
 /// counting braces.
-fn split_items(text: &str) -> Vec<(usize, usize)> {
+pub(crate) fn split_items(text: &str) -> Vec<(usize, usize)> {
     let bytes = text.as_bytes();
     let mut ranges = Vec::new();
     let mut depth: usize = 0;
