@@ -75,6 +75,28 @@ fn formatting_is_idempotent_and_keeps_the_ir() {
     }
 }
 
+/// Files with semantic errors format too, and keep their diagnostics
+/// (codes and messages; positions move with the layout).
+#[test]
+fn semantic_errors_are_kept() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    cell_files(&root.join("tests/data/check/err"), &mut files);
+    let mut formatted_files = 0;
+    for path in files {
+        let label = path.display().to_string();
+        let Ok(bytes) = std::fs::read(&path) else { continue };
+        let Ok(text) = String::from_utf8(bytes) else { continue };
+        let Ok(once) = format_source(&text) else {
+            continue;
+        };
+        formatted_files += 1;
+        assert_eq!(format_source(&once).as_ref(), Ok(&once), "{label}: not idempotent");
+        assert_eq!(meaning(&label, &text), meaning(&label, &once), "{label}: diagnostics changed");
+    }
+    assert!(formatted_files >= 5, "only {formatted_files} error files parse");
+}
+
 #[test]
 fn shipped_scenarios_are_formatted() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -319,7 +319,7 @@ fn diagnostics_of_used_files_point_into_them() {
     let shared = dir.join("optics.cell");
     std::fs::write(&shared, "param t in 0 .. 1 start 0.5\nparam t in 0 .. 1\n").unwrap();
     let main = dir.join("main.cell");
-    let text = format!("use \"optics.cell\"\n{GOOD}");
+    let text = format!("use \"optics.cell\"\n{GOOD}constraint t <= 1\n");
     let uri = format!("file://{}", main.display());
     let mut client = Client::start();
     client.open(&uri, &text);
@@ -342,10 +342,15 @@ fn diagnostics_of_used_files_point_into_them() {
             "{related:?}"
         );
     }
-    // Go to definition of a name declared in the used file.
-    let definition = client.request("textDocument/definition", at(&uri, 0, 0));
-    assert_eq!(definition, Value::Null);
-    let _ = client.request("textDocument/hover", at(&uri, 0, 5));
+    // Go to definition of a name declared in the used file: both
+    // declarations, in the used file.
+    let (line, column) = position_of(&text, "t <= 1");
+    let definition = client.request("textDocument/definition", at(&uri, line, column));
+    let locations = definition.as_array().expect("two declarations");
+    assert_eq!(locations.len(), 2);
+    let shared_uri = format!("file://{}", shared.display());
+    assert!(locations.iter().all(|l| l["uri"] == shared_uri.as_str()));
+    assert_eq!(locations[1]["range"]["start"], json!({"line": 1, "character": 6}));
     client.shutdown();
     let _ = std::fs::remove_dir_all(&dir);
 }
