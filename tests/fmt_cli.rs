@@ -42,7 +42,11 @@ fn check_prints_a_diff_and_fails_then_fmt_rewrites_in_place() {
     assert!(stdout.contains("+param a in 0 .. 1 start 0.5"), "{stdout}");
     assert!(stdout.contains("messy.cell"), "{stdout}");
     assert!(!stdout.contains("tidy.cell"), "{stdout}");
-    assert_eq!(std::fs::read_to_string(&messy).unwrap(), MESSY, "--check writes nothing");
+    assert_eq!(
+        std::fs::read_to_string(&messy).unwrap(),
+        MESSY,
+        "--check writes nothing"
+    );
 
     let (code, _, _) = cellc(&["fmt", d]);
     assert_eq!(code, 0);

@@ -85,16 +85,31 @@ fn semantic_errors_are_kept() {
     let mut formatted_files = 0;
     for path in files {
         let label = path.display().to_string();
-        let Ok(bytes) = std::fs::read(&path) else { continue };
-        let Ok(text) = String::from_utf8(bytes) else { continue };
+        let Ok(bytes) = std::fs::read(&path) else {
+            continue;
+        };
+        let Ok(text) = String::from_utf8(bytes) else {
+            continue;
+        };
         let Ok(once) = format_source(&text) else {
             continue;
         };
         formatted_files += 1;
-        assert_eq!(format_source(&once).as_ref(), Ok(&once), "{label}: not idempotent");
-        assert_eq!(meaning(&label, &text), meaning(&label, &once), "{label}: diagnostics changed");
+        assert_eq!(
+            format_source(&once).as_ref(),
+            Ok(&once),
+            "{label}: not idempotent"
+        );
+        assert_eq!(
+            meaning(&label, &text),
+            meaning(&label, &once),
+            "{label}: diagnostics changed"
+        );
     }
-    assert!(formatted_files >= 5, "only {formatted_files} error files parse");
+    assert!(
+        formatted_files >= 5,
+        "only {formatted_files} error files parse"
+    );
 }
 
 #[test]

@@ -179,6 +179,23 @@ fn scripted_session() {
             .any(|r| r["message"].as_str().unwrap().starts_with("help: "))
     );
 
+    // Syntax errors first: a semantic error waits until the text parses.
+    let both = broken.replace("resolution 2 cm", "resolution 2");
+    client.change(URI, 2, &both);
+    let (_, list) = client.diagnostics();
+    assert_eq!(list.len(), 1, "{list:?}");
+    assert_eq!(list[0]["code"], "cell::syntax::unexpected");
+    let semantic = GOOD.replace("resolution 2 cm", "resolution 2");
+    client.change(URI, 2, &semantic);
+    let (_, list) = client.diagnostics();
+    assert_eq!(list.len(), 1, "{list:?}");
+    assert_eq!(list[0]["code"], "cell::check::missing_unit");
+    let (line, column) = position_of(&semantic, "2\n");
+    assert_eq!(
+        list[0]["range"]["start"],
+        json!({"line": line, "character": column})
+    );
+
     // Fixed: an empty list.
     client.change(URI, 2, GOOD);
     let (_, list) = client.diagnostics();
@@ -350,7 +367,10 @@ fn diagnostics_of_used_files_point_into_them() {
     assert_eq!(locations.len(), 2);
     let shared_uri = format!("file://{}", shared.display());
     assert!(locations.iter().all(|l| l["uri"] == shared_uri.as_str()));
-    assert_eq!(locations[1]["range"]["start"], json!({"line": 1, "character": 6}));
+    assert_eq!(
+        locations[1]["range"]["start"],
+        json!({"line": 1, "character": 6})
+    );
     client.shutdown();
     let _ = std::fs::remove_dir_all(&dir);
 }

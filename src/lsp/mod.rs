@@ -306,12 +306,20 @@ fn use_span(document: &Document, file: u32) -> Option<Span> {
         .map(|u| u.span)
 }
 
-/// Each cellc diagnostic as one LSP diagnostic for the edited file.
+/// Each cellc diagnostic as one LSP diagnostic for the edited file, stage
+/// by stage: while any file has a syntax error, only the reading and
+/// syntax diagnostics (the checker still runs beside syntax errors, but
+/// its findings wait until the text parses).
 fn diagnostics(document: &Document) -> Vec<lsp::Diagnostic> {
-    document
-        .checked
-        .diagnostics
-        .iter()
+    let all = &document.checked.diagnostics;
+    let is_reading = |d: &Diagnostic| {
+        d.code.starts_with("cell::syntax::")
+            || d.code == "cell::check::io"
+            || d.code == "cell::check::use_failed"
+    };
+    let syntax_broken = all.iter().any(|d| d.code.starts_with("cell::syntax::"));
+    all.iter()
+        .filter(|d| !syntax_broken || is_reading(d))
         .map(|d| convert(document, d))
         .collect()
 }
