@@ -11,7 +11,8 @@
 //! unless a comment ends a line inside it; the rest then goes on the next
 //! line, indented once more. The rows of a `dh` table are aligned in
 //! columns (each as wide as its widest cell, four spaces apart), so that a
-//! header comment over the columns stays aligned.
+//! header comment over the columns stays aligned. Trailing comments on
+//! consecutive lines start in one column, one space after the longest code.
 
 use super::{Kind, Token};
 
@@ -31,6 +32,8 @@ struct Printer {
     line_opens: bool,
     /// The last line written held a `{`: no blank line may follow it.
     last_line_opened: bool,
+    /// Lines that end with a comment after code: (line index, comment length in bytes).
+    trailing: Vec<(usize, usize)>,
 }
 
 impl Printer {
@@ -96,6 +99,7 @@ impl Printer {
         if token.breaks_before == 0 && !self.line.trim().is_empty() {
             self.line.push(' ');
             self.line.push_str(&token.text);
+            self.trailing.push((self.lines.len(), token.text.len()));
             self.flush();
         } else {
             self.flush();
@@ -139,6 +143,7 @@ pub(super) fn print(tokens: &[Token]) -> String {
         return String::new();
     }
     align_dh_tables(&mut p.lines);
+    align_trailing_comments(&mut p.lines, &p.trailing);
     let mut out = p.lines.join("\n");
     out.push('\n');
     out
@@ -216,5 +221,33 @@ fn align_dh_tables(lines: &mut [String]) {
             lines[k] = line;
         }
         i = end;
+    }
+}
+
+/// Puts the trailing comments of each run of consecutive lines in one
+/// column, one space after the longest code of the run.
+fn align_trailing_comments(lines: &mut [String], trailing: &[(usize, usize)]) {
+    let mut start = 0;
+    while start < trailing.len() {
+        let mut end = start + 1;
+        while end < trailing.len() && trailing[end].0 == trailing[end - 1].0 + 1 {
+            end += 1;
+        }
+        let run = &trailing[start..end];
+        let split = |line: &str, comment_len: usize| {
+            let at = line.len() - comment_len;
+            (line[..at].trim_end().to_string(), line[at..].to_string())
+        };
+        let width = run
+            .iter()
+            .map(|&(k, len)| split(&lines[k], len).0.chars().count())
+            .max()
+            .unwrap_or(0);
+        for &(k, len) in run {
+            let (code, comment) = split(&lines[k], len);
+            let pad = width - code.chars().count() + 1;
+            lines[k] = format!("{code}{}{comment}", " ".repeat(pad));
+        }
+        start = end;
     }
 }

@@ -44,6 +44,10 @@ const CASES: &[(&str, &str)] = &[
         "robot r { dh modified {\n  # a alpha d theta\n  q1: 0cm 90 deg 60 cm 0 deg\n  q22:  150 cm -90 deg 0 cm 0 # elbow\n} }",
         "robot r {\n    dh modified {\n        # a alpha d theta\n        q1:     0 cm      90 deg     60 cm    0 deg\n        q22:    150 cm    -90 deg    0 cm     0 # elbow\n    }\n}\n",
     ),
+    (
+        "obstacle t {\n  box from (0 m, 0 m, 0 m) to (1 m, 1 m, 1 m)   # the top\n  sphere centre (0 m, 0 m, 0 m) radius 1 cm # a ball\n\n  sphere centre (0 m, 0 m, 0 m) radius 2 cm    # alone\n}",
+        "obstacle t {\n    box from (0 m, 0 m, 0 m) to (1 m, 1 m, 1 m) # the top\n    sphere centre (0 m, 0 m, 0 m) radius 1 cm   # a ball\n\n    sphere centre (0 m, 0 m, 0 m) radius 2 cm # alone\n}\n",
+    ),
     ("", ""),
     ("\n\n# only a comment\n\n", "# only a comment\n"),
 ];
