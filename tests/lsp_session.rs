@@ -374,3 +374,62 @@ fn diagnostics_of_used_files_point_into_them() {
     client.shutdown();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn hover_and_outline_on_the_quickstart_scenario() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quickstart.cell");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let uri = format!("file://{}", path.display());
+    let mut client = Client::start();
+    client.open(&uri, &text);
+    assert!(client.diagnostics().1.is_empty());
+    let mut hover = |needle: &str| {
+        let (line, column) = position_of(&text, needle);
+        let h = client.request("textDocument/hover", at(&uri, line, column));
+        h["contents"]["value"].as_str().unwrap_or("").to_string()
+    };
+    let robot = hover("arm {");
+    assert!(
+        robot.starts_with("**robot** `arm`") && robot.contains("\"base_position_m\": [\n    0.6,"),
+        "{robot}"
+    );
+    let wall = hover("screen");
+    assert!(
+        wall.starts_with("**obstacle** `screen`") && wall.contains("\"type\": \"box\""),
+        "{wall}"
+    );
+    let occupancy = hover("operator");
+    assert!(
+        occupancy.starts_with("**occupancy** `operator`") && occupancy.contains("\"peak\": 0.01"),
+        "{occupancy}"
+    );
+    let joint = hover("q2 in");
+    assert!(
+        joint.starts_with("**joint** `q2`") && joint.contains("1.5707963267948966"),
+        "{joint}"
+    );
+    let angle = hover("90 deg");
+    assert!(
+        angle.starts_with("angle: `90 deg` = `1.5707963267948966 rad`"),
+        "{angle}"
+    );
+
+    let symbols = client.request(
+        "textDocument/documentSymbol",
+        json!({"textDocument": {"uri": uri}}),
+    );
+    let robot = symbols
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "arm")
+        .expect("the robot in the outline");
+    let joints: Vec<&str> = robot["children"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(joints, vec!["q1", "q2"]);
+    client.shutdown();
+}
