@@ -140,3 +140,43 @@ proptest! {
         prop_assert_eq!(got, expected);
     }
 }
+
+/// Cuts a byte range out of a corpus file and splices in other text: the
+/// formatter must never panic, and when the result parses, formatting it
+/// must be idempotent and keep its checked meaning.
+fn mutate(text: &str, cut_at: usize, cut_len: usize, insert: &str) -> String {
+    let mut start = cut_at % (text.len() + 1);
+    while !text.is_char_boundary(start) {
+        start -= 1;
+    }
+    let mut end = (start + cut_len).min(text.len());
+    while !text.is_char_boundary(end) {
+        end += 1;
+    }
+    format!("{}{insert}{}", &text[..start], &text[end..])
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn mutated_text_never_panics_and_formats_faithfully(
+        file in 0usize..64,
+        cut_at in 0usize..100_000,
+        cut_len in 0usize..40,
+        insert in "[ \t\n#{}(),;:.a-z0-9\"é+*-]{0,12}",
+    ) {
+        let texts = corpus();
+        let text = mutate(&texts[file % texts.len()], cut_at, cut_len, &insert);
+        if let Ok(once) = cellc::fmt::format_source(&text) {
+            let twice = cellc::fmt::format_source(&once);
+            prop_assert_eq!(twice.as_ref(), Ok(&once));
+            let meaning = |t: &str| {
+                let c = cellc::check::check_source("mutated.cell", t);
+                let codes: Vec<(&str, String)> =
+                    c.diagnostics.iter().map(|d| (d.code, d.message.clone())).collect();
+                (serde_json::to_value(&c.scenario).unwrap(), format!("{codes:?}"))
+            };
+            prop_assert_eq!(meaning(&text), meaning(&once));
+        }
+    }
+}

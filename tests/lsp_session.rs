@@ -433,3 +433,42 @@ fn hover_and_outline_on_the_quickstart_scenario() {
     assert_eq!(joints, vec!["q1", "q2"]);
     client.shutdown();
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+    /// Any text and any position: every request gets an answer that is not
+    /// an internal error, and the server shuts down cleanly.
+    #[test]
+    fn any_text_any_position_never_crashes(
+        text in "[ \t\n#{}(),;:.a-z0-9\"é𝔸+*-]{0,200}",
+        prefix_of_good in 0usize..600,
+        positions in proptest::collection::vec((0u32..20, 0u32..60), 1..6),
+    ) {
+        let mut cut = prefix_of_good.min(GOOD.len());
+        while !GOOD.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        let document = format!("{}{text}", &GOOD[..cut]);
+        let mut client = Client::start();
+        client.open(URI, &document);
+        let _ = client.diagnostics();
+        for (line, character) in positions {
+            for method in ["textDocument/hover", "textDocument/definition", "textDocument/completion"] {
+                let r = client.raw_request(method, at(URI, line, character));
+                if let Err(e) = &r.response_result {
+                    proptest::prop_assert!(e.code != -32603, "{method}: {e:?}");
+                }
+            }
+        }
+        let r = client.raw_request("textDocument/documentSymbol", json!({"textDocument": {"uri": URI}}));
+        proptest::prop_assert!(r.response_result.is_ok());
+        let r = client.raw_request(
+            "textDocument/formatting",
+            json!({"textDocument": {"uri": URI}, "options": {"tabSize": 4, "insertSpaces": true}}),
+        );
+        if let Err(e) = &r.response_result {
+            proptest::prop_assert!(e.code != -32603, "formatting: {e:?}");
+        }
+        client.shutdown();
+    }
+}
