@@ -5,14 +5,14 @@
 // `!(x > 0.0)` is deliberate throughout: a NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::cli::common::{ScenarioArgs, parse_image_size, resolve_at};
+use crate::cli::common::{ScenarioArgs, resolve_at};
 use crate::collide::cache::{Origin, load_or_build};
 use crate::collide::maps::{MapSet, compact_maps_at};
 use crate::collide::report::{Checked, Report};
 use crate::collide::request::{around, grid_configs, parse_q};
 use crate::collide::snapshot::Snapshot;
 use crate::collide::{Prepared, images, render, volume};
-use crate::ir::{Dimension, Robot, Scenario};
+use crate::ir::{Robot, Scenario};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -84,43 +84,6 @@ fn one(e: impl Into<String>) -> Vec<String> {
     vec![e.into()]
 }
 
-/// Reads and checks the scenario file.
-fn load_scenario(args: &ScenarioArgs) -> Result<Scenario, Vec<String>> {
-    let checked = crate::check::check_file(&args.file);
-    let Some(scenario) = checked.scenario else {
-        let mut problems: Vec<String> = checked
-            .diagnostics
-            .iter()
-            .filter(|d| d.is_error())
-            .map(|d| format!("{}: {} [{}]", args.file.display(), d.message, d.code))
-            .collect();
-        problems.push(format!(
-            "{}: the scenario could not be loaded; `cellc check {}` shows why",
-            args.file.display(),
-            args.file.display()
-        ));
-        return Err(problems);
-    };
-    Ok(scenario)
-}
-
-/// The command-line overrides `--cell-size` and `--image-size`.
-fn apply_overrides(mut scenario: Scenario, args: &ScenarioArgs) -> Result<Scenario, Vec<String>> {
-    if let Some(size) = &args.cell_size {
-        let cell_m = crate::units::parse_quantity(size, Dimension::Length)
-            .map_err(|e| one(format!("--cell-size: {e}")))?;
-        if !(cell_m > 0.0) {
-            return Err(one("--cell-size must be positive"));
-        }
-        scenario = scenario.with_cell_size(cell_m);
-    }
-    if let Some(size) = &args.image_size {
-        let (w, h) = parse_image_size(size).map_err(|e| one(format!("--image-size: {e}")))?;
-        scenario = scenario.with_image_size(w, h);
-    }
-    Ok(scenario)
-}
-
 /// The snapshot must describe the scenario it is checked against.
 fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
@@ -130,14 +93,19 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 fn run_inner(args: &Args) -> Result<String, Vec<String>> {
-    run_on(args, load_scenario(&args.scenario)?)
+    let scenario =
+        crate::cli::common::load_scenario(&args.scenario).map_err(|e| one(e.to_string()))?;
+    run_on(args, scenario)
 }
 
 /// The command on an already checked scenario (the file named by
 /// `args.scenario.file` is not read again): returns the text to print, or
 /// every problem found. Used by `run` and by the tests.
 pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
-    let scenario = apply_overrides(scenario, &args.scenario)?;
+    // Overrides are idempotent, so a scenario that `load_scenario` already
+    // overrode is unchanged here; tests pass a scenario built in code.
+    let scenario = crate::cli::common::apply_overrides(scenario, &args.scenario)
+        .map_err(|e| one(e.to_string()))?;
     let snapshot = Snapshot::load(&args.snapshot)?;
     if let Some(named) = snapshot.scenario_path(&args.snapshot)
         && !same_file(&named, &args.scenario.file)

@@ -58,6 +58,89 @@ pub fn resolve_at(scenario: &crate::ir::Scenario, at: &[String]) -> Result<Vec<f
     Ok(s)
 }
 
+/// Why a command could not get its scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LoadError {
+    /// The file has errors (already shown on stderr): exit status 1.
+    Scenario(String),
+    /// A bad command-line value (`--cell-size`, `--image-size`): exit status 2.
+    Usage(String),
+}
+
+impl LoadError {
+    pub fn exit_code(&self) -> std::process::ExitCode {
+        std::process::ExitCode::from(match self {
+            LoadError::Scenario(_) => 1,
+            LoadError::Usage(_) => 2,
+        })
+    }
+}
+
+impl std::fmt::Display for LoadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LoadError::Scenario(m) | LoadError::Usage(m) => f.write_str(m),
+        }
+    }
+}
+
+impl From<LoadError> for String {
+    fn from(e: LoadError) -> String {
+        e.to_string()
+    }
+}
+
+/// Reads and checks the scenario file of a command that lowers it, renders
+/// its diagnostics (warnings too) on stderr as `cellc check` would, and
+/// applies the coarse-run overrides. Every lowering command starts here.
+pub fn load_scenario(args: &ScenarioArgs) -> Result<crate::ir::Scenario, LoadError> {
+    use std::io::IsTerminal;
+    let checked = crate::check::check_file(&args.file);
+    let style = crate::report::diagnostics::Style {
+        colour: std::io::stderr().is_terminal()
+            && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
+        width: 100,
+    };
+    for d in &checked.diagnostics {
+        eprint!(
+            "{}",
+            crate::report::diagnostics::render_human(d, &checked.sources, style)
+        );
+    }
+    let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
+    match checked.scenario {
+        Some(scenario) if errors == 0 => apply_overrides(scenario, args),
+        _ => Err(LoadError::Scenario(format!(
+            "{} has {errors} error(s); `cellc check {}` lists them",
+            args.file.display(),
+            args.file.display()
+        ))),
+    }
+}
+
+/// Applies `--cell-size` and `--image-size`.
+pub fn apply_overrides(
+    mut scenario: crate::ir::Scenario,
+    args: &ScenarioArgs,
+) -> Result<crate::ir::Scenario, LoadError> {
+    if let Some(text) = &args.cell_size {
+        let cell_m = crate::units::parse_quantity(text, crate::ir::Dimension::Length)
+            .map_err(|e| LoadError::Usage(format!("--cell-size: {e}")))?;
+        if cell_m <= 0.0 {
+            return Err(LoadError::Usage(format!(
+                "--cell-size {text}: the cell side must be positive"
+            )));
+        }
+        scenario = scenario.with_cell_size(cell_m);
+    }
+    if let Some(text) = &args.image_size {
+        let (w, h) =
+            parse_image_size(text).map_err(|e| LoadError::Usage(format!("--image-size: {e}")))?;
+        scenario = scenario.with_image_size(w, h);
+    }
+    Ok(scenario)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

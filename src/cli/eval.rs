@@ -3,8 +3,8 @@
 //! optimiser can drive cellc as a black box), with optional per-cell
 //! exports (`--out`).
 
-use crate::cli::common::{ScenarioArgs, parse_image_size, resolve_at};
-use crate::ir::{Dimension, Scenario};
+use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::ir::Scenario;
 use crate::prob::{CellFields, Evaluation, Evaluator};
 use serde_json::{Map, Value, json};
 use std::io::{BufRead, IsTerminal, Write};
@@ -44,7 +44,7 @@ pub fn run(args: Args) -> ExitCode {
 }
 
 fn run_inner(args: &Args) -> Result<ExitCode, String> {
-    let scenario = load_scenario(&args.scenario)?;
+    let scenario = crate::cli::common::load_scenario(&args.scenario)?;
     let base = resolve_at(&scenario, &args.scenario.at)?;
     let progress = std::io::stderr().is_terminal() && !args.stdin;
     let evaluator = Evaluator::new(&scenario, progress).map_err(|e| e.to_string())?;
@@ -73,47 +73,6 @@ fn run_inner(args: &Args) -> Result<ExitCode, String> {
         print!("{}", evaluation_text(&scenario, &evaluation));
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Reads, checks and overrides the scenario; diagnostics go to stderr.
-fn load_scenario(args: &ScenarioArgs) -> Result<Scenario, String> {
-    let checked = crate::check::check_file(&args.file);
-    let style = crate::report::diagnostics::Style {
-        colour: std::io::stderr().is_terminal()
-            && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
-        width: 100,
-    };
-    for d in &checked.diagnostics {
-        eprint!(
-            "{}",
-            crate::report::diagnostics::render_human(d, &checked.sources, style)
-        );
-    }
-    let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
-    let mut scenario = match checked.scenario {
-        Some(s) if errors == 0 => s,
-        _ => {
-            return Err(format!(
-                "{} could not be checked ({errors} error(s))",
-                args.file.display()
-            ));
-        }
-    };
-    if let Some(text) = &args.cell_size {
-        let cell_m = crate::units::parse_quantity(text, Dimension::Length)
-            .map_err(|e| format!("--cell-size: {e}"))?;
-        if cell_m <= 0.0 {
-            return Err(format!(
-                "--cell-size {text}: the cell side must be positive"
-            ));
-        }
-        scenario = scenario.with_cell_size(cell_m);
-    }
-    if let Some(text) = &args.image_size {
-        let (w, h) = parse_image_size(text).map_err(|e| format!("--image-size: {e}"))?;
-        scenario = scenario.with_image_size(w, h);
-    }
-    Ok(scenario)
 }
 
 /// Evaluates every JSON line of `input` and writes one JSON line per

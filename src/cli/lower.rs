@@ -2,11 +2,9 @@
 //! s (grid, priors, per-sensor incidence) and writes the compiled model for
 //! inspection in numpy, scipy, MATLAB or Julia (layout: docs/ir.md).
 
-use crate::check::check_file;
-use crate::cli::common::{ScenarioArgs, parse_image_size, resolve_at};
-use crate::ir::{Dimension, Scenario};
+use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::ir::Scenario;
 use crate::lower::{Grid, lower_sensor, priors, sensor_pose, separation_penalty};
-use crate::report::diagnostics::{Style, render_human};
 use crate::report::export::{
     GridFile, ObjectiveFile, SensorFile, SensorsFile, write_incidence_mtx,
     write_incidence_slices_npy, write_json, write_npy_f64,
@@ -31,41 +29,14 @@ pub struct Args {
 /// starts with. Diagnostics and argument errors go to stderr; the error
 /// value is the exit code to return.
 pub fn load(args: &ScenarioArgs) -> Result<(Scenario, Vec<f64>), ExitCode> {
-    let checked = check_file(&args.file);
-    let style = Style {
-        colour: std::io::stderr().is_terminal(),
-        width: 100,
-    };
-    for d in &checked.diagnostics {
-        eprint!("{}", render_human(d, &checked.sources, style));
-    }
-    let has_errors = checked.has_errors();
-    let Some(mut scenario) = checked.scenario.filter(|_| !has_errors) else {
-        eprintln!(
-            "error: {} has errors; nothing was lowered",
-            args.file.display()
-        );
-        return Err(ExitCode::from(1));
-    };
-    let usage = |message: String| {
+    let scenario = crate::cli::common::load_scenario(args).map_err(|e| {
+        eprintln!("error: {e}");
+        e.exit_code()
+    })?;
+    let s = resolve_at(&scenario, &args.at).map_err(|message| {
         eprintln!("error: {message}");
         ExitCode::from(2)
-    };
-    if let Some(text) = &args.cell_size {
-        let cell_m = crate::units::parse_quantity(text, Dimension::Length)
-            .map_err(|e| usage(format!("--cell-size {e}")))?;
-        if cell_m <= 0.0 {
-            return Err(usage(format!(
-                "--cell-size {text}: the cell side must be positive"
-            )));
-        }
-        scenario = scenario.with_cell_size(cell_m);
-    }
-    if let Some(text) = &args.image_size {
-        let (width, height) = parse_image_size(text).map_err(&usage)?;
-        scenario = scenario.with_image_size(width, height);
-    }
-    let s = resolve_at(&scenario, &args.at).map_err(usage)?;
+    })?;
     Ok((scenario, s))
 }
 

@@ -12,8 +12,8 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{Map, Value, json};
 
-use crate::cli::common::{ScenarioArgs, parse_image_size, resolve_at};
-use crate::ir::{ConstraintKind, Dimension, Scenario};
+use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::ir::{ConstraintKind, Scenario};
 use crate::prob::{Evaluation, Evaluator};
 use crate::solve::{
     Checkpoint, Objective, Observer, Options, Polling, Problem, Progress, SolveError, SolveResult,
@@ -83,7 +83,7 @@ impl Objective for Cost<'_> {
 
 fn run_inner(args: &Args) -> Result<ExitCode, String> {
     let clock = Instant::now();
-    let scenario = load_scenario(&args.scenario)?;
+    let scenario = crate::cli::common::load_scenario(&args.scenario)?;
     let mut problem = Problem::from_scenario(&scenario);
     problem.start = resolve_at(&scenario, &args.scenario.at)?;
     let tolerance = args.tolerance.unwrap_or(scenario.solver.mesh_tolerance);
@@ -178,47 +178,6 @@ fn install_ctrlc(stop: Arc<AtomicBool>) {
         }
         eprintln!("\nstopping after the evaluations in flight (Ctrl-C again to quit at once)");
     });
-}
-
-/// Reads, checks and overrides the scenario; diagnostics go to stderr.
-fn load_scenario(args: &ScenarioArgs) -> Result<Scenario, String> {
-    let checked = crate::check::check_file(&args.file);
-    let style = crate::report::diagnostics::Style {
-        colour: std::io::stderr().is_terminal()
-            && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
-        width: 100,
-    };
-    for d in &checked.diagnostics {
-        eprint!(
-            "{}",
-            crate::report::diagnostics::render_human(d, &checked.sources, style)
-        );
-    }
-    let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
-    let mut scenario = match checked.scenario {
-        Some(s) if errors == 0 => s,
-        _ => {
-            return Err(format!(
-                "{} could not be checked ({errors} error(s))",
-                args.file.display()
-            ));
-        }
-    };
-    if let Some(text) = &args.cell_size {
-        let cell_m = crate::units::parse_quantity(text, Dimension::Length)
-            .map_err(|e| format!("--cell-size: {e}"))?;
-        if cell_m <= 0.0 {
-            return Err(format!(
-                "--cell-size {text}: the cell side must be positive"
-            ));
-        }
-        scenario = scenario.with_cell_size(cell_m);
-    }
-    if let Some(text) = &args.image_size {
-        let (w, h) = parse_image_size(text).map_err(|e| format!("--image-size: {e}"))?;
-        scenario = scenario.with_image_size(w, h);
-    }
-    Ok(scenario)
 }
 
 /// A solver error in the scenario's words.
