@@ -557,19 +557,28 @@ impl Sensor {
     /// Two evaluations that agree on these give the same sensor pose, which
     /// is what the per-sensor cache relies on.
     pub fn params_used(&self) -> Vec<usize> {
+        let mut used = self.mount.params_used();
+        if let Orientation::PanTilt { pan, tilt } = &self.orientation {
+            used.extend(pan.terms.iter().chain(&tilt.terms).map(|t| t.0));
+        }
+        used.sort_unstable();
+        used.dedup();
+        used
+    }
+}
+
+impl Mount {
+    /// Indices of the parameters the focal centre depends on, sorted.
+    pub fn params_used(&self) -> Vec<usize> {
         let mut used = Vec::new();
         let mut add = |a: &Affine| used.extend(a.terms.iter().map(|t| t.0));
-        match &self.mount {
+        match self {
             Mount::Point { coords } => coords.iter().for_each(&mut add),
             Mount::Circle { at, .. } => add(at),
             Mount::Rectangle { a, b, .. } => {
                 add(a);
                 add(b);
             }
-        }
-        if let Orientation::PanTilt { pan, tilt } = &self.orientation {
-            add(pan);
-            add(tilt);
         }
         used.sort_unstable();
         used.dedup();

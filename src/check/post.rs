@@ -5,7 +5,7 @@
 use super::params::fmt_in;
 use super::{Checker, codes};
 use crate::diag::Diagnostic;
-use crate::ir::{self, ConstraintKind, Scenario, Shape, Vec3};
+use crate::ir::{self, ConstraintKind, Scenario};
 use crate::polytope::{Feasibility, Polytope};
 
 /// The lowering is refused above this estimate of its memory.
@@ -139,7 +139,7 @@ impl Checker {
         }
         let start = scenario.start();
         for sensor in &scenario.sensors {
-            let used = mount_params(&sensor.mount);
+            let used = sensor.mount.params_used();
             let per = if used.len() <= 1 {
                 MOUNT_SAMPLES_ONE
             } else {
@@ -168,9 +168,14 @@ impl Checker {
                 if !rows.iter().all(|r| r.holds(&s)) {
                     continue;
                 }
-                let position = mount_position(&sensor.mount, &s);
+                // A degenerate mount (a zero circle normal) is the pose's
+                // own diagnostic, not this check's.
+                let Ok(position) = crate::lower::pose::mount_position(sensor, &s) else {
+                    continue;
+                };
                 for (o, obstacle) in scenario.obstacles.iter().enumerate() {
-                    if hits[o].is_none() && inside(&obstacle.shape, position) {
+                    if hits[o].is_none() && crate::lower::shape::contains(&obstacle.shape, position)
+                    {
                         hits[o] = Some(s.clone());
                     }
                 }
@@ -329,151 +334,4 @@ pub fn lowering_bytes(scenario: &Scenario, cell_m: f64) -> f64 {
         .map(|s| s.width_px as f64 * s.height_px as f64 * (s.subrays as f64).powi(2) * steps * 8.0)
         .sum();
     n_cells_f64(w, cell_m) * 64.0 + per_sensor
-}
-
-fn mount_params(mount: &ir::Mount) -> Vec<usize> {
-    let mut used = Vec::new();
-    let mut add = |a: &ir::Affine| used.extend(a.terms.iter().map(|t| t.0));
-    match mount {
-        ir::Mount::Point { coords } => coords.iter().for_each(&mut add),
-        ir::Mount::Circle { at, .. } => add(at),
-        ir::Mount::Rectangle { a, b, .. } => {
-            add(a);
-            add(b);
-        }
-    }
-    used.sort_unstable();
-    used.dedup();
-    used
-}
-
-/// The focal centre of a mount at `s` (the formula of `ir::Mount`).
-pub fn mount_position(mount: &ir::Mount, s: &[f64]) -> Vec3 {
-    match mount {
-        ir::Mount::Point { coords } => [coords[0].eval(s), coords[1].eval(s), coords[2].eval(s)],
-        ir::Mount::Circle {
-            centre_m,
-            radius_m,
-            normal,
-            start_dir,
-            from_rad,
-            to_rad,
-            at,
-        } => {
-            let t = from_rad + at.eval(s) * (to_rad - from_rad);
-            let v = super::values::cross(*normal, *start_dir);
-            let (sin, cos) = t.sin_cos();
-            let mut p = *centre_m;
-            for k in 0..3 {
-                p[k] += radius_m * (cos * start_dir[k] + sin * v[k]);
-            }
-            p
-        }
-        ir::Mount::Rectangle {
-            origin_m,
-            u,
-            v,
-            a,
-            b,
-        } => {
-            let (a, b) = (a.eval(s), b.eval(s));
-            [
-                origin_m[0] + a * u[0] + b * v[0],
-                origin_m[1] + a * u[1] + b * v[1],
-                origin_m[2] + a * u[2] + b * v[2],
-            ]
-        }
-    }
-}
-
-/// True when `p` is inside `shape` or on its boundary.
-pub fn inside(shape: &Shape, p: Vec3) -> bool {
-    let sub = |a: Vec3, b: Vec3| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    let dot = super::values::dot;
-    match shape {
-        Shape::Box {
-            centre_m,
-            half_extent_m,
-            rotation,
-        } => {
-            let d = sub(p, *centre_m);
-            // Local coordinate k is d . (column k of the rotation).
-            (0..3).all(|k| {
-                let local = d[0] * rotation[0][k] + d[1] * rotation[1][k] + d[2] * rotation[2][k];
-                local.abs() <= half_extent_m[k]
-            })
-        }
-        Shape::Sphere { centre_m, radius_m } => {
-            let d = sub(p, *centre_m);
-            dot(d, d) <= radius_m * radius_m
-        }
-        Shape::Cylinder {
-            base_m,
-            axis,
-            length_m,
-            radius_m,
-        } => {
-            let d = sub(p, *base_m);
-            let along = dot(d, *axis);
-            let radial2 = dot(d, d) - along * along;
-            (0.0..=*length_m).contains(&along) && radial2 <= radius_m * radius_m
-        }
-        Shape::Capsule { a_m, b_m, radius_m } => {
-            let ab = sub(*b_m, *a_m);
-            let ap = sub(p, *a_m);
-            let len2 = dot(ab, ab);
-            let t = if len2 > 0.0 {
-                (dot(ap, ab) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let closest = [a_m[0] + t * ab[0], a_m[1] + t * ab[1], a_m[2] + t * ab[2]];
-            let d = sub(p, closest);
-            dot(d, d) <= radius_m * radius_m
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn point_in_shapes() {
-        let rotation = super::super::values::rotation_matrix(&[(
-            crate::syntax::ast::Axis::Z,
-            std::f64::consts::FRAC_PI_4,
-        )]);
-        let b = Shape::Box {
-            centre_m: [0.0; 3],
-            half_extent_m: [1.0, 0.1, 1.0],
-            rotation,
-        };
-        // The long side runs along (1, 1, 0) / sqrt 2 after the rotation.
-        assert!(inside(&b, [0.6, 0.6, 0.0]));
-        assert!(!inside(&b, [0.6, -0.6, 0.0]));
-        let c = Shape::Cylinder {
-            base_m: [0.0; 3],
-            axis: [0.0, 0.0, 1.0],
-            length_m: 2.0,
-            radius_m: 0.5,
-        };
-        assert!(inside(&c, [0.4, 0.0, 1.9]));
-        assert!(!inside(&c, [0.4, 0.0, 2.1]));
-        assert!(!inside(&c, [0.6, 0.0, 1.0]));
-        let k = Shape::Capsule {
-            a_m: [0.0; 3],
-            b_m: [1.0, 0.0, 0.0],
-            radius_m: 0.2,
-        };
-        assert!(inside(&k, [1.15, 0.0, 0.0]));
-        assert!(!inside(&k, [1.25, 0.0, 0.0]));
-        assert!(inside(
-            &Shape::Sphere {
-                centre_m: [1.0; 3],
-                radius_m: 0.1
-            },
-            [1.0, 1.0, 1.09]
-        ));
-    }
 }
