@@ -47,21 +47,42 @@ fn median(mut times: Vec<f64>) -> f64 {
 fn main() {
     let scenario = testing::paper_example_a();
     let grid = Grid::from_workcell(&scenario.workcell);
-    let sensor = &scenario.sensors[0];
-    let pose = sensor_pose(&scenario, 0, &[0.0]).expect("the example pose is valid");
+    // CELLC_BENCH_SCALE=4 lowers a 160 x 120 image (for callgrind);
+    // CELLC_BENCH_RUNS sets the number of timed runs (default 7).
+    let scale: u32 = std::env::var("CELLC_BENCH_SCALE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .filter(|&s| s > 0)
+        .unwrap_or(1);
+    let runs: usize = std::env::var("CELLC_BENCH_RUNS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .filter(|&r| r > 0)
+        .unwrap_or(7);
+    let mut sensor = scenario.sensors[0].clone();
+    sensor.width_px /= scale;
+    sensor.height_px /= scale;
+    let sensor = &sensor;
+    let mut pose = sensor_pose(&scenario, 0, &[0.0]).expect("the example pose is valid");
+    // The same field of view with fewer pixels.
+    for row in &mut pose.k[..2] {
+        for value in row.iter_mut() {
+            *value /= scale as f64;
+        }
+    }
     println!("machine: {} rayon threads", rayon::current_num_threads());
     println!("grid: {:?} = {} cells", grid.dims, grid.n_cells());
 
     let mut times = Vec::new();
     let mut incidence = None;
     let cpu_start = cpu_ms();
-    for _ in 0..7 {
+    for _ in 0..runs {
         let start = Instant::now();
         let result = lower_sensor(&grid, sensor, &pose);
         times.push(start.elapsed().as_secs_f64() * 1e3);
         incidence = Some(result);
     }
-    let cpu_per_run = (cpu_ms() - cpu_start) / 7.0;
+    let cpu_per_run = (cpu_ms() - cpu_start) / runs as f64;
     let incidence = incidence.expect("at least one run");
     let rays = sensor.width_px as u64 * sensor.height_px as u64 * (sensor.subrays as u64).pow(2);
     println!(
@@ -85,7 +106,7 @@ fn main() {
     let range = cellc::lower::incidence::RangeAndSlices::of(sensor, &grid);
     let mut reused = incidence;
     let mut times = Vec::new();
-    for _ in 0..7 {
+    for _ in 0..runs {
         let start = Instant::now();
         cellc::lower::incidence::lower_into(
             &grid,

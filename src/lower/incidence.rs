@@ -5,7 +5,7 @@
 //! the seen vector E).
 
 use super::geom::{mat_vec, normalize};
-use super::traverse::{GridAxes, Ray, traverse, visit_bound};
+use super::traverse::{GridAxes, Ray, Walk, traverse};
 use super::{Grid, Incidence, SensorPose};
 use crate::ir::{Sensor, Vec3};
 use rayon::prelude::*;
@@ -108,11 +108,18 @@ fn pixel_entries(
             }
         });
     }
+    order_entries(out, start, range.subrays);
+}
+
+/// Puts the entries `out[start..]` of one pixel, appended as `(squared
+/// depth, cell)`, in their final form: sorted by depth, ties by cell index,
+/// the first member the depth itself, each cell once.
+fn order_entries(out: &mut Vec<(f64, u32)>, start: usize, subrays: u32) {
     // Sort by squared depth (nearly sorted already), then take square roots:
     // two squared depths can round to the same depth, and the tie must then
     // go by cell index.
     let entries = &mut out[start..];
-    if range.subrays > 1 {
+    if subrays > 1 {
         entries.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     } else {
         insertion_sort(entries);
@@ -129,7 +136,7 @@ fn pixel_entries(
     if out_of_order {
         insertion_sort(entries);
     }
-    if range.subrays > 1 {
+    if subrays > 1 {
         // The union over sub-rays: equal cells are adjacent now.
         let mut write = start;
         for read in start..out.len() {
@@ -314,105 +321,158 @@ pub fn lower_into(
         out.bins.clear();
         return;
     }
-    // Pass 1 (cheap, O(1) per ray): an upper bound on each pixel's entries.
-    let margin = depth_margin_m(grid);
-    let (t_lo, t_hi) = (
-        (range.range_min_m - margin).max(0.0),
-        range.range_max_m + margin,
-    );
-    let mut bounds = vec![0u64; n_pixels];
-    bounds
-        .par_chunks_mut(width as usize)
-        .enumerate()
-        .for_each(|(v, row)| {
-            for (u, bound) in row.iter_mut().enumerate() {
-                *bound = subray_points(u as u32, v as u32, range.subrays)
-                    .filter_map(|(pu, pv)| ray_direction(pose, pu, pv))
-                    .map(|dir| {
-                        visit_bound(&axes, &Ray::new(pose.position_m, dir), t_lo, t_hi) as u64
-                    })
-                    .sum::<u64>()
-                    .min(out.n_cells as u64);
-            }
-        });
-    let mut slot_start = Vec::with_capacity(n_pixels + 1);
-    slot_start.push(0u64);
-    let mut total = 0u64;
-    for &b in &bounds {
-        total += b;
-        slot_start.push(total);
-    }
-    // Pass 2: every row fills the slots of its pixels, in parallel, and
-    // records how many entries each really has.
-    out.cells.resize(total as usize, 0);
-    out.bins.resize(total as usize, 0);
-    let mut parts = Vec::with_capacity(height as usize);
-    let (mut cells_rest, mut bins_rest) = (out.cells.as_mut_slice(), out.bins.as_mut_slice());
-    let mut counts_rest = bounds.as_mut_slice();
-    for v in 0..height as usize {
-        let len = (slot_start[(v + 1) * width as usize] - slot_start[v * width as usize]) as usize;
-        let (cells_row, tail) = cells_rest.split_at_mut(len);
-        cells_rest = tail;
-        let (bins_row, tail) = bins_rest.split_at_mut(len);
-        bins_rest = tail;
-        let (counts_row, tail) = counts_rest.split_at_mut(width as usize);
-        counts_rest = tail;
-        parts.push((v, cells_row, bins_row, counts_row));
-    }
-    let overflow = std::sync::atomic::AtomicBool::new(false);
-    parts.into_par_iter().for_each_init(
-        Vec::new,
-        |scratch, (v, cells_row, bins_row, counts_row)| {
-            let mut offset = 0usize;
-            for (u, count) in counts_row.iter_mut().enumerate() {
-                let slot = *count as usize;
-                scratch.clear();
-                pixel_entries(
-                    &axes,
-                    grid,
-                    pose,
-                    range,
-                    &squares,
-                    (u as u32, v as u32),
-                    scratch,
-                );
-                if scratch.len() > slot {
-                    // Cannot happen (the bound is proven); the exact two-pass
-                    // path below takes over rather than writing out of place.
-                    overflow.store(true, std::sync::atomic::Ordering::Relaxed);
-                    *count = 0;
-                } else {
-                    for (k, &(depth_m, cell)) in scratch.iter().enumerate() {
-                        cells_row[offset + k] = cell;
-                        bins_row[offset + k] = range.bin(depth_m);
-                    }
-                    *count = scratch.len() as u64;
-                }
-                offset += slot;
-            }
-        },
-    );
-    if overflow.into_inner() {
-        lower_exact_two_pass(&axes, &squares, grid, width, height, range, pose, out);
-        return;
-    }
-    // Pass 3: close the gaps, in pixel order (each move is to the left).
+    // Every image row is lowered on its own into a row buffer (in
+    // parallel; a row's entries depend only on the row), then the rows are
+    // copied into place (in parallel). The order of rows is fixed, so the
+    // result does not depend on the number of threads.
+    let rows: Vec<RowEntries> = (0..height)
+        .into_par_iter()
+        .map_init(RowScratch::default, |scratch, v| {
+            row_entries(&axes, grid, pose, range, &squares, width, v, scratch)
+        })
+        .collect();
     out.pixel_ptr.clear();
     out.pixel_ptr.reserve(n_pixels + 1);
     out.pixel_ptr.push(0);
-    let mut write = 0usize;
-    for (p, &count) in bounds.iter().enumerate() {
-        let read = slot_start[p] as usize;
-        let count = count as usize;
-        if read != write && count > 0 {
-            out.cells.copy_within(read..read + count, write);
-            out.bins.copy_within(read..read + count, write);
+    let mut total = 0u64;
+    for row in &rows {
+        for &count in &row.counts {
+            total += count as u64;
+            out.pixel_ptr.push(total);
         }
-        write += count;
-        out.pixel_ptr.push(write as u64);
     }
-    out.cells.truncate(write);
-    out.bins.truncate(write);
+    concatenate(&rows, |row| &row.cells, &mut out.cells, total as usize);
+    concatenate(&rows, |row| &row.bins, &mut out.bins, total as usize);
+}
+
+/// The entries of one image row: the cells and bins of its pixels one
+/// after the other, and each pixel's number of entries.
+#[derive(Debug, Default)]
+struct RowEntries {
+    cells: Vec<u32>,
+    bins: Vec<u32>,
+    counts: Vec<u32>,
+}
+
+/// Pixels whose walks `row_entries` steps in lock-step. Each step of a walk
+/// is a chain of dependent operations about 20 cycles long (compare,
+/// select, load a face, subtract, multiply); independent walks let the
+/// processor overlap their chains.
+const LANES: usize = 4;
+
+/// Per-thread buffers of `row_entries`, one `(squared depth, cell)` list per
+/// lane.
+#[derive(Debug, Default)]
+struct RowScratch {
+    lanes: [Vec<(f64, u32)>; LANES],
+}
+
+/// Lowers image row `v`: every pixel's entries, as `pixel_entries` gives
+/// them, with the central rays of `LANES` pixels traversed together.
+#[allow(clippy::too_many_arguments)]
+fn row_entries(
+    axes: &GridAxes,
+    grid: &Grid,
+    pose: &SensorPose,
+    range: &RangeAndSlices,
+    squares: &[Vec<f64>; 3],
+    width: u32,
+    v: u32,
+    scratch: &mut RowScratch,
+) -> RowEntries {
+    let mut row = RowEntries {
+        counts: Vec::with_capacity(width as usize),
+        ..RowEntries::default()
+    };
+    let emit = |row: &mut RowEntries, entries: &[(f64, u32)]| {
+        row.cells.extend(entries.iter().map(|e| e.1));
+        row.bins.extend(entries.iter().map(|e| range.bin(e.0)));
+        row.counts.push(entries.len() as u32);
+    };
+    if range.subrays > 1 {
+        let entries = &mut scratch.lanes[0];
+        for u in 0..width {
+            entries.clear();
+            pixel_entries(axes, grid, pose, range, squares, (u, v), entries);
+            emit(&mut row, entries);
+        }
+        return row;
+    }
+    let margin = depth_margin_m(grid);
+    let t_lo = (range.range_min_m - margin).max(0.0);
+    let t_hi = range.range_max_m + margin;
+    let nx = grid.dims[0];
+    let nxy = grid.dims[0] * grid.dims[1];
+    let [sq_x, sq_y, sq_z] = squares;
+    let window = DepthWindow::new(range);
+    for first_u in (0..width).step_by(LANES) {
+        let lanes = (width - first_u).min(LANES as u32) as usize;
+        let mut walks: [Walk; LANES] = std::array::from_fn(|k| {
+            let dir = (k < lanes)
+                .then(|| ray_direction(pose, (first_u + k as u32) as f64 + 0.5, v as f64 + 0.5))
+                .flatten();
+            match dir {
+                Some(dir) => Walk::new(axes, &Ray::new(pose.position_m, dir), t_lo, t_hi),
+                None => Walk::finished(),
+            }
+        });
+        for entries in scratch.lanes.iter_mut() {
+            entries.clear();
+        }
+        loop {
+            let mut active = false;
+            for (walk, entries) in walks.iter_mut().zip(scratch.lanes.iter_mut()) {
+                if walk.done {
+                    continue;
+                }
+                active = true;
+                if let Some([ix, iy, iz]) = walk.step(axes) {
+                    let depth_sq = sq_x[ix] + sq_y[iy] + sq_z[iz];
+                    if window.holds(depth_sq) {
+                        entries.push((depth_sq, (ix + nx * iy + nxy * iz) as u32));
+                    }
+                }
+            }
+            if !active {
+                break;
+            }
+        }
+        for entries in scratch.lanes[..lanes].iter_mut() {
+            order_entries(entries, 0, 1);
+            emit(&mut row, entries);
+        }
+    }
+    row
+}
+
+/// `out = ` the concatenation of `pick(row)` over `rows` (`total` values
+/// in all), copied in parallel into one allocation (reused when large
+/// enough) without first filling it with zeros.
+fn concatenate(
+    rows: &[RowEntries],
+    pick: impl Fn(&RowEntries) -> &[u32] + Sync,
+    out: &mut Vec<u32>,
+    total: usize,
+) {
+    out.clear();
+    out.reserve(total);
+    let mut spare = &mut out.spare_capacity_mut()[..total];
+    let mut parts = Vec::with_capacity(rows.len());
+    for row in rows {
+        let source = pick(row);
+        let (head, tail) = std::mem::take(&mut spare).split_at_mut(source.len());
+        parts.push((head, source));
+        spare = tail;
+    }
+    parts.into_par_iter().for_each(|(target, source)| {
+        for (t, &s) in target.iter_mut().zip(source) {
+            t.write(s);
+        }
+    });
+    // SAFETY: `total` is the sum of the row lengths (the caller's prefix
+    // sum), so the parts cover `out[..total]` exactly and every one of its
+    // values was written just above.
+    unsafe { out.set_len(total) };
 }
 
 /// The same result as `lower_with` by an exact two-pass method (count every
