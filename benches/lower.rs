@@ -77,6 +77,9 @@ fn main() {
     let mut incidence = None;
     let cpu_start = cpu_ms();
     for _ in 0..runs {
+        // The previous result is freed first, so that the peak memory is
+        // that of one lowering.
+        drop(incidence.take());
         let start = Instant::now();
         let result = lower_sensor(&grid, sensor, &pose);
         times.push(start.elapsed().as_secs_f64() * 1e3);

@@ -5,7 +5,7 @@
 //! the seen vector E).
 
 use super::geom::{mat_vec, normalize};
-use super::traverse::{GridAxes, Ray, Walk, traverse};
+use super::traverse::{GridAxes, Ray, traverse};
 use super::{Grid, Incidence, SensorPose};
 use crate::ir::{Sensor, Vec3};
 use rayon::prelude::*;
@@ -341,8 +341,10 @@ pub fn lower_into(
             out.pixel_ptr.push(total);
         }
     }
-    concatenate(&rows, |row| &row.cells, &mut out.cells, total as usize);
-    concatenate(&rows, |row| &row.bins, &mut out.bins, total as usize);
+    let (row_cells, row_bins): (Vec<Vec<u32>>, Vec<Vec<u32>>) =
+        rows.into_iter().map(|row| (row.cells, row.bins)).unzip();
+    concatenate(row_cells, &mut out.cells);
+    concatenate(row_bins, &mut out.bins);
 }
 
 /// The entries of one image row: the cells and bins of its pixels one
@@ -354,21 +356,17 @@ struct RowEntries {
     counts: Vec<u32>,
 }
 
-/// Pixels whose walks `row_entries` steps in lock-step. Each step of a walk
-/// is a chain of dependent operations about 20 cycles long (compare,
-/// select, load a face, subtract, multiply); independent walks let the
-/// processor overlap their chains.
-const LANES: usize = 4;
-
-/// Per-thread buffers of `row_entries`, one `(squared depth, cell)` list per
-/// lane.
+/// Per-thread buffers of `row_entries`.
 #[derive(Debug, Default)]
 struct RowScratch {
-    lanes: [Vec<(f64, u32)>; LANES],
+    /// One pixel's `(squared depth, cell)` list.
+    entries: Vec<(f64, u32)>,
+    /// The entries of the previous row this thread lowered.
+    last_row_entries: usize,
 }
 
 /// Lowers image row `v`: every pixel's entries, as `pixel_entries` gives
-/// them, with the central rays of `LANES` pixels traversed together.
+/// them.
 #[allow(clippy::too_many_arguments)]
 fn row_entries(
     axes: &GridAxes,
@@ -389,89 +387,42 @@ fn row_entries(
         row.bins.extend(entries.iter().map(|e| range.bin(e.0)));
         row.counts.push(entries.len() as u32);
     };
-    if range.subrays > 1 {
-        let entries = &mut scratch.lanes[0];
-        for u in 0..width {
-            entries.clear();
-            pixel_entries(axes, grid, pose, range, squares, (u, v), entries);
-            emit(&mut row, entries);
-        }
-        return row;
+    // Rows next to each other have about as many entries: reserve what the
+    // previous row of this thread needed, so the buffers rarely grow.
+    row.cells.reserve(scratch.last_row_entries);
+    row.bins.reserve(scratch.last_row_entries);
+    let entries = &mut scratch.entries;
+    for u in 0..width {
+        entries.clear();
+        pixel_entries(axes, grid, pose, range, squares, (u, v), entries);
+        emit(&mut row, entries);
     }
-    let margin = depth_margin_m(grid);
-    let t_lo = (range.range_min_m - margin).max(0.0);
-    let t_hi = range.range_max_m + margin;
-    let nx = grid.dims[0];
-    let nxy = grid.dims[0] * grid.dims[1];
-    let [sq_x, sq_y, sq_z] = squares;
-    let window = DepthWindow::new(range);
-    for first_u in (0..width).step_by(LANES) {
-        let lanes = (width - first_u).min(LANES as u32) as usize;
-        let mut walks: [Walk; LANES] = std::array::from_fn(|k| {
-            let dir = (k < lanes)
-                .then(|| ray_direction(pose, (first_u + k as u32) as f64 + 0.5, v as f64 + 0.5))
-                .flatten();
-            match dir {
-                Some(dir) => Walk::new(axes, &Ray::new(pose.position_m, dir), t_lo, t_hi),
-                None => Walk::finished(),
-            }
-        });
-        for entries in scratch.lanes.iter_mut() {
-            entries.clear();
-        }
-        loop {
-            let mut active = false;
-            for (walk, entries) in walks.iter_mut().zip(scratch.lanes.iter_mut()) {
-                if walk.done {
-                    continue;
-                }
-                active = true;
-                if let Some([ix, iy, iz]) = walk.step(axes) {
-                    let depth_sq = sq_x[ix] + sq_y[iy] + sq_z[iz];
-                    if window.holds(depth_sq) {
-                        entries.push((depth_sq, (ix + nx * iy + nxy * iz) as u32));
-                    }
-                }
-            }
-            if !active {
-                break;
-            }
-        }
-        for entries in scratch.lanes[..lanes].iter_mut() {
-            order_entries(entries, 0, 1);
-            emit(&mut row, entries);
-        }
-    }
+    scratch.last_row_entries = row.cells.len() + row.cells.len() / 8;
     row
 }
 
-/// `out = ` the concatenation of `pick(row)` over `rows` (`total` values
-/// in all), copied in parallel into one allocation (reused when large
-/// enough) without first filling it with zeros.
-fn concatenate(
-    rows: &[RowEntries],
-    pick: impl Fn(&RowEntries) -> &[u32] + Sync,
-    out: &mut Vec<u32>,
-    total: usize,
-) {
+/// `out = ` the concatenation of `rows`, copied in
+/// parallel into one allocation (reused when large enough) without first
+/// filling it with zeros. Each row is freed once copied, which keeps the
+/// peak memory near one and a half times the result.
+fn concatenate(rows: Vec<Vec<u32>>, out: &mut Vec<u32>) {
+    let total: usize = rows.iter().map(Vec::len).sum();
     out.clear();
     out.reserve(total);
     let mut spare = &mut out.spare_capacity_mut()[..total];
     let mut parts = Vec::with_capacity(rows.len());
     for row in rows {
-        let source = pick(row);
-        let (head, tail) = std::mem::take(&mut spare).split_at_mut(source.len());
-        parts.push((head, source));
+        let (head, tail) = std::mem::take(&mut spare).split_at_mut(row.len());
+        parts.push((head, row));
         spare = tail;
     }
     parts.into_par_iter().for_each(|(target, source)| {
-        for (t, &s) in target.iter_mut().zip(source) {
+        for (t, &s) in target.iter_mut().zip(&source) {
             t.write(s);
         }
     });
-    // SAFETY: `total` is the sum of the row lengths (the caller's prefix
-    // sum), so the parts cover `out[..total]` exactly and every one of its
-    // values was written just above.
+    // SAFETY: `total` is the sum of the row lengths, so the parts cover
+    // `out[..total]` exactly and every one of its values was written above.
     unsafe { out.set_len(total) };
 }
 

@@ -213,21 +213,6 @@ pub struct Walk {
 }
 
 impl Walk {
-    /// A walk that visits nothing.
-    pub fn finished() -> Self {
-        Walk {
-            done: true,
-            index: [0; 3],
-            next_time: [f64::INFINITY; 3],
-            t_current: 0.0,
-            t_end: 0.0,
-            delta: [0; 3],
-            ahead: [0; 3],
-            origin_m: [0.0; 3],
-            inv_dir: [0.0; 3],
-        }
-    }
-
     /// The walk of `ray` within `[t_lo, t_hi]`, positioned at its first cell.
     pub fn new(axes: &GridAxes, ray: &Ray, t_lo: f64, t_hi: f64) -> Self {
         let mut walk = Walk {
