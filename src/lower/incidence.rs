@@ -5,7 +5,7 @@
 //! the seen vector E).
 
 use super::geom::{mat_vec, normalize};
-use super::traverse::{GridAxes, Ray, traverse};
+use super::traverse::{GridAxes, Ray, traverse, visit_bound};
 use super::{Grid, Incidence, SensorPose};
 use crate::ir::{Sensor, Vec3};
 use rayon::prelude::*;
@@ -108,18 +108,11 @@ fn pixel_entries(
             }
         });
     }
-    order_entries(out, start, range.subrays);
-}
-
-/// Puts the entries `out[start..]` of one pixel, appended as `(squared
-/// depth, cell)`, in their final form: sorted by depth, ties by cell index,
-/// the first member the depth itself, each cell once.
-fn order_entries(out: &mut Vec<(f64, u32)>, start: usize, subrays: u32) {
     // Sort by squared depth (nearly sorted already), then take square roots:
     // two squared depths can round to the same depth, and the tie must then
     // go by cell index.
     let entries = &mut out[start..];
-    if subrays > 1 {
+    if range.subrays > 1 {
         entries.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     } else {
         insertion_sort(entries);
@@ -136,7 +129,7 @@ fn order_entries(out: &mut Vec<(f64, u32)>, start: usize, subrays: u32) {
     if out_of_order {
         insertion_sort(entries);
     }
-    if subrays > 1 {
+    if range.subrays > 1 {
         // The union over sub-rays: equal cells are adjacent now.
         let mut write = start;
         for read in start..out.len() {
@@ -321,109 +314,105 @@ pub fn lower_into(
         out.bins.clear();
         return;
     }
-    // Every image row is lowered on its own into a row buffer (in
-    // parallel; a row's entries depend only on the row), then the rows are
-    // copied into place (in parallel). The order of rows is fixed, so the
-    // result does not depend on the number of threads.
-    let rows: Vec<RowEntries> = (0..height)
-        .into_par_iter()
-        .map_init(RowScratch::default, |scratch, v| {
-            row_entries(&axes, grid, pose, range, &squares, width, v, scratch)
-        })
-        .collect();
+    // Pass 1 (cheap, O(1) per ray): an upper bound on each pixel's entries.
+    let margin = depth_margin_m(grid);
+    let (t_lo, t_hi) = (
+        (range.range_min_m - margin).max(0.0),
+        range.range_max_m + margin,
+    );
+    let mut bounds = vec![0u64; n_pixels];
+    bounds
+        .par_chunks_mut(width as usize)
+        .enumerate()
+        .for_each(|(v, row)| {
+            for (u, bound) in row.iter_mut().enumerate() {
+                *bound = subray_points(u as u32, v as u32, range.subrays)
+                    .filter_map(|(pu, pv)| ray_direction(pose, pu, pv))
+                    .map(|dir| {
+                        visit_bound(&axes, &Ray::new(pose.position_m, dir), t_lo, t_hi) as u64
+                    })
+                    .sum::<u64>()
+                    .min(out.n_cells as u64);
+            }
+        });
+    let mut slot_start = Vec::with_capacity(n_pixels + 1);
+    slot_start.push(0u64);
+    let mut total = 0u64;
+    for &b in &bounds {
+        total += b;
+        slot_start.push(total);
+    }
+    // Pass 2: every row fills the slots of its pixels, in parallel, and
+    // records how many entries each really has.
+    out.cells.resize(total as usize, 0);
+    out.bins.resize(total as usize, 0);
+    let mut parts = Vec::with_capacity(height as usize);
+    let (mut cells_rest, mut bins_rest) = (out.cells.as_mut_slice(), out.bins.as_mut_slice());
+    let mut counts_rest = bounds.as_mut_slice();
+    for v in 0..height as usize {
+        let len = (slot_start[(v + 1) * width as usize] - slot_start[v * width as usize]) as usize;
+        let (cells_row, tail) = cells_rest.split_at_mut(len);
+        cells_rest = tail;
+        let (bins_row, tail) = bins_rest.split_at_mut(len);
+        bins_rest = tail;
+        let (counts_row, tail) = counts_rest.split_at_mut(width as usize);
+        counts_rest = tail;
+        parts.push((v, cells_row, bins_row, counts_row));
+    }
+    let overflow = std::sync::atomic::AtomicBool::new(false);
+    parts.into_par_iter().for_each_init(
+        Vec::new,
+        |scratch, (v, cells_row, bins_row, counts_row)| {
+            let mut offset = 0usize;
+            for (u, count) in counts_row.iter_mut().enumerate() {
+                let slot = *count as usize;
+                scratch.clear();
+                pixel_entries(
+                    &axes,
+                    grid,
+                    pose,
+                    range,
+                    &squares,
+                    (u as u32, v as u32),
+                    scratch,
+                );
+                if scratch.len() > slot {
+                    // Cannot happen (the bound is proven); the exact two-pass
+                    // path below takes over rather than writing out of place.
+                    overflow.store(true, std::sync::atomic::Ordering::Relaxed);
+                    *count = 0;
+                } else {
+                    for (k, &(depth_m, cell)) in scratch.iter().enumerate() {
+                        cells_row[offset + k] = cell;
+                        bins_row[offset + k] = range.bin(depth_m);
+                    }
+                    *count = scratch.len() as u64;
+                }
+                offset += slot;
+            }
+        },
+    );
+    if overflow.into_inner() {
+        lower_exact_two_pass(&axes, &squares, grid, width, height, range, pose, out);
+        return;
+    }
+    // Pass 3: close the gaps, in pixel order (each move is to the left).
     out.pixel_ptr.clear();
     out.pixel_ptr.reserve(n_pixels + 1);
     out.pixel_ptr.push(0);
-    let mut total = 0u64;
-    for row in &rows {
-        for &count in &row.counts {
-            total += count as u64;
-            out.pixel_ptr.push(total);
+    let mut write = 0usize;
+    for (p, &count) in bounds.iter().enumerate() {
+        let read = slot_start[p] as usize;
+        let count = count as usize;
+        if read != write && count > 0 {
+            out.cells.copy_within(read..read + count, write);
+            out.bins.copy_within(read..read + count, write);
         }
+        write += count;
+        out.pixel_ptr.push(write as u64);
     }
-    let (row_cells, row_bins): (Vec<Vec<u32>>, Vec<Vec<u32>>) =
-        rows.into_iter().map(|row| (row.cells, row.bins)).unzip();
-    concatenate(row_cells, &mut out.cells);
-    concatenate(row_bins, &mut out.bins);
-}
-
-/// The entries of one image row: the cells and bins of its pixels one
-/// after the other, and each pixel's number of entries.
-#[derive(Debug, Default)]
-struct RowEntries {
-    cells: Vec<u32>,
-    bins: Vec<u32>,
-    counts: Vec<u32>,
-}
-
-/// Per-thread buffers of `row_entries`.
-#[derive(Debug, Default)]
-struct RowScratch {
-    /// One pixel's `(squared depth, cell)` list.
-    entries: Vec<(f64, u32)>,
-    /// The entries of the previous row this thread lowered.
-    last_row_entries: usize,
-}
-
-/// Lowers image row `v`: every pixel's entries, as `pixel_entries` gives
-/// them.
-#[allow(clippy::too_many_arguments)]
-fn row_entries(
-    axes: &GridAxes,
-    grid: &Grid,
-    pose: &SensorPose,
-    range: &RangeAndSlices,
-    squares: &[Vec<f64>; 3],
-    width: u32,
-    v: u32,
-    scratch: &mut RowScratch,
-) -> RowEntries {
-    let mut row = RowEntries {
-        counts: Vec::with_capacity(width as usize),
-        ..RowEntries::default()
-    };
-    let emit = |row: &mut RowEntries, entries: &[(f64, u32)]| {
-        row.cells.extend(entries.iter().map(|e| e.1));
-        row.bins.extend(entries.iter().map(|e| range.bin(e.0)));
-        row.counts.push(entries.len() as u32);
-    };
-    // Rows next to each other have about as many entries: reserve what the
-    // previous row of this thread needed, so the buffers rarely grow.
-    row.cells.reserve(scratch.last_row_entries);
-    row.bins.reserve(scratch.last_row_entries);
-    let entries = &mut scratch.entries;
-    for u in 0..width {
-        entries.clear();
-        pixel_entries(axes, grid, pose, range, squares, (u, v), entries);
-        emit(&mut row, entries);
-    }
-    scratch.last_row_entries = row.cells.len() + row.cells.len() / 8;
-    row
-}
-
-/// `out = ` the concatenation of `rows`, copied in
-/// parallel into one allocation (reused when large enough) without first
-/// filling it with zeros. Each row is freed once copied, which keeps the
-/// peak memory near one and a half times the result.
-fn concatenate(rows: Vec<Vec<u32>>, out: &mut Vec<u32>) {
-    let total: usize = rows.iter().map(Vec::len).sum();
-    out.clear();
-    out.reserve(total);
-    let mut spare = &mut out.spare_capacity_mut()[..total];
-    let mut parts = Vec::with_capacity(rows.len());
-    for row in rows {
-        let (head, tail) = std::mem::take(&mut spare).split_at_mut(row.len());
-        parts.push((head, row));
-        spare = tail;
-    }
-    parts.into_par_iter().for_each(|(target, source)| {
-        for (t, &s) in target.iter_mut().zip(&source) {
-            t.write(s);
-        }
-    });
-    // SAFETY: `total` is the sum of the row lengths, so the parts cover
-    // `out[..total]` exactly and every one of its values was written above.
-    unsafe { out.set_len(total) };
+    out.cells.truncate(write);
+    out.bins.truncate(write);
 }
 
 /// The same result as `lower_with` by an exact two-pass method (count every
