@@ -17,5 +17,6 @@ pub mod polytope;
 pub mod prob;
 pub mod report;
 pub mod solve;
+pub mod sweep;
 pub mod syntax;
 pub mod units;

@@ -23,6 +23,8 @@ enum Command {
     Collide(Box<cellc::cli::collide::Args>),
     /// Find the placement s* that minimises J(s) subject to the constraints.
     Solve(cellc::cli::solve::Args),
+    /// Sweep J(s) over one or two parameters; CSV and plots.
+    Sweep(cellc::cli::sweep::Args),
 }
 
 fn main() -> ExitCode {
@@ -40,5 +42,6 @@ fn main() -> ExitCode {
         Command::Eval(args) => cellc::cli::eval::run(args),
         Command::Collide(args) => cellc::cli::collide::run(*args),
         Command::Solve(args) => cellc::cli::solve::run(args),
+        Command::Sweep(args) => cellc::cli::sweep::run(args),
     }
 }

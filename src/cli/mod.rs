@@ -8,3 +8,4 @@ pub mod common;
 pub mod eval;
 pub mod lower;
 pub mod solve;
+pub mod sweep;

@@ -2,4 +2,5 @@
 
 pub mod diagnostics;
 pub mod export;
+pub mod plot;
 pub mod vtk;
