@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Benchmark of the paper's examples at full resolution (836,381 cells of
+# 3 cm, 640 x 480 images), end to end: `cellc solve` on A (depth and
+# presence), B and C, one at a time, printing s*, J*, iterations,
+# evaluations, wall time and peak resident memory (GNU time).
+# Targets (issue 6): A <= 15 s, B <= 60 s, C <= 10 min, peak <= 2 GiB.
+#
+# Usage: benches/paper.sh [OUT_DIR] [SCENARIO...]
+#   (build first: cargo build --release; CELLC overrides the binary)
+set -euo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+cellc="${CELLC:-${CARGO_TARGET_DIR:-$here/target}/release/cellc}"
+out="${1:-$here/target/paper-bench}"
+shift || true
+mkdir -p "$out"
+scenarios=("$@")
+if [ ${#scenarios[@]} -eq 0 ]; then
+    scenarios=(a-depth a-presence b-two-sensors c-three-sensors)
+fi
+printf '%-16s %10s %6s %6s %9s %9s  %s\n' scenario J* iters evals wall_s peak_MiB 's*'
+for name in "${scenarios[@]}"; do
+    file="$here/scenarios/paper/$name.cell"
+    /usr/bin/time -f '%e %M' -o "$out/$name.time" \
+        "$cellc" solve "$file" --json --out "$out/$name.json" >/dev/null 2>"$out/$name.log"
+    read -r wall_s peak_kib <"$out/$name.time"
+    python3 - "$out/$name.json" "$name" "$wall_s" "$peak_kib" <<'PY'
+import json, sys
+doc = json.load(open(sys.argv[1]))
+name, wall, peak = sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
+s = ", ".join(f"{k}={v:.4f}" for k, v in doc["s_star"].items())
+print(f"{name:<16} {doc['J_star']:10.4e} {doc['iterations']:6d} {doc['evaluations']:6d} "
+      f"{wall:9.1f} {peak / 1024:9.0f}  {s}")
+PY
+done
