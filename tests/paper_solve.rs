@@ -41,12 +41,10 @@ fn summary(doc: &Value) -> String {
             ));
         }
     }
-    for key in ["J_star"] {
-        lines.push(format!(
-            "{key} = {}",
-            round4(doc[key].as_f64().unwrap_or(f64::NAN))
-        ));
-    }
+    lines.push(format!(
+        "J_star = {}",
+        round4(doc["J_star"].as_f64().unwrap_or(f64::NAN))
+    ));
     for key in ["so", "uo", "penalty"] {
         let v = doc["parts"][key].as_f64().unwrap_or(f64::NAN);
         lines.push(format!("{key} = {}", round4(v)));

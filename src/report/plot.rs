@@ -115,7 +115,9 @@ fn draw_lines<DB: DrawingBackend>(
         let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
         for (&x, &y) in s.x.iter().zip(&s.y) {
             if y.is_finite() {
-                runs.last_mut().map(|r| r.push((x, y)));
+                if let Some(run) = runs.last_mut() {
+                    run.push((x, y));
+                }
             } else if runs.last().is_some_and(|r| !r.is_empty()) {
                 runs.push(Vec::new());
             }
