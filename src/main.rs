@@ -23,6 +23,8 @@ enum Command {
     Collide(Box<cellc::cli::collide::Args>),
     /// Find the placement s* that minimises J(s) subject to the constraints.
     Solve(cellc::cli::solve::Args),
+    /// Sweep J(s) over one or two parameters; CSV and plots.
+    Sweep(cellc::cli::sweep::Args),
     /// Format scenario files in the canonical layout.
     Fmt(cellc::cli::fmt::Args),
     /// Run the language server over stdio (for editors).
@@ -44,6 +46,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => cellc::cli::eval::run(args),
         Command::Collide(args) => cellc::cli::collide::run(*args),
         Command::Solve(args) => cellc::cli::solve::run(args),
+        Command::Sweep(args) => cellc::cli::sweep::run(args),
         Command::Fmt(args) => cellc::cli::fmt::run(args),
         Command::Lsp(args) => cellc::cli::lsp::run(args),
     }

@@ -94,8 +94,17 @@ impl From<LoadError> for String {
 /// its diagnostics (warnings too) on stderr as `cellc check` would, and
 /// applies the coarse-run overrides. Every lowering command starts here.
 pub fn load_scenario(args: &ScenarioArgs) -> Result<crate::ir::Scenario, LoadError> {
+    load_scenario_file(&args.file, args)
+}
+
+/// `load_scenario` for another file with the same overrides (a sweep's
+/// `--compare` scenarios).
+pub fn load_scenario_file(
+    file: &std::path::Path,
+    args: &ScenarioArgs,
+) -> Result<crate::ir::Scenario, LoadError> {
     use std::io::IsTerminal;
-    let checked = crate::check::check_file(&args.file);
+    let checked = crate::check::check_file(file);
     let style = crate::report::diagnostics::Style {
         colour: std::io::stderr().is_terminal()
             && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
@@ -112,8 +121,8 @@ pub fn load_scenario(args: &ScenarioArgs) -> Result<crate::ir::Scenario, LoadErr
         Some(scenario) if errors == 0 => apply_overrides(scenario, args),
         _ => Err(LoadError::Scenario(format!(
             "{} has {errors} error(s); `cellc check {}` lists them",
-            args.file.display(),
-            args.file.display()
+            file.display(),
+            file.display()
         ))),
     }
 }

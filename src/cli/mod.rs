@@ -10,3 +10,4 @@ pub mod fmt;
 pub mod lower;
 pub mod lsp;
 pub mod solve;
+pub mod sweep;
