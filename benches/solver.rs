@@ -3,10 +3,9 @@
 //! constraint, and infeasible evaluations, for the model-based search and
 //! for plain tangent-cone compass search. Run: `cargo bench --bench solver`.
 
-use std::sync::Mutex;
 use std::time::Instant;
 
-use cellc::solve::analytic::{Analytic, Family};
+use cellc::solve::analytic::{Analytic, Family, Recorder};
 use cellc::solve::{Objective, Options, Silent, solve};
 
 /// The LINCOA figures for the same test (quadratic n = 4, 8, 12;
@@ -19,24 +18,6 @@ fn lincoa(family: Family, n: usize) -> Option<usize> {
         (Family::Rosenbrock, 2) => Some(76),
         (Family::Rosenbrock, 4) => Some(102),
         _ => None,
-    }
-}
-
-/// Records every value in call order and every point outside the polytope.
-struct Recorder<'a> {
-    analytic: &'a Analytic,
-    values: Mutex<Vec<f64>>,
-    infeasible: Mutex<usize>,
-}
-
-impl Objective for Recorder<'_> {
-    fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
-        if !self.analytic.problem.polytope.contains(s, 1e-12) {
-            *self.infeasible.lock().unwrap() += 1;
-        }
-        let v = self.analytic.value(s);
-        self.values.lock().unwrap().push(v);
-        Ok(v)
     }
 }
 
@@ -57,11 +38,7 @@ fn main() {
             let mut totals = [0usize; 2];
             let mut figures = (0, 0, 0.0, 0.0);
             for (k, model_search) in [true, false].into_iter().enumerate() {
-                let recorder = Recorder {
-                    analytic: &analytic,
-                    values: Mutex::new(Vec::new()),
-                    infeasible: Mutex::new(0),
-                };
+                let recorder = Recorder::new(&analytic);
                 let options = Options {
                     model_search,
                     threads: 1,
@@ -77,14 +54,13 @@ fn main() {
                     }
                 };
                 let elapsed_ms = clock.elapsed().as_secs_f64() * 1e3;
-                let values = recorder.values.lock().unwrap().clone();
+                let values = recorder.values();
                 let f0 = values[0];
                 let target = f_l + 1e-3 * (f0 - f_l);
                 reached[k] = values.iter().position(|v| *v <= target).map(|i| i + 1);
                 totals[k] = result.evaluations;
                 if model_search {
-                    let infeasible =
-                        *recorder.infeasible.lock().unwrap() + result.infeasible_evaluations;
+                    let infeasible = recorder.infeasible() + result.infeasible_evaluations;
                     figures = (
                         result.iterations,
                         infeasible,

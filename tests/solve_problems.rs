@@ -3,27 +3,8 @@
 //! to reach `f_L + 1e-3 (f0 - f_L)` against the targets (at most
 //! twice LINCOA's counts), with no evaluation outside the polytope.
 
-use std::sync::Mutex;
-
-use cellc::solve::analytic::{Analytic, Family};
-use cellc::solve::{Objective, Options, Silent, solve};
-
-struct Recorder<'a> {
-    analytic: &'a Analytic,
-    values: Mutex<Vec<f64>>,
-    outside: Mutex<usize>,
-}
-
-impl Objective for Recorder<'_> {
-    fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
-        if !self.analytic.problem.polytope.contains(s, 1e-12) {
-            *self.outside.lock().unwrap() += 1;
-        }
-        let v = self.analytic.value(s);
-        self.values.lock().unwrap().push(v);
-        Ok(v)
-    }
-}
+use cellc::solve::analytic::{Analytic, Family, Recorder};
+use cellc::solve::{Options, Silent, solve};
 
 /// Evaluations to the target, the final gap to f_L, and the count outside.
 fn evaluations_to_target(
@@ -33,16 +14,12 @@ fn evaluations_to_target(
 ) -> (Option<usize>, f64, usize) {
     let analytic = Analytic::new(family, n);
     let f_l = analytic.reference_value();
-    let recorder = Recorder {
-        analytic: &analytic,
-        values: Mutex::new(Vec::new()),
-        outside: Mutex::new(0),
-    };
+    let recorder = Recorder::new(&analytic);
     let result = solve(&analytic.problem, &recorder, options, &mut Silent).unwrap();
-    let values = recorder.values.lock().unwrap().clone();
+    let values = recorder.values();
     let target = f_l + 1e-3 * (values[0] - f_l);
     let reached = values.iter().position(|v| *v <= target).map(|i| i + 1);
-    let outside = *recorder.outside.lock().unwrap();
+    let outside = recorder.infeasible();
     (reached, result.best_value.unwrap() - f_l, outside)
 }
 

@@ -149,3 +149,48 @@ impl Analytic {
             .unwrap_or_else(|| vec![0.5; n])
     }
 }
+
+/// An objective that evaluates an `Analytic` problem and records every
+/// value in call order and every call outside the polytope: what the
+/// benchmark and the tests measure (evaluations to a target, infeasible
+/// evaluations).
+pub struct Recorder<'a> {
+    pub analytic: &'a Analytic,
+    pub values: std::sync::Mutex<Vec<f64>>,
+    pub infeasible: std::sync::Mutex<usize>,
+}
+
+impl<'a> Recorder<'a> {
+    pub fn new(analytic: &'a Analytic) -> Self {
+        Recorder {
+            analytic,
+            values: std::sync::Mutex::new(Vec::new()),
+            infeasible: std::sync::Mutex::new(0),
+        }
+    }
+
+    /// The values in call order.
+    pub fn values(&self) -> Vec<f64> {
+        self.values.lock().map(|v| v.clone()).unwrap_or_default()
+    }
+
+    /// How many calls were outside the polytope.
+    pub fn infeasible(&self) -> usize {
+        self.infeasible.lock().map(|n| *n).unwrap_or(0)
+    }
+}
+
+impl super::Objective for Recorder<'_> {
+    fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
+        if !self.analytic.problem.polytope.contains(s, 1e-12)
+            && let Ok(mut n) = self.infeasible.lock()
+        {
+            *n += 1;
+        }
+        let v = self.analytic.value(s);
+        if let Ok(mut values) = self.values.lock() {
+            values.push(v);
+        }
+        Ok(v)
+    }
+}
