@@ -158,22 +158,29 @@ pub fn cylinder_interval(
     }
     let w = sub(origin_m, base_m);
     let along = slab_interval(dot(w, axis), dot(dir, axis), 0.0, length_m)?;
+    along.intersect(infinite_cylinder_interval(w, dir, axis, radius_m)?)
+}
+
+/// The interval in which the line `origin + t dir` (with `w = origin -
+/// a point of the axis`) is within `radius_m` of the infinite line through
+/// that point along the unit `axis`, or `None` when it never is. Shared by
+/// the cylinder and the capsule.
+fn infinite_cylinder_interval(w: Vec3, dir: Vec3, axis: Vec3, radius_m: f64) -> Option<Interval> {
     let w_radial = sub(w, scale(axis, dot(w, axis)));
     let d_radial = sub(dir, scale(axis, dot(dir, axis)));
     let a = dot(d_radial, d_radial);
     let c = dot(w_radial, w_radial) - radius_m * radius_m;
-    let radial = if a > 1e-300 {
-        quadratic_interval(a, dot(w_radial, d_radial), c)?
+    if a > 1e-300 {
+        quadratic_interval(a, dot(w_radial, d_radial), c)
     } else if c <= 0.0 {
         // Parallel to the axis and within the radius: inside for every t.
-        Interval {
+        Some(Interval {
             t_in: f64::NEG_INFINITY,
             t_out: f64::INFINITY,
-        }
+        })
     } else {
-        return None;
-    };
-    along.intersect(radial)
+        None
+    }
 }
 
 /// A capsule: all points within `radius_m` of the segment `a..b`. It lies
@@ -201,20 +208,7 @@ pub fn capsule_interval(
     let axis = scale(ab, 1.0 / length_m);
     let w = sub(origin_m, a_m);
     let (w_along, d_along) = (dot(w, axis), dot(dir, axis));
-    let w_radial = sub(w, scale(axis, w_along));
-    let d_radial = sub(dir, scale(axis, d_along));
-    let a = dot(d_radial, d_radial);
-    let c = dot(w_radial, w_radial) - radius_m * radius_m;
-    let radial = if a > 1e-300 {
-        quadratic_interval(a, dot(w_radial, d_radial), c)?
-    } else if c <= 0.0 {
-        Interval {
-            t_in: f64::NEG_INFINITY,
-            t_out: f64::INFINITY,
-        }
-    } else {
-        return None;
-    };
+    let radial = infinite_cylinder_interval(w, dir, axis, radius_m)?;
     // Where on the axis (0 at a, length at b) the line is at parameter t.
     let along = |t: f64| {
         if t.is_infinite() {

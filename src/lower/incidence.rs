@@ -77,6 +77,16 @@ fn depth_margin_m(grid: &Grid) -> f64 {
     grid.cell_m * 0.5 * 3f64.sqrt() * (1.0 + 1e-9) + 1e-12
 }
 
+/// The ray parameters `[t_lo, t_hi]` to traverse: the range widened by the
+/// depth margin, so that every cell whose centre is in range is visited.
+fn traversal_window(grid: &Grid, range: &RangeAndSlices) -> (f64, f64) {
+    let margin = depth_margin_m(grid);
+    (
+        (range.range_min_m - margin).max(0.0),
+        range.range_max_m + margin,
+    )
+}
+
 /// The entries of one pixel, appended to `out` as `(depth, cell)` sorted by
 /// depth, ties by cell index, each cell once.
 fn pixel_entries(
@@ -89,9 +99,7 @@ fn pixel_entries(
     out: &mut Vec<(f64, u32)>,
 ) {
     let start = out.len();
-    let margin = depth_margin_m(grid);
-    let t_lo = (range.range_min_m - margin).max(0.0);
-    let t_hi = range.range_max_m + margin;
+    let (t_lo, t_hi) = traversal_window(grid, range);
     let nx = grid.dims[0];
     let nxy = grid.dims[0] * grid.dims[1];
     let [sq_x, sq_y, sq_z] = squares;
@@ -231,9 +239,7 @@ fn pixel_count(
         pixel_entries(axes, grid, pose, range, squares, (u, v), scratch);
         return scratch.len() as u32;
     }
-    let margin = depth_margin_m(grid);
-    let t_lo = (range.range_min_m - margin).max(0.0);
-    let t_hi = range.range_max_m + margin;
+    let (t_lo, t_hi) = traversal_window(grid, range);
     let [sq_x, sq_y, sq_z] = squares;
     let Some(dir) = ray_direction(pose, u as f64 + 0.5, v as f64 + 0.5) else {
         return 0;
