@@ -349,3 +349,68 @@ fn the_example_sensor_is_deterministic_across_thread_counts() {
     lower_into(&grid, 40, 30, &range, &pose, &mut reused);
     assert_eq!(reused, one);
 }
+
+/// The packet walk (four rays in the lanes of a vector, `lower::packet`)
+/// must give the scalar walk's entries bit for bit, ties included. Poses
+/// whose focal centre lies on grid nodes and face planes, with pixel rays
+/// whose direction components are equal (so that face times tie exactly),
+/// checked against the scalar two-pass lowering and the brute force.
+#[test]
+fn the_packet_walk_matches_the_scalar_walk_on_tie_heavy_poses() {
+    let grid = small_grid([8, 8, 8], 0.1, [0.05; 3]);
+    let axes = GridAxes::new(&grid);
+    let range = RangeAndSlices {
+        range_min_m: 0.0,
+        range_max_m: 10.0,
+        slice_m: 0.05,
+        subrays: 1,
+    };
+    let focal_points = [
+        [0.4, 0.4, -0.3],
+        [0.4, 0.4, 0.4],
+        [0.3, 0.5, 0.2],
+        [0.0, 0.0, -0.1],
+        [-0.2, 0.4, -0.2],
+    ];
+    for (i, &position_m) in focal_points.iter().enumerate() {
+        for focal in [1.25, 2.5, 5.0] {
+            let pose = SensorPose {
+                position_m,
+                rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                k: [[focal, 0.0, 2.5], [0.0, focal, 2.5], [0.0, 0.0, 1.0]],
+            };
+            if i == 0 && focal == 2.5 {
+                // On x86-64 with AVX2 (every development and CI machine so
+                // far) this test exercises the packet walk itself.
+                let packet =
+                    cellc::lower::packet::Packet::new(&grid, &axes, &pose, &range, (0.0, 10.0));
+                if cfg!(target_arch = "x86_64") && std::arch::is_x86_feature_detected!("avx2") {
+                    assert!(packet.is_some(), "the packet walk declined a small grid");
+                }
+            }
+            assert_matches_brute_force(&grid, 5, 5, &range, &pose);
+        }
+    }
+}
+
+/// The same on the paper's example A at a coarse resolution: thousands of
+/// rays through the wall, the floor and the grid's sides.
+#[test]
+fn the_packet_walk_matches_the_scalar_walk_on_the_example() {
+    let mut scenario = testing::paper_example_a()
+        .with_cell_size(0.06)
+        .with_image_size(64, 48);
+    scenario.robot = None;
+    let grid = Grid::from_workcell(&scenario.workcell);
+    let range = RangeAndSlices::of(&scenario.sensors[0], &grid);
+    for s in [0.0, 0.37, 0.8] {
+        let pose = sensor_pose(&scenario, 0, &[s]).unwrap();
+        let fast = lower_with(&grid, 64, 48, &range, &pose);
+        assert!(fast.n_entries() > 10_000);
+        assert_eq!(
+            fast,
+            lower_two_pass(&grid, 64, 48, &range, &pose),
+            "s = {s}"
+        );
+    }
+}

@@ -5,6 +5,7 @@
 //! the seen vector E).
 
 use super::geom::{mat_vec, normalize};
+use super::packet::{LANES, Packet};
 use super::traverse::{GridAxes, Ray, traverse, visit_bound};
 use super::{Grid, Incidence, SensorPose};
 use crate::ir::{Sensor, Vec3};
@@ -172,6 +173,22 @@ impl DepthWindow {
             safe_min_sq: range.range_min_m * range.range_min_m * (1.0 + 1e-12),
             safe_max_sq: range.range_max_m * range.range_max_m * (1.0 - 1e-12),
         }
+    }
+
+    pub(crate) fn safe_min_sq(&self) -> f64 {
+        self.safe_min_sq
+    }
+
+    pub(crate) fn safe_max_sq(&self) -> f64 {
+        self.safe_max_sq
+    }
+
+    pub(crate) fn range_min_m(&self) -> f64 {
+        self.range_min_m
+    }
+
+    pub(crate) fn range_max_m(&self) -> f64 {
+        self.range_max_m
     }
 
     #[inline(always)]
@@ -349,11 +366,19 @@ pub fn lower_into(
         slot_start.push(total);
     }
     // Pass 2: every row fills the slots of its pixels, in parallel, and
-    // records how many entries each really has.
-    out.cells.resize(total as usize, 0);
-    out.bins.resize(total as usize, 0);
+    // records how many entries each really has. The slots are written into
+    // uninitialised capacity: zeroing 300 MB first took a third of the
+    // time, on one thread, and the rows now touch their pages in parallel.
+    let total = total as usize;
+    out.cells.clear();
+    out.bins.clear();
+    out.cells.reserve(total);
+    out.bins.reserve(total);
     let mut parts = Vec::with_capacity(height as usize);
-    let (mut cells_rest, mut bins_rest) = (out.cells.as_mut_slice(), out.bins.as_mut_slice());
+    let (mut cells_rest, mut bins_rest) = (
+        &mut out.cells.spare_capacity_mut()[..total],
+        &mut out.bins.spare_capacity_mut()[..total],
+    );
     let mut counts_rest = bounds.as_mut_slice();
     for v in 0..height as usize {
         let len = (slot_start[(v + 1) * width as usize] - slot_start[v * width as usize]) as usize;
@@ -366,35 +391,76 @@ pub fn lower_into(
         parts.push((v, cells_row, bins_row, counts_row));
     }
     let overflow = std::sync::atomic::AtomicBool::new(false);
+    let packet = Packet::new(grid, &axes, pose, range, (t_lo, t_hi));
     parts.into_par_iter().for_each_init(
-        Vec::new,
-        |scratch, (v, cells_row, bins_row, counts_row)| {
+        || (Vec::new(), packet.as_ref().map(Packet::out)),
+        |(scratch, lanes), (v, cells_row, bins_row, counts_row)| {
             let mut offset = 0usize;
-            for (u, count) in counts_row.iter_mut().enumerate() {
-                let slot = *count as usize;
-                scratch.clear();
-                pixel_entries(
-                    &axes,
-                    grid,
-                    pose,
-                    range,
-                    &squares,
-                    (u as u32, v as u32),
-                    scratch,
-                );
-                if scratch.len() > slot {
-                    // Cannot happen (the bound is proven); the exact two-pass
-                    // path below takes over rather than writing out of place.
-                    overflow.store(true, std::sync::atomic::Ordering::Relaxed);
-                    *count = 0;
-                } else {
-                    for (k, &(depth_m, cell)) in scratch.iter().enumerate() {
-                        cells_row[offset + k] = cell;
-                        bins_row[offset + k] = range.bin(depth_m);
+            let mut u = 0usize;
+            while u < width as usize {
+                // Four pixels at a time by the packet walk, else one.
+                let n = match (&packet, lanes.as_mut()) {
+                    (Some(packet), Some(lanes)) => {
+                        let n = LANES.min(width as usize - u);
+                        let dirs = std::array::from_fn(|l| {
+                            (l < n)
+                                .then(|| ray_direction(pose, (u + l) as f64 + 0.5, v as f64 + 0.5))
+                                .flatten()
+                        });
+                        packet.walk(&axes, &dirs, lanes);
+                        n
                     }
-                    *count = scratch.len() as u64;
+                    _ => 1,
+                };
+                for l in 0..n {
+                    let count = &mut counts_row[u + l];
+                    let slot = *count as usize;
+                    let cells_out = &mut cells_row[offset..offset + slot];
+                    let bins_out = &mut bins_row[offset..offset + slot];
+                    let written = match lanes.as_ref().and_then(|lanes| lanes.lane(l)) {
+                        Some((cells, bins)) if cells.len() <= slot => {
+                            for (out, &cell) in cells_out.iter_mut().zip(cells) {
+                                out.write(cell);
+                            }
+                            for (out, &bin) in bins_out.iter_mut().zip(bins) {
+                                out.write(bin);
+                            }
+                            Some(cells.len())
+                        }
+                        Some(_) => None,
+                        None => {
+                            scratch.clear();
+                            pixel_entries(
+                                &axes,
+                                grid,
+                                pose,
+                                range,
+                                &squares,
+                                ((u + l) as u32, v as u32),
+                                scratch,
+                            );
+                            (scratch.len() <= slot).then(|| {
+                                for (k, &(depth_m, cell)) in scratch.iter().enumerate() {
+                                    cells_out[k].write(cell);
+                                    bins_out[k].write(range.bin(depth_m));
+                                }
+                                scratch.len()
+                            })
+                        }
+                    };
+                    match written {
+                        Some(k) => *count = k as u64,
+                        None => {
+                            // Cannot happen (the bound is proven); the exact
+                            // two-pass path below takes over rather than
+                            // writing out of place.
+                            overflow.store(true, std::sync::atomic::Ordering::Relaxed);
+                            *count = 0;
+                        }
+                    }
+                    offset += slot;
                 }
-                offset += slot;
+                u += n;
             }
         },
     );
@@ -402,23 +468,104 @@ pub fn lower_into(
         lower_exact_two_pass(&axes, &squares, grid, width, height, range, pose, out);
         return;
     }
-    // Pass 3: close the gaps, in pixel order (each move is to the left).
+    // Pass 3: close the gaps.
     out.pixel_ptr.clear();
     out.pixel_ptr.reserve(n_pixels + 1);
     out.pixel_ptr.push(0);
-    let mut write = 0usize;
-    for (p, &count) in bounds.iter().enumerate() {
-        let read = slot_start[p] as usize;
-        let count = count as usize;
-        if read != write && count > 0 {
-            out.cells.copy_within(read..read + count, write);
-            out.bins.copy_within(read..read + count, write);
-        }
-        write += count;
-        out.pixel_ptr.push(write as u64);
+    let mut written = 0u64;
+    for &count in &bounds {
+        written += count;
+        out.pixel_ptr.push(written);
     }
-    out.cells.truncate(write);
-    out.bins.truncate(write);
+    let written = written as usize;
+    compact(
+        &mut out.cells.spare_capacity_mut()[..total],
+        &slot_start,
+        &out.pixel_ptr,
+        width as usize,
+    );
+    compact(
+        &mut out.bins.spare_capacity_mut()[..total],
+        &slot_start,
+        &out.pixel_ptr,
+        width as usize,
+    );
+    // SAFETY: `compact` initialised every place below `written`: each
+    // pixel's entries were written in pass 2 (`bounds` holds how many) and
+    // moved to `pixel_ptr[p]..pixel_ptr[p + 1]`, and these ranges tile
+    // `0..written`.
+    unsafe {
+        out.cells.set_len(written);
+        out.bins.set_len(written);
+    }
+}
+
+/// Rows of pixels per group of the parallel compaction.
+const COMPACT_GROUPS: usize = 4;
+
+/// Moves every pixel's entries from its slot (`slot_start[p]..`, `count =
+/// pixel_ptr[p + 1] - pixel_ptr[p]` of them) to `pixel_ptr[p]..`, closing
+/// the gaps, in parallel over groups of rows.
+///
+/// Each move is to the left, so a group moving its pixels in order never
+/// overwrites an entry of its own it has still to read; what it must not
+/// touch are the slots of the groups before it. A group's destinations are
+/// `D_g..D_{g+1}` and its slots `S_g..S_{g+1}`, with `D_g <= S_g`: the
+/// entries bound for `S_g..` are moved in place, inside the group's own
+/// slots, and the first `S_g - D_g` (the slack of the groups before, a few
+/// per cent of the whole) are set aside and written to `D_g..S_g` once every
+/// group is done.
+fn compact(
+    values: &mut [std::mem::MaybeUninit<u32>],
+    slot_start: &[u64],
+    pixel_ptr: &[u64],
+    width: usize,
+) {
+    let n_pixels = pixel_ptr.len() - 1;
+    let rows = n_pixels.div_ceil(width.max(1));
+    let per_group = rows.div_ceil(COMPACT_GROUPS).max(1) * width.max(1);
+    let group_pixels: Vec<(usize, usize)> = (0..n_pixels)
+        .step_by(per_group.max(1))
+        .map(|first| (first, (first + per_group).min(n_pixels)))
+        .collect();
+    // Split the slots into each group's own region.
+    let mut regions = Vec::with_capacity(group_pixels.len());
+    let mut rest = &mut *values;
+    let mut consumed = 0usize;
+    for &(first, end) in &group_pixels {
+        let (start, stop) = (slot_start[first] as usize, slot_start[end] as usize);
+        let (_, tail) = rest.split_at_mut(start - consumed);
+        let (region, tail) = tail.split_at_mut(stop - start);
+        rest = tail;
+        consumed = stop;
+        regions.push((first, end, region));
+    }
+    let set_aside: Vec<(usize, Vec<std::mem::MaybeUninit<u32>>)> = regions
+        .into_par_iter()
+        .map(|(first, end, region)| {
+            let slots_from = slot_start[first] as usize;
+            let dest_from = pixel_ptr[first] as usize;
+            let lead = slots_from - dest_from;
+            let mut aside = Vec::with_capacity(lead);
+            for p in first..end {
+                let src = slot_start[p] as usize - slots_from;
+                let dest = pixel_ptr[p] as usize;
+                let count = (pixel_ptr[p + 1] - pixel_ptr[p]) as usize;
+                let to_aside = count.min(lead.saturating_sub(dest - dest_from));
+                aside.extend_from_slice(&region[src..src + to_aside]);
+                if to_aside < count {
+                    // dest + to_aside >= slots_from here (the lead is full).
+                    region.copy_within(src + to_aside..src + count, dest + to_aside - slots_from);
+                }
+            }
+            (dest_from, aside)
+        })
+        .collect();
+    // Every group has finished reading its slots: the set-aside entries go
+    // to their places below each group's slots.
+    for (dest_from, aside) in set_aside {
+        values[dest_from..dest_from + aside.len()].copy_from_slice(&aside);
+    }
 }
 
 /// The same result as `lower_with` by an exact two-pass method (count every

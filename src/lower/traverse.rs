@@ -200,14 +200,14 @@ pub fn traverse(
 pub struct Walk {
     /// No more cells.
     pub done: bool,
-    index: [usize; 3],
-    next_time: [f64; 3],
-    t_current: f64,
-    t_end: f64,
+    pub(super) index: [usize; 3],
+    pub(super) next_time: [f64; 3],
+    pub(super) t_current: f64,
+    pub(super) t_end: f64,
     /// Per axis: the index change of a step (wrapping -1 for a negative
     /// direction) and the face ahead of the cell (0 or 1 above its index).
-    delta: [usize; 3],
-    ahead: [usize; 3],
+    pub(super) delta: [usize; 3],
+    pub(super) ahead: [usize; 3],
     origin_m: Vec3,
     inv_dir: Vec3,
 }
