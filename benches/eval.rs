@@ -72,15 +72,14 @@ fn report(label: &str, evaluations: &[(f64, Evaluation)]) {
         v[v.len() / 2]
     };
     println!(
-        "{label}: median {:.1} ms per evaluation over {} (best {:.1} ms); of which lowering {:.1} ms, per-sensor pass {:.1} ms, fusion and cost {:.1} ms; {} sensor(s) lowered each",
+        "{label}: median {:.1} ms per evaluation over {} (best {:.1} ms); of which sensors (lowering fused with the per-sensor pass) {:.1} ms, fusion and cost {:.1} ms; {} sensor(s) lowered each",
         median(&|e| e.0),
         evaluations.len(),
         evaluations
             .iter()
             .map(|e| e.0)
             .fold(f64::INFINITY, f64::min),
-        median(&|e| e.1.timings.lower_s * 1e3),
-        median(&|e| e.1.timings.cells_s * 1e3),
+        median(&|e| e.1.timings.sensors_s * 1e3),
         median(&|e| e.1.timings.fuse_s * 1e3),
         evaluations[0].1.timings.sensors_lowered,
     );

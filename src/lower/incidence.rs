@@ -5,7 +5,7 @@
 //! the seen vector E).
 
 use super::geom::{mat_vec, normalize};
-use super::packet::{LANES, Packet};
+use super::packet::{LANES, Packet, PacketOut};
 use super::traverse::{GridAxes, Ray, traverse, visit_bound};
 use super::{Grid, Incidence, SensorPose};
 use crate::ir::{Sensor, Vec3};
@@ -275,6 +275,148 @@ fn pixel_count(
     count
 }
 
+/// Lowers the pixels of one sensor pose on demand, a few at a time: the
+/// source of `lower_into` and of the fused pass in `prob` that consumes
+/// each pixel's entries as they are made and never stores the incidence.
+///
+/// Pixels are lowered four at a time by the packet walk (`packet`) when the
+/// machine has AVX2, else (and for k x k sub-rays, and for the rare ray
+/// whose cells are not met in depth order) one at a time by
+/// `pixel_entries`; both give the same entries, bit for bit.
+pub struct PixelLowering<'a> {
+    grid: &'a Grid,
+    pose: &'a SensorPose,
+    range: RangeAndSlices,
+    axes: GridAxes,
+    squares: [Vec<f64>; 3],
+    packet: Option<Packet>,
+    width: usize,
+    n_pixels: usize,
+}
+
+/// The entries of the up to `LANES` pixels last lowered by
+/// `PixelLowering::lower`.
+pub struct PixelBuffers {
+    packet: Option<PacketOut>,
+    /// Per pixel: taken from the packet, or from `cells`/`bins` here.
+    from_packet: [bool; LANES],
+    cells: [Vec<u32>; LANES],
+    bins: [Vec<u32>; LANES],
+    scratch: Vec<(f64, u32)>,
+}
+
+impl PixelBuffers {
+    /// The `(cells, bins)` of the `l`-th pixel lowered.
+    #[inline]
+    pub fn get(&self, l: usize) -> (&[u32], &[u32]) {
+        match (&self.packet, self.from_packet[l]) {
+            (Some(packet), true) => packet.lane(l).unwrap_or((&[], &[])),
+            _ => (&self.cells[l], &self.bins[l]),
+        }
+    }
+}
+
+impl<'a> PixelLowering<'a> {
+    pub fn new(
+        grid: &'a Grid,
+        width: u32,
+        height: u32,
+        range: &RangeAndSlices,
+        pose: &'a SensorPose,
+    ) -> Self {
+        let axes = GridAxes::new(grid);
+        let squares = squared_offsets(&axes, pose.position_m);
+        let packet = Packet::new(grid, &axes, pose, range, traversal_window(grid, range));
+        PixelLowering {
+            grid,
+            pose,
+            range: *range,
+            axes,
+            squares,
+            packet,
+            width: width as usize,
+            n_pixels: width as usize * height as usize,
+        }
+    }
+
+    pub fn n_pixels(&self) -> usize {
+        self.n_pixels
+    }
+
+    pub fn n_cells(&self) -> usize {
+        self.grid.n_cells()
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn range(&self) -> &RangeAndSlices {
+        &self.range
+    }
+
+    /// Pixels lowered per call of `lower` at most (1 without the packet walk).
+    pub fn group(&self) -> usize {
+        if self.packet.is_some() { LANES } else { 1 }
+    }
+
+    pub fn buffers(&self) -> PixelBuffers {
+        PixelBuffers {
+            packet: self.packet.as_ref().map(Packet::out),
+            from_packet: [false; LANES],
+            cells: Default::default(),
+            bins: Default::default(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Lowers pixels `first..first + n` (`n <= LANES`, pixel `p = v * width
+    /// + u`) into `out`; `out.get(l)` then holds pixel `first + l`.
+    pub fn lower(&self, first: usize, n: usize, out: &mut PixelBuffers) {
+        let n = n.min(LANES);
+        let at = |p: usize| ((p % self.width) as u32, (p / self.width) as u32);
+        out.from_packet = [false; LANES];
+        if let (Some(packet), Some(lanes)) = (&self.packet, out.packet.as_mut()) {
+            let dirs = std::array::from_fn(|l| {
+                (l < n && first + l < self.n_pixels)
+                    .then(|| {
+                        let (u, v) = at(first + l);
+                        ray_direction(self.pose, u as f64 + 0.5, v as f64 + 0.5)
+                    })
+                    .flatten()
+            });
+            packet.walk(&self.axes, &dirs, lanes);
+            for l in 0..n {
+                out.from_packet[l] = lanes.ok[l];
+            }
+        }
+        for l in 0..n {
+            if out.from_packet[l] {
+                continue;
+            }
+            out.scratch.clear();
+            out.cells[l].clear();
+            out.bins[l].clear();
+            if first + l >= self.n_pixels {
+                continue;
+            }
+            pixel_entries(
+                &self.axes,
+                self.grid,
+                self.pose,
+                &self.range,
+                &self.squares,
+                at(first + l),
+                &mut out.scratch,
+            );
+            for &(depth_m, cell) in &out.scratch {
+                out.cells[l].push(cell);
+                out.bins[l].push(self.range.bin(depth_m));
+            }
+        }
+    }
+}
+
 /// Lowers one sensor at one pose (MODEL.md section 4).
 ///
 /// Per pixel `p = v * width + u`: the cells crossed by its central ray (or
@@ -391,72 +533,33 @@ pub fn lower_into(
         parts.push((v, cells_row, bins_row, counts_row));
     }
     let overflow = std::sync::atomic::AtomicBool::new(false);
-    let packet = Packet::new(grid, &axes, pose, range, (t_lo, t_hi));
+    let lowering = PixelLowering::new(grid, width, height, range, pose);
     parts.into_par_iter().for_each_init(
-        || (Vec::new(), packet.as_ref().map(Packet::out)),
-        |(scratch, lanes), (v, cells_row, bins_row, counts_row)| {
+        || lowering.buffers(),
+        |buffers, (v, cells_row, bins_row, counts_row)| {
             let mut offset = 0usize;
             let mut u = 0usize;
             while u < width as usize {
-                // Four pixels at a time by the packet walk, else one.
-                let n = match (&packet, lanes.as_mut()) {
-                    (Some(packet), Some(lanes)) => {
-                        let n = LANES.min(width as usize - u);
-                        let dirs = std::array::from_fn(|l| {
-                            (l < n)
-                                .then(|| ray_direction(pose, (u + l) as f64 + 0.5, v as f64 + 0.5))
-                                .flatten()
-                        });
-                        packet.walk(&axes, &dirs, lanes);
-                        n
-                    }
-                    _ => 1,
-                };
+                let n = lowering.group().min(width as usize - u);
+                lowering.lower(v * width as usize + u, n, buffers);
                 for l in 0..n {
                     let count = &mut counts_row[u + l];
                     let slot = *count as usize;
-                    let cells_out = &mut cells_row[offset..offset + slot];
-                    let bins_out = &mut bins_row[offset..offset + slot];
-                    let written = match lanes.as_ref().and_then(|lanes| lanes.lane(l)) {
-                        Some((cells, bins)) if cells.len() <= slot => {
-                            for (out, &cell) in cells_out.iter_mut().zip(cells) {
-                                out.write(cell);
-                            }
-                            for (out, &bin) in bins_out.iter_mut().zip(bins) {
-                                out.write(bin);
-                            }
-                            Some(cells.len())
+                    let (cells, bins) = buffers.get(l);
+                    if cells.len() > slot {
+                        // Cannot happen (the bound is proven); the exact
+                        // two-pass path below takes over rather than
+                        // writing out of place.
+                        overflow.store(true, std::sync::atomic::Ordering::Relaxed);
+                        *count = 0;
+                    } else {
+                        for (out, &cell) in cells_row[offset..].iter_mut().zip(cells) {
+                            out.write(cell);
                         }
-                        Some(_) => None,
-                        None => {
-                            scratch.clear();
-                            pixel_entries(
-                                &axes,
-                                grid,
-                                pose,
-                                range,
-                                &squares,
-                                ((u + l) as u32, v as u32),
-                                scratch,
-                            );
-                            (scratch.len() <= slot).then(|| {
-                                for (k, &(depth_m, cell)) in scratch.iter().enumerate() {
-                                    cells_out[k].write(cell);
-                                    bins_out[k].write(range.bin(depth_m));
-                                }
-                                scratch.len()
-                            })
+                        for (out, &bin) in bins_row[offset..].iter_mut().zip(bins) {
+                            out.write(bin);
                         }
-                    };
-                    match written {
-                        Some(k) => *count = k as u64,
-                        None => {
-                            // Cannot happen (the bound is proven); the exact
-                            // two-pass path below takes over rather than
-                            // writing out of place.
-                            overflow.store(true, std::sync::atomic::Ordering::Relaxed);
-                            *count = 0;
-                        }
+                        *count = cells.len() as u64;
                     }
                     offset += slot;
                 }

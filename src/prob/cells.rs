@@ -13,6 +13,8 @@
 
 use crate::ir::{Aggregate, SensorKind};
 use crate::lower::Incidence;
+use crate::lower::incidence::{PixelBuffers, PixelLowering};
+use crate::lower::packet::LANES;
 use crate::prob::slices::{DepthRay, presence_ray, select};
 use rayon::prelude::*;
 
@@ -100,12 +102,140 @@ pub fn sensor_cells_in_chunks(
 ) -> Result<SensorCells, String> {
     check_structure(incidence, complements.len())?;
     let union = aggregate == Aggregate::Union;
-    let bounds = chunk_bounds(incidence, n_chunks.max(1));
+    let n_chunks = n_chunks.max(1);
+    let bounds = chunk_bounds(
+        incidence.width as usize,
+        incidence.height as usize,
+        n_chunks,
+    );
+    let source = Stored(incidence);
     let chunks: Vec<ChunkAccumulators> = bounds
         .par_windows(2)
-        .map(|w| scatter_chunk(incidence, kind, complements, union, w[0]..w[1]))
+        .map(|w| {
+            let entries = incidence.pixel_ptr[w[0]] as usize..incidence.pixel_ptr[w[1]] as usize;
+            let cells = &incidence.cells[entries];
+            let (first_cell, last_cell) = match cells.is_empty() {
+                true => (0, 0),
+                false => index_range(cells),
+            };
+            if last_cell >= complements.len() {
+                return Err(format!(
+                    "cell index {last_cell} is outside the grid of {} cells",
+                    complements.len()
+                ));
+            }
+            let span = if cells.is_empty() {
+                0
+            } else {
+                last_cell - first_cell + 1
+            };
+            Ok(scatter_chunk(
+                &source,
+                kind,
+                complements,
+                union,
+                w[0]..w[1],
+                first_cell,
+                span,
+            ))
+        })
         .collect::<Result<_, String>>()?;
     Ok(merge(&chunks, incidence.n_cells, union))
+}
+
+/// The fused pass: one sensor's per-cell probabilities straight from its
+/// pose, lowering each pixel as the pass reaches it and never storing the
+/// incidence (38 million entries, 300 MB, for a 640 x 480 sensor over the
+/// paper's grid). The same chunks, the same pixel order and the same
+/// operations as `sensor_cells` over `lower_sensor`'s incidence, so the
+/// same bits (tested).
+pub fn sensor_cells_lowered(
+    lowering: &PixelLowering,
+    kind: SensorKind,
+    complements: &[[f64; 2]],
+    aggregate: Aggregate,
+) -> Result<SensorCells, String> {
+    let n_cells = complements.len();
+    if n_cells > u32::MAX as usize {
+        return Err(format!(
+            "{n_cells} cells cannot be indexed (at most 2^32 - 1)"
+        ));
+    }
+    if lowering.n_cells() != n_cells {
+        return Err(format!(
+            "the sensor is lowered over {} cells, the grid has {n_cells}",
+            lowering.n_cells()
+        ));
+    }
+    let union = aggregate == Aggregate::Union;
+    let width = lowering.width();
+    let height = lowering.n_pixels().checked_div(width).unwrap_or(0);
+    let bounds = chunk_bounds(width, height, CHUNKS);
+    let source = Lowered(lowering);
+    let chunks: Vec<ChunkAccumulators> = bounds
+        .par_windows(2)
+        .map(|w| scatter_chunk(&source, kind, complements, union, w[0]..w[1], 0, n_cells))
+        .collect();
+    Ok(merge(&chunks, n_cells, union))
+}
+
+/// Where a chunk's pixels' entries come from: a stored incidence, or a
+/// sensor pose lowered on the fly. Pixels are loaded `group()` at a time
+/// into buffers; two buffers are live at once (the depth pass walks two
+/// pixels in lock-step).
+trait Source: Sync {
+    type Buffers;
+    fn buffers(&self) -> Self::Buffers;
+    fn group(&self) -> usize;
+    /// Makes pixels `first..first + n` (`n <= group()`) available.
+    fn load(&self, buffers: &mut Self::Buffers, first: usize, n: usize);
+    /// The `(cells, bins)` of pixel `first + l` of the last load.
+    fn get<'b>(&'b self, buffers: &'b Self::Buffers, l: usize) -> (&'b [u32], &'b [u32]);
+}
+
+struct Stored<'a>(&'a Incidence);
+
+impl Source for Stored<'_> {
+    type Buffers = usize;
+
+    fn buffers(&self) -> usize {
+        0
+    }
+
+    fn group(&self) -> usize {
+        LANES
+    }
+
+    fn load(&self, first_pixel: &mut usize, first: usize, _n: usize) {
+        *first_pixel = first;
+    }
+
+    fn get<'b>(&'b self, first_pixel: &'b usize, l: usize) -> (&'b [u32], &'b [u32]) {
+        let range = self.0.pixel_entries(first_pixel + l);
+        (&self.0.cells[range.clone()], &self.0.bins[range])
+    }
+}
+
+struct Lowered<'a, 'g>(&'a PixelLowering<'g>);
+
+impl Source for Lowered<'_, '_> {
+    type Buffers = PixelBuffers;
+
+    fn buffers(&self) -> PixelBuffers {
+        self.0.buffers()
+    }
+
+    fn group(&self) -> usize {
+        self.0.group()
+    }
+
+    fn load(&self, buffers: &mut PixelBuffers, first: usize, n: usize) {
+        self.0.lower(first, n, buffers);
+    }
+
+    fn get<'b>(&'b self, buffers: &'b PixelBuffers, l: usize) -> (&'b [u32], &'b [u32]) {
+        buffers.get(l)
+    }
 }
 
 /// The structural promises of `Incidence` that the pass relies on, checked
@@ -129,20 +259,15 @@ fn check_structure(incidence: &Incidence, n_cells: usize) -> Result<(), String> 
     Ok(())
 }
 
-/// Pixel boundaries of `n_chunks` chunks with about equal entry counts.
-/// Depends only on the incidence, never on the thread pool.
-fn chunk_bounds(incidence: &Incidence, n_chunks: usize) -> Vec<usize> {
-    let n_pixels = incidence.n_pixels();
-    let total = incidence.n_entries() as u64;
-    let mut bounds = vec![0];
-    for c in 1..n_chunks {
-        let target = total * c as u64 / n_chunks as u64;
-        // First pixel whose entries start at or after the target.
-        let p = incidence.pixel_ptr[..=n_pixels].partition_point(|&ptr| ptr < target);
-        bounds.push(p.clamp(*bounds.last().unwrap(), n_pixels));
-    }
-    bounds.push(n_pixels);
-    bounds
+/// Pixel boundaries of `n_chunks` chunks of whole image rows, as equal as
+/// rows allow. They depend only on the image size, never on the thread
+/// pool, nor on the entries: the fused pass (`sensor_cells_lowered`) must
+/// cut the image where the pass over a stored incidence does, before any
+/// entry exists, for the two to give the same bits.
+fn chunk_bounds(width: usize, height: usize, n_chunks: usize) -> Vec<usize> {
+    (0..=n_chunks)
+        .map(|c| height * c / n_chunks * width)
+        .collect()
 }
 
 /// The smallest and largest cell index of a non-empty list, with eight
@@ -164,31 +289,18 @@ fn index_range(cells: &[u32]) -> (usize, usize) {
     (lo as usize, hi as usize)
 }
 
-/// Runs the per-pixel pass over `pixels` and accumulates into a buffer that
-/// covers the cells these pixels touch.
-fn scatter_chunk(
-    incidence: &Incidence,
+/// Runs the per-pixel pass over `pixels` and accumulates into a buffer for
+/// the cells `first_cell..first_cell + span` (which must hold every cell
+/// these pixels touch).
+fn scatter_chunk<S: Source>(
+    source: &S,
     kind: SensorKind,
     complements: &[[f64; 2]],
     union: bool,
     pixels: std::ops::Range<usize>,
-) -> Result<ChunkAccumulators, String> {
-    let entries =
-        incidence.pixel_ptr[pixels.start] as usize..incidence.pixel_ptr[pixels.end] as usize;
-    let cells_in_chunk = &incidence.cells[entries];
-    if cells_in_chunk.is_empty() {
-        return Ok(ChunkAccumulators {
-            first_cell: 0,
-            cells: Vec::new(),
-        });
-    }
-    let (first_cell, last_cell) = index_range(cells_in_chunk);
-    if last_cell >= complements.len() {
-        return Err(format!(
-            "cell index {last_cell} is outside the grid of {} cells",
-            complements.len()
-        ));
-    }
+    first_cell: usize,
+    span: usize,
+) -> ChunkAccumulators {
     let neutral = if union { 1.0 } else { 0.0 };
     let mut acc = ChunkAccumulators {
         first_cell,
@@ -198,22 +310,30 @@ fn scatter_chunk(
                 vda: neutral,
                 count: 0
             };
-            last_cell - first_cell + 1
+            span
         ],
     };
+    if span == 0 {
+        return acc;
+    }
     match kind {
-        SensorKind::Depth => depth_pixels(incidence, pixels, complements, union, &mut acc),
+        SensorKind::Depth => depth_pixels(source, pixels, complements, union, &mut acc),
         SensorKind::Presence => {
             let mut scratch = PresenceScratch::default();
-            for p in pixels {
-                let range = incidence.pixel_entries(p);
-                let cells = &incidence.cells[range.clone()];
-                let bins = &incidence.bins[range];
-                presence_pixel(cells, bins, complements, union, &mut acc, &mut scratch);
+            let mut buffers = source.buffers();
+            let mut p = pixels.start;
+            while p < pixels.end {
+                let n = source.group().min(pixels.end - p);
+                source.load(&mut buffers, p, n);
+                for l in 0..n {
+                    let (cells, bins) = source.get(&buffers, l);
+                    presence_pixel(cells, bins, complements, union, &mut acc, &mut scratch);
+                }
+                p += n;
             }
         }
     }
-    Ok(acc)
+    acc
 }
 
 #[inline]
@@ -239,35 +359,43 @@ fn scatter_one(acc: &mut ChunkAccumulators, cell: u32, p_ga: f64, p_vda: f64, un
 /// two pixels far apart in the chunk (one from each half, whose cells
 /// rarely coincide) are stepped in lock-step: the processor overlaps the
 /// two chains.
-fn depth_pixels(
-    incidence: &Incidence,
+fn depth_pixels<S: Source>(
+    source: &S,
     pixels: std::ops::Range<usize>,
     complements: &[[f64; 2]],
     union: bool,
     acc: &mut ChunkAccumulators,
 ) {
-    let cursor = |p: usize| {
-        let range = incidence.pixel_entries(p);
-        DepthCursor::new(&incidence.cells[range.clone()], &incidence.bins[range])
-    };
     let half = pixels.len() / 2;
-    for k in 0..half {
-        let mut a = cursor(pixels.start + k);
-        let mut b = cursor(pixels.start + half + k);
-        let common = a.cells.len().min(b.cells.len());
-        for e in 0..common {
-            a.step(e, complements, union, acc);
-            b.step(e, complements, union, acc);
+    let (mut first, mut second) = (source.buffers(), source.buffers());
+    let mut k = 0;
+    while k < half {
+        let n = source.group().min(half - k);
+        source.load(&mut first, pixels.start + k, n);
+        source.load(&mut second, pixels.start + half + k, n);
+        for l in 0..n {
+            let (cells, bins) = source.get(&first, l);
+            let mut a = DepthCursor::new(cells, bins);
+            let (cells, bins) = source.get(&second, l);
+            let mut b = DepthCursor::new(cells, bins);
+            let common = a.cells.len().min(b.cells.len());
+            for e in 0..common {
+                a.step(e, complements, union, acc);
+                b.step(e, complements, union, acc);
+            }
+            for e in common..a.cells.len() {
+                a.step(e, complements, union, acc);
+            }
+            for e in common..b.cells.len() {
+                b.step(e, complements, union, acc);
+            }
         }
-        for e in common..a.cells.len() {
-            a.step(e, complements, union, acc);
-        }
-        for e in common..b.cells.len() {
-            b.step(e, complements, union, acc);
-        }
+        k += n;
     }
     if pixels.len() % 2 == 1 {
-        let mut last = cursor(pixels.end - 1);
+        source.load(&mut first, pixels.end - 1, 1);
+        let (cells, bins) = source.get(&first, 0);
+        let mut last = DepthCursor::new(cells, bins);
         for e in 0..last.cells.len() {
             last.step(e, complements, union, acc);
         }
@@ -457,21 +585,15 @@ mod tests {
     }
 
     #[test]
-    fn chunks_cover_every_pixel_in_order() {
-        // Pixels with 0, 5, 0, 1, 10 entries.
-        let incidence = Incidence {
-            n_cells: 20,
-            width: 5,
-            height: 1,
-            pixel_ptr: vec![0, 0, 5, 5, 6, 16],
-            cells: (0..16).collect(),
-            bins: vec![0; 16],
-        };
-        for n in 1..8 {
-            let bounds = chunk_bounds(&incidence, n);
-            assert_eq!(bounds.len(), n + 1);
-            assert_eq!((bounds[0], bounds[n]), (0, 5));
-            assert!(bounds.windows(2).all(|w| w[0] <= w[1]));
+    fn chunks_are_whole_rows_covering_every_pixel_in_order() {
+        for (width, height) in [(5, 7), (640, 480), (3, 1), (4, 2)] {
+            for n in 1..9 {
+                let bounds = chunk_bounds(width, height, n);
+                assert_eq!(bounds.len(), n + 1);
+                assert_eq!((bounds[0], bounds[n]), (0, width * height));
+                assert!(bounds.windows(2).all(|w| w[0] <= w[1]));
+                assert!(bounds.iter().all(|b| b % width == 0));
+            }
         }
     }
 }

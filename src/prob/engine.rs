@@ -39,6 +39,20 @@ pub trait Lowering: Send + Sync {
         s: &[f64],
     ) -> Result<SensorPose, String>;
     fn lower_sensor(&self, grid: &Grid, sensor: &Sensor, pose: &SensorPose) -> Incidence;
+    /// One sensor's per-cell vectors at a pose: by default `lower_sensor`
+    /// then the pass over its incidence; the real stage 3 fuses the two
+    /// (same bits, never storing the incidence).
+    fn sensor_cells(
+        &self,
+        grid: &Grid,
+        sensor: &Sensor,
+        pose: &SensorPose,
+        complements: &[[f64; 2]],
+        aggregate: Aggregate,
+    ) -> Result<SensorCells, String> {
+        let incidence = self.lower_sensor(grid, sensor, pose);
+        sensor_cells(&incidence, sensor.kind, complements, aggregate)
+    }
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64;
 }
 
@@ -90,10 +104,9 @@ pub struct SensorPlacement {
 /// results must not depend on timing).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Timings {
-    /// Lowering of the sensors that missed the cache.
-    pub lower_s: f64,
-    /// Slice pass and return to cells [15]-[19] of those sensors.
-    pub cells_s: f64,
+    /// The sensors that missed the cache: lowering, slice pass and return
+    /// to cells [15]-[19] (one fused pass per sensor).
+    pub sensors_s: f64,
     /// Fusion and cost [20]-[24], [6].
     pub fuse_s: f64,
     /// Sensors lowered in this evaluation (cache misses).
@@ -341,37 +354,38 @@ impl Evaluator {
             .iter()
             .map(|&i| {
                 let started = Instant::now();
-                let incidence = self
-                    .lowering
-                    .lower_sensor(&self.grid, &sensors[i], &poses[i]);
-                let lowered = Instant::now();
                 let aggregate = self.scenario.objective.aggregate;
-                let cells = sensor_cells(&incidence, sensors[i].kind, &self.complements, aggregate)
+                let cells = self
+                    .lowering
+                    .sensor_cells(
+                        &self.grid,
+                        &sensors[i],
+                        &poses[i],
+                        &self.complements,
+                        aggregate,
+                    )
                     .map_err(|message| EvalError::Scenario {
                         message: format!("sensor `{}`: {message}", sensors[i].name),
                     })?;
-                let lower_s = (lowered - started).as_secs_f64();
-                let cells_s = lowered.elapsed().as_secs_f64();
+                let sensor_s = started.elapsed().as_secs_f64();
                 Ok((
                     i,
                     Arc::new(CachedSensor {
                         key: keys[i].clone(),
                         cells,
                     }),
-                    lower_s,
-                    cells_s,
+                    sensor_s,
                 ))
             })
-            .collect::<Result<Vec<(usize, Arc<CachedSensor>, f64, f64)>, EvalError>>()?;
+            .collect::<Result<Vec<(usize, Arc<CachedSensor>, f64)>, EvalError>>()?;
         let mut timings = Timings {
             sensors_lowered: missing.len(),
             ..Timings::default()
         };
-        for (i, entry, lower_s, cells_s) in fresh {
+        for (i, entry, sensor_s) in fresh {
             lock(&self.caches[i]).put(entry.clone());
             cached[i] = Some(entry);
-            timings.lower_s += lower_s;
-            timings.cells_s += cells_s;
+            timings.sensors_s += sensor_s;
         }
         Ok((cached.into_iter().flatten().collect(), timings))
     }

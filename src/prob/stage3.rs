@@ -2,8 +2,10 @@
 //! which calls `crate::lower` (grid priors, sensor poses, incidences and the
 //! separation penalty).
 
-use crate::ir::{Objective, Scenario, Sensor, Vec3};
+use crate::ir::{Aggregate, Objective, Scenario, Sensor, Vec3};
+use crate::lower::incidence::{PixelLowering, RangeAndSlices};
 use crate::lower::{Grid, Incidence, Priors, SensorPose};
+use crate::prob::cells::{SensorCells, sensor_cells_lowered};
 use crate::prob::engine::Lowering;
 
 /// The real stage 3.
@@ -26,6 +28,19 @@ impl Lowering for StageThree {
 
     fn lower_sensor(&self, grid: &Grid, sensor: &Sensor, pose: &SensorPose) -> Incidence {
         crate::lower::lower_sensor(grid, sensor, pose)
+    }
+
+    fn sensor_cells(
+        &self,
+        grid: &Grid,
+        sensor: &Sensor,
+        pose: &SensorPose,
+        complements: &[[f64; 2]],
+        aggregate: Aggregate,
+    ) -> Result<SensorCells, String> {
+        let range = RangeAndSlices::of(sensor, grid);
+        let lowering = PixelLowering::new(grid, sensor.width_px, sensor.height_px, &range, pose);
+        sensor_cells_lowered(&lowering, sensor.kind, complements, aggregate)
     }
 
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64 {
