@@ -464,7 +464,6 @@ pub fn lower_into(
     out: &mut Incidence,
 ) {
     let axes = GridAxes::new(grid);
-    let squares = squared_offsets(&axes, pose.position_m);
     let n_pixels = width as usize * height as usize;
     out.n_cells = grid.n_cells();
     out.width = width;
@@ -479,196 +478,124 @@ pub fn lower_into(
         out.bins.clear();
         return;
     }
-    // Pass 1 (cheap, O(1) per ray): an upper bound on each pixel's entries.
-    let margin = depth_margin_m(grid);
-    let (t_lo, t_hi) = (
-        (range.range_min_m - margin).max(0.0),
-        range.range_max_m + margin,
-    );
-    let mut bounds = vec![0u64; n_pixels];
-    bounds
-        .par_chunks_mut(width as usize)
-        .enumerate()
-        .for_each(|(v, row)| {
-            for (u, bound) in row.iter_mut().enumerate() {
-                *bound = subray_points(u as u32, v as u32, range.subrays)
-                    .filter_map(|(pu, pv)| ray_direction(pose, pu, pv))
-                    .map(|dir| {
-                        visit_bound(&axes, &Ray::new(pose.position_m, dir), t_lo, t_hi) as u64
-                    })
-                    .sum::<u64>()
-                    .min(out.n_cells as u64);
-            }
-        });
-    let mut slot_start = Vec::with_capacity(n_pixels + 1);
-    slot_start.push(0u64);
-    let mut total = 0u64;
-    for &b in &bounds {
-        total += b;
-        slot_start.push(total);
-    }
-    // Pass 2: every row fills the slots of its pixels, in parallel, and
-    // records how many entries each really has. The slots are written into
-    // uninitialised capacity: zeroing 300 MB first took a third of the
-    // time, on one thread, and the rows now touch their pages in parallel.
-    let total = total as usize;
-    out.cells.clear();
-    out.bins.clear();
-    out.cells.reserve(total);
-    out.bins.reserve(total);
-    let mut parts = Vec::with_capacity(height as usize);
-    let (mut cells_rest, mut bins_rest) = (
-        &mut out.cells.spare_capacity_mut()[..total],
-        &mut out.bins.spare_capacity_mut()[..total],
-    );
-    let mut counts_rest = bounds.as_mut_slice();
-    for v in 0..height as usize {
-        let len = (slot_start[(v + 1) * width as usize] - slot_start[v * width as usize]) as usize;
-        let (cells_row, tail) = cells_rest.split_at_mut(len);
-        cells_rest = tail;
-        let (bins_row, tail) = bins_rest.split_at_mut(len);
-        bins_rest = tail;
-        let (counts_row, tail) = counts_rest.split_at_mut(width as usize);
-        counts_rest = tail;
-        parts.push((v, cells_row, bins_row, counts_row));
-    }
-    let overflow = std::sync::atomic::AtomicBool::new(false);
-    let lowering = PixelLowering::new(grid, width, height, range, pose);
-    parts.into_par_iter().for_each_init(
-        || lowering.buffers(),
-        |buffers, (v, cells_row, bins_row, counts_row)| {
-            let mut offset = 0usize;
-            let mut u = 0usize;
-            while u < width as usize {
-                let n = lowering.group().min(width as usize - u);
-                lowering.lower(v * width as usize + u, n, buffers);
-                for l in 0..n {
-                    let count = &mut counts_row[u + l];
-                    let slot = *count as usize;
-                    let (cells, bins) = buffers.get(l);
-                    if cells.len() > slot {
-                        // Cannot happen (the bound is proven); the exact
-                        // two-pass path below takes over rather than
-                        // writing out of place.
-                        overflow.store(true, std::sync::atomic::Ordering::Relaxed);
-                        *count = 0;
-                    } else {
-                        for (out, &cell) in cells_row[offset..].iter_mut().zip(cells) {
-                            out.write(cell);
-                        }
-                        for (out, &bin) in bins_row[offset..].iter_mut().zip(bins) {
-                            out.write(bin);
-                        }
-                        *count = cells.len() as u64;
-                    }
-                    offset += slot;
-                }
-                u += n;
-            }
-        },
-    );
-    if overflow.into_inner() {
-        lower_exact_two_pass(&axes, &squares, grid, width, height, range, pose, out);
-        return;
-    }
-    // Pass 3: close the gaps.
+    // The capacity: the proven bound on each pixel's entries (O(1) per
+    // ray), summed. Only the capacity: nothing is written at bounded places.
+    let (t_lo, t_hi) = traversal_window(grid, range);
+    let capacity: u64 = (0..height)
+        .into_par_iter()
+        .map(|v| {
+            (0..width)
+                .map(|u| {
+                    subray_points(u, v, range.subrays)
+                        .filter_map(|(pu, pv)| ray_direction(pose, pu, pv))
+                        .map(|dir| {
+                            visit_bound(&axes, &Ray::new(pose.position_m, dir), t_lo, t_hi) as u64
+                        })
+                        .sum::<u64>()
+                        .min(out.n_cells as u64)
+                })
+                .sum::<u64>()
+        })
+        .sum();
     out.pixel_ptr.clear();
     out.pixel_ptr.reserve(n_pixels + 1);
     out.pixel_ptr.push(0);
-    let mut written = 0u64;
-    for &count in &bounds {
-        written += count;
-        out.pixel_ptr.push(written);
-    }
-    let written = written as usize;
-    compact(
-        &mut out.cells.spare_capacity_mut()[..total],
-        &slot_start,
-        &out.pixel_ptr,
-        width as usize,
-    );
-    compact(
-        &mut out.bins.spare_capacity_mut()[..total],
-        &slot_start,
-        &out.pixel_ptr,
-        width as usize,
-    );
-    // SAFETY: `compact` initialised every place below `written`: each
-    // pixel's entries were written in pass 2 (`bounds` holds how many) and
-    // moved to `pixel_ptr[p]..pixel_ptr[p + 1]`, and these ranges tile
-    // `0..written`.
-    unsafe {
-        out.cells.set_len(written);
-        out.bins.set_len(written);
+    out.cells.clear();
+    out.bins.clear();
+    out.cells.reserve(capacity as usize);
+    out.bins.reserve(capacity as usize);
+    // Blocks of image rows in order: the rows of a block are lowered in
+    // parallel into per-row staging buffers, then copied, in parallel, to
+    // their exact places after the blocks before. Every entry is written to
+    // the result once, where it belongs: no zeroing, no gaps to close.
+    let lowering = PixelLowering::new(grid, width, height, range, pose);
+    let mut staging: Vec<RowStage> = (0..BLOCK_ROWS.min(height as usize))
+        .map(|_| RowStage::default())
+        .collect();
+    let width = width as usize;
+    for block_start in (0..height as usize).step_by(BLOCK_ROWS) {
+        let rows = BLOCK_ROWS.min(height as usize - block_start);
+        staging[..rows].par_iter_mut().enumerate().for_each_init(
+            || lowering.buffers(),
+            |buffers, (i, stage)| {
+                stage.cells.clear();
+                stage.bins.clear();
+                stage.counts.clear();
+                let row_start = (block_start + i) * width;
+                let mut u = 0;
+                while u < width {
+                    let n = lowering.group().min(width - u);
+                    lowering.lower(row_start + u, n, buffers);
+                    for l in 0..n {
+                        let (cells, bins) = buffers.get(l);
+                        stage.cells.extend_from_slice(cells);
+                        stage.bins.extend_from_slice(bins);
+                        stage.counts.push(cells.len() as u64);
+                    }
+                    u += n;
+                }
+            },
+        );
+        let block_len: usize = staging[..rows].iter().map(|s| s.cells.len()).sum();
+        let start = out.cells.len();
+        // A no-op while the bound holds (it is proven to).
+        out.cells.reserve(block_len);
+        out.bins.reserve(block_len);
+        copy_rows(
+            &mut out.cells.spare_capacity_mut()[..block_len],
+            staging[..rows].iter().map(|s| s.cells.as_slice()),
+        );
+        copy_rows(
+            &mut out.bins.spare_capacity_mut()[..block_len],
+            staging[..rows].iter().map(|s| s.bins.as_slice()),
+        );
+        // SAFETY: `copy_rows` wrote all `block_len` places after `start`
+        // (the rows' lengths sum to `block_len`).
+        unsafe {
+            out.cells.set_len(start + block_len);
+            out.bins.set_len(start + block_len);
+        }
+        let mut end = *out.pixel_ptr.last().unwrap_or(&0);
+        for stage in &staging[..rows] {
+            for &count in &stage.counts {
+                end += count;
+                out.pixel_ptr.push(end);
+            }
+        }
     }
 }
 
-/// Rows of pixels per group of the parallel compaction.
-const COMPACT_GROUPS: usize = 4;
+/// Image rows per block of `lower_into`: enough for both cores to have
+/// several rows each, few enough that the staging (about 0.6 MB per
+/// 640-pixel row of the paper's example) stays in cache.
+const BLOCK_ROWS: usize = 16;
 
-/// Moves every pixel's entries from its slot (`slot_start[p]..`, `count =
-/// pixel_ptr[p + 1] - pixel_ptr[p]` of them) to `pixel_ptr[p]..`, closing
-/// the gaps, in parallel over groups of rows.
-///
-/// Each move is to the left, so a group moving its pixels in order never
-/// overwrites an entry of its own it has still to read; what it must not
-/// touch are the slots of the groups before it. A group's destinations are
-/// `D_g..D_{g+1}` and its slots `S_g..S_{g+1}`, with `D_g <= S_g`: the
-/// entries bound for `S_g..` are moved in place, inside the group's own
-/// slots, and the first `S_g - D_g` (the slack of the groups before, a few
-/// per cent of the whole) are set aside and written to `D_g..S_g` once every
-/// group is done.
-fn compact(
-    values: &mut [std::mem::MaybeUninit<u32>],
-    slot_start: &[u64],
-    pixel_ptr: &[u64],
-    width: usize,
+/// One image row's entries before they are placed.
+#[derive(Default)]
+struct RowStage {
+    cells: Vec<u32>,
+    bins: Vec<u32>,
+    counts: Vec<u64>,
+}
+
+/// Copies consecutive rows into `dest` (whose length is the rows' total),
+/// in parallel.
+fn copy_rows<'r>(
+    dest: &mut [std::mem::MaybeUninit<u32>],
+    rows: impl Iterator<Item = &'r [u32]>,
 ) {
-    let n_pixels = pixel_ptr.len() - 1;
-    let rows = n_pixels.div_ceil(width.max(1));
-    let per_group = rows.div_ceil(COMPACT_GROUPS).max(1) * width.max(1);
-    let group_pixels: Vec<(usize, usize)> = (0..n_pixels)
-        .step_by(per_group.max(1))
-        .map(|first| (first, (first + per_group).min(n_pixels)))
-        .collect();
-    // Split the slots into each group's own region.
-    let mut regions = Vec::with_capacity(group_pixels.len());
-    let mut rest = &mut *values;
-    let mut consumed = 0usize;
-    for &(first, end) in &group_pixels {
-        let (start, stop) = (slot_start[first] as usize, slot_start[end] as usize);
-        let (_, tail) = rest.split_at_mut(start - consumed);
-        let (region, tail) = tail.split_at_mut(stop - start);
+    let mut parts = Vec::new();
+    let mut rest = dest;
+    for row in rows {
+        let (part, tail) = rest.split_at_mut(row.len());
         rest = tail;
-        consumed = stop;
-        regions.push((first, end, region));
+        parts.push((part, row));
     }
-    let set_aside: Vec<(usize, Vec<std::mem::MaybeUninit<u32>>)> = regions
-        .into_par_iter()
-        .map(|(first, end, region)| {
-            let slots_from = slot_start[first] as usize;
-            let dest_from = pixel_ptr[first] as usize;
-            let lead = slots_from - dest_from;
-            let mut aside = Vec::with_capacity(lead);
-            for p in first..end {
-                let src = slot_start[p] as usize - slots_from;
-                let dest = pixel_ptr[p] as usize;
-                let count = (pixel_ptr[p + 1] - pixel_ptr[p]) as usize;
-                let to_aside = count.min(lead.saturating_sub(dest - dest_from));
-                aside.extend_from_slice(&region[src..src + to_aside]);
-                if to_aside < count {
-                    // dest + to_aside >= slots_from here (the lead is full).
-                    region.copy_within(src + to_aside..src + count, dest + to_aside - slots_from);
-                }
-            }
-            (dest_from, aside)
-        })
-        .collect();
-    // Every group has finished reading its slots: the set-aside entries go
-    // to their places below each group's slots.
-    for (dest_from, aside) in set_aside {
-        values[dest_from..dest_from + aside.len()].copy_from_slice(&aside);
-    }
+    parts.into_par_iter().for_each(|(part, row)| {
+        for (out, &value) in part.iter_mut().zip(row) {
+            out.write(value);
+        }
+    });
 }
 
 /// The same result as `lower_with` by an exact two-pass method (count every
