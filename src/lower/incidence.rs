@@ -580,10 +580,7 @@ struct RowStage {
 
 /// Copies consecutive rows into `dest` (whose length is the rows' total),
 /// in parallel.
-fn copy_rows<'r>(
-    dest: &mut [std::mem::MaybeUninit<u32>],
-    rows: impl Iterator<Item = &'r [u32]>,
-) {
+fn copy_rows<'r>(dest: &mut [std::mem::MaybeUninit<u32>], rows: impl Iterator<Item = &'r [u32]>) {
     let mut parts = Vec::new();
     let mut rest = dest;
     for row in rows {

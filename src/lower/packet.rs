@@ -65,7 +65,6 @@ pub struct Packet {
     first_face: [f64; 3],
     centre_origin: [f64; 3],
     cell_m: f64,
-    dims_f: [f64; 3],
     nx_f: f64,
     nxy_f: f64,
     focal_m: [f64; 3],
@@ -121,7 +120,6 @@ impl Packet {
             first_face: [axes.faces[0][0], axes.faces[1][0], axes.faces[2][0]],
             centre_origin: grid.origin_m,
             cell_m: h,
-            dims_f: grid.dims.map(|n| n as f64),
             nx_f: grid.dims[0] as f64,
             nxy_f: (grid.dims[0] * grid.dims[1]) as f64,
             focal_m: pose.position_m,
@@ -262,7 +260,6 @@ mod avx2 {
         let [first_x, first_y, first_z] = packet.first_face.map(splat);
         let [centre_x, centre_y, centre_z] = packet.centre_origin.map(splat);
         let [f_x, f_y, f_z] = packet.focal_m.map(splat);
-        let [n_x, n_y, n_z] = packet.dims_f.map(splat);
         let h = splat(packet.cell_m);
         let nx = splat(packet.nx_f);
         let nxy = splat(packet.nxy_f);
@@ -273,10 +270,9 @@ mod avx2 {
         let range_max = splat(window.range_max_m());
         let bin_min = splat(packet.range_min_m);
         let slice = splat(packet.slice_m);
-        let zero = _mm256_setzero_pd();
         let ones = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
-        let mut previous_depth = splat(f64::NEG_INFINITY);
-        let mut previous_cell = splat(-1.0);
+        let mut previous_sq = splat(f64::NEG_INFINITY);
+        let above = splat(1.0 + 1e-12);
         let mut in_order = ones;
         let mut len = [0usize; LANES];
         let [c0, c1, c2, c3] = &mut out.cells;
@@ -331,17 +327,14 @@ mod avx2 {
                 _mm256_mul_pd(nxy, iz),
             );
             let bin = _mm256_div_pd(_mm256_sub_pd(depth, bin_min), slice);
-            // Sorted by (depth, cell) so far, over the emitted cells.
-            let after = _mm256_or_pd(
-                _mm256_cmp_pd::<_CMP_GT_OQ>(depth, previous_depth),
-                _mm256_and_pd(
-                    _mm256_cmp_pd::<_CMP_EQ_OQ>(depth, previous_depth),
-                    _mm256_cmp_pd::<_CMP_GT_OQ>(cell, previous_cell),
-                ),
-            );
+            // In order so far: each emitted cell's squared depth clearly
+            // above the previous one's, so its depth (a correctly rounded
+            // square root) strictly greater. A near tie, rare (two cells
+            // about equally far from F, met one after the other), sends
+            // the pixel to the scalar path, which sorts.
+            let after = _mm256_cmp_pd::<_CMP_GT_OQ>(depth_sq, _mm256_mul_pd(previous_sq, above));
             in_order = _mm256_and_pd(in_order, _mm256_or_pd(after, _mm256_andnot_pd(emit, ones)));
-            previous_depth = _mm256_blendv_pd(previous_depth, depth, emit);
-            previous_cell = _mm256_blendv_pd(previous_cell, cell, emit);
+            previous_sq = _mm256_blendv_pd(previous_sq, depth_sq, emit);
             let cell_i = _mm256_cvttpd_epi32(cell);
             let bin_i = _mm256_cvttpd_epi32(bin);
             let bits = _mm256_movemask_pd(emit) as usize;
@@ -363,20 +356,13 @@ mod avx2 {
             len[3] += (bits >> 3) & 1;
             // The end of the range, then the step and the grid's sides.
             active = _mm256_andnot_pd(_mm256_cmp_pd::<_CMP_GE_OQ>(t_next, t_end), active);
+            // No test of the grid's sides is needed: a lane in the last
+            // cell along an axis has that axis's exit face next, whose time
+            // (computed as `clip` computes it) bounds t_end, so choosing it
+            // ends the lane above before it could step out.
             ix = _mm256_add_pd(ix, _mm256_and_pd(x_first, dx));
             iy = _mm256_add_pd(iy, _mm256_and_pd(y_first, dy));
             iz = _mm256_add_pd(iz, _mm256_and_pd(z_first, dz));
-            let outside = |i: __m256d, n: __m256d| {
-                _mm256_or_pd(
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(i, zero),
-                    _mm256_cmp_pd::<_CMP_GE_OQ>(i, n),
-                )
-            };
-            let left = _mm256_or_pd(
-                _mm256_or_pd(outside(ix, n_x), outside(iy, n_y)),
-                outside(iz, n_z),
-            );
-            active = _mm256_andnot_pd(left, active);
             if _mm256_movemask_pd(active) == 0 {
                 finished = true;
                 break;
