@@ -414,3 +414,62 @@ fn the_packet_walk_matches_the_scalar_walk_on_the_example() {
         );
     }
 }
+
+/// Each vector kernel of this machine (AVX-512 with eight lanes, AVX2 with
+/// four), driven directly: every lane it reports as complete holds exactly
+/// the scalar path's entries for its pixel, and it reports nearly every
+/// lane complete (the rest go to the scalar path, which sorts).
+#[test]
+fn every_packet_kernel_matches_the_scalar_walk_lane_by_lane() {
+    use cellc::lower::packet::{Packet, available_kernels};
+    let kernels = available_kernels();
+    if cfg!(target_arch = "x86_64") && std::arch::is_x86_feature_detected!("avx2") {
+        assert!(!kernels.is_empty());
+    }
+    let mut scenario = testing::paper_example_a()
+        .with_cell_size(0.06)
+        .with_image_size(64, 48);
+    scenario.robot = None;
+    let grid = Grid::from_workcell(&scenario.workcell);
+    let axes = GridAxes::new(&grid);
+    let range = RangeAndSlices::of(&scenario.sensors[0], &grid);
+    let margin = grid.cell_m * 0.5 * 3f64.sqrt() * (1.0 + 1e-9) + 1e-12;
+    let window = (
+        (range.range_min_m - margin).max(0.0),
+        range.range_max_m + margin,
+    );
+    for kernel in kernels {
+        for s in [0.0, 0.55] {
+            let pose = sensor_pose(&scenario, 0, &[s]).unwrap();
+            let reference = lower_two_pass(&grid, 64, 48, &range, &pose);
+            let packet = Packet::with_kernel(kernel, &grid, &axes, &pose, &range, window)
+                .expect("an available kernel");
+            let mut out = packet.out();
+            let (mut complete, mut total) = (0, 0);
+            for first in (0..64 * 48).step_by(packet.lanes()) {
+                let dirs: Vec<Option<Vec3>> = (first..first + packet.lanes())
+                    .map(|p| ray_direction(&pose, (p % 64) as f64 + 0.5, (p / 64) as f64 + 0.5))
+                    .collect();
+                packet.walk(&axes, &dirs, &mut out);
+                for l in 0..packet.lanes() {
+                    total += 1;
+                    if let Some((cells, bins)) = out.lane(l) {
+                        complete += 1;
+                        let e = reference.pixel_entries(first + l);
+                        assert_eq!(
+                            cells,
+                            &reference.cells[e.clone()],
+                            "{kernel:?} pixel {}",
+                            first + l
+                        );
+                        assert_eq!(bins, &reference.bins[e], "{kernel:?} pixel {}", first + l);
+                    }
+                }
+            }
+            assert!(
+                complete * 100 >= total * 99,
+                "{kernel:?}: {complete} of {total} lanes complete"
+            );
+        }
+    }
+}

@@ -357,7 +357,7 @@ impl<'a> PixelLowering<'a> {
 
     /// Pixels lowered per call of `lower` at most (1 without the packet walk).
     pub fn group(&self) -> usize {
-        if self.packet.is_some() { LANES } else { 1 }
+        self.packet.as_ref().map_or(1, Packet::lanes)
     }
 
     pub fn buffers(&self) -> PixelBuffers {
@@ -373,11 +373,11 @@ impl<'a> PixelLowering<'a> {
     /// Lowers pixels `first..first + n` (`n <= LANES`, pixel `p = v * width
     /// + u`) into `out`; `out.get(l)` then holds pixel `first + l`.
     pub fn lower(&self, first: usize, n: usize, out: &mut PixelBuffers) {
-        let n = n.min(LANES);
+        let n = n.min(self.group());
         let at = |p: usize| ((p % self.width) as u32, (p / self.width) as u32);
         out.from_packet = [false; LANES];
         if let (Some(packet), Some(lanes)) = (&self.packet, out.packet.as_mut()) {
-            let dirs = std::array::from_fn(|l| {
+            let dirs: [Option<Vec3>; LANES] = std::array::from_fn(|l| {
                 (l < n && first + l < self.n_pixels)
                     .then(|| {
                         let (u, v) = at(first + l);

@@ -1,12 +1,13 @@
-//! Stage 3 (lower), the fast path: four pixels' rays walked at once in the
-//! lanes of 256-bit vectors (AVX2, detected at run time), each lane giving
-//! exactly the entries `pixel_entries` gives for its pixel.
+//! Stage 3 (lower), the fast path: the rays of eight pixels walked at once
+//! in the lanes of 512-bit vectors (AVX-512), or of four in 256-bit vectors
+//! (AVX2), whichever the machine has (detected at run time), each lane
+//! giving exactly the entries `pixel_entries` gives for its pixel.
 //!
 //! **Why.** The scalar walk (`traverse::Walk`) is bound by one chain of
 //! dependent operations per step: compare the three next face times, step
 //! the chosen axis, compute that axis's next face time, compare again
-//! (about 17 cycles per cell on the development machine). Four rays in
-//! four lanes run four such chains for the price of one, and the depth,
+//! (about 17 cycles per cell on the development machine). Rays in lanes
+//! run several such chains for the price of one, and the depth,
 //! range test, bin and cell index of each visited cell are computed in the
 //! same vectors.
 //!
@@ -34,16 +35,17 @@ use super::incidence::{DepthWindow, RangeAndSlices};
 use super::traverse::{GridAxes, Ray, Walk};
 use super::{Grid, SensorPose};
 
-/// Rays per packet.
-pub const LANES: usize = 4;
+/// Rays per packet at most (AVX-512; AVX2 packets have four).
+pub const LANES: usize = 8;
 
-/// The entries of the (up to) four pixels of one packet.
+/// The entries of the (up to) eight pixels of one packet.
 #[derive(Debug, Clone)]
 pub struct PacketOut {
-    /// Per lane, `len[l]` entries in `cells[l][..len[l]]`, `bins[l][..len[l]]`.
-    pub cells: [Vec<u32>; LANES],
-    pub bins: [Vec<u32>; LANES],
-    pub len: [usize; LANES],
+    /// Lane `l`'s entries are `cells[l * cap..][..len[l]]`, likewise `bins`.
+    cells: Vec<u32>,
+    bins: Vec<u32>,
+    cap: usize,
+    len: [usize; LANES],
     /// Whether the lane's entries are complete and in order; when false the
     /// caller lowers that pixel by the scalar path.
     pub ok: [bool; LANES],
@@ -52,13 +54,46 @@ pub struct PacketOut {
 impl PacketOut {
     /// The entries of lane `l`, when the lane succeeded.
     pub fn lane(&self, l: usize) -> Option<(&[u32], &[u32])> {
-        self.ok[l].then(|| (&self.cells[l][..self.len[l]], &self.bins[l][..self.len[l]]))
+        let range = l * self.cap..l * self.cap + self.len[l];
+        self.ok[l].then(|| (&self.cells[range.clone()], &self.bins[range]))
+    }
+}
+
+/// Which vector unit walks the lanes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// Eight lanes of 512-bit vectors (AVX-512 F, VL and DQ).
+    Avx512,
+    /// Four lanes of 256-bit vectors.
+    Avx2,
+}
+
+/// The kernels this machine can run, best first.
+pub fn available_kernels() -> Vec<Kernel> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let mut kernels = Vec::new();
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+        {
+            kernels.push(Kernel::Avx512);
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            kernels.push(Kernel::Avx2);
+        }
+        kernels
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        Vec::new()
     }
 }
 
 /// The per-pose constants of the packet walk.
 #[derive(Debug, Clone)]
 pub struct Packet {
+    unit: Kernel,
     /// Steps a walk can take at most (`nx + ny + nz`: every step moves one
     /// index one place towards the grid's side), plus one.
     cap: usize,
@@ -85,7 +120,20 @@ impl Packet {
         range: &RangeAndSlices,
         window: (f64, f64),
     ) -> Option<Packet> {
-        if !avx2_available() || range.subrays != 1 {
+        Self::with_kernel(vector_unit()?, grid, axes, pose, range, window)
+    }
+
+    /// As `new` with a given kernel, which must be one of
+    /// `available_kernels()` (`None` otherwise).
+    pub fn with_kernel(
+        unit: Kernel,
+        grid: &Grid,
+        axes: &GridAxes,
+        pose: &SensorPose,
+        range: &RangeAndSlices,
+        window: (f64, f64),
+    ) -> Option<Packet> {
+        if !available_kernels().contains(&unit) || range.subrays != 1 {
             return None;
         }
         let n_cells = grid.n_cells();
@@ -116,6 +164,7 @@ impl Packet {
         }
         let h = grid.cell_m;
         Some(Packet {
+            unit,
             cap: grid.dims.iter().sum::<usize>() + 1,
             first_face: [axes.faces[0][0], axes.faces[1][0], axes.faces[2][0]],
             centre_origin: grid.origin_m,
@@ -131,62 +180,83 @@ impl Packet {
         })
     }
 
+    /// Rays per packet: 8 with AVX-512, 4 with AVX2.
+    pub fn lanes(&self) -> usize {
+        match self.unit {
+            Kernel::Avx512 => 8,
+            Kernel::Avx2 => 4,
+        }
+    }
+
     /// Buffers for `walk`.
     pub fn out(&self) -> PacketOut {
         PacketOut {
-            cells: std::array::from_fn(|_| vec![0; self.cap]),
-            bins: std::array::from_fn(|_| vec![0; self.cap]),
+            cells: vec![0; LANES * self.cap],
+            bins: vec![0; LANES * self.cap],
+            cap: self.cap,
             len: [0; LANES],
             ok: [false; LANES],
         }
     }
 
-    /// Walks the rays `F + t dir` of up to four directions (`None`: a lane
-    /// without a ray, which gets no entries) into `out`.
-    pub fn walk(&self, axes: &GridAxes, dirs: &[Option<[f64; 3]>; LANES], out: &mut PacketOut) {
+    /// Walks the rays `F + t dir` of up to `lanes()` directions (`None`: a
+    /// lane without a ray, which gets no entries) into `out`, which must
+    /// come from this packet's `out`.
+    pub fn walk(&self, axes: &GridAxes, dirs: &[Option<[f64; 3]>], out: &mut PacketOut) {
         let mut init = LaneInit::default();
-        for (l, dir) in dirs.iter().enumerate() {
-            let walk =
-                dir.map(|d| Walk::new(axes, &Ray::new(self.focal_m, d), self.t_lo, self.t_hi));
-            match (dir, walk) {
-                (Some(d), Some(w)) if !w.done => init.set(l, &Ray::new(self.focal_m, *d), &w),
-                _ => {}
+        for (l, dir) in dirs.iter().enumerate().take(self.lanes()) {
+            if let Some(d) = dir {
+                let ray = Ray::new(self.focal_m, *d);
+                let walk = Walk::new(axes, &ray, self.t_lo, self.t_hi);
+                if !walk.done {
+                    init.set(l, &ray, &walk);
+                }
             }
         }
-        for lane in 0..LANES {
-            if out.cells[lane].len() < self.cap {
-                out.cells[lane].resize(self.cap, 0);
-                out.bins[lane].resize(self.cap, 0);
-            }
+        out.ok = [false; LANES];
+        out.len = [0; LANES];
+        if out.cap != self.cap || out.cells.len() < LANES * self.cap {
+            *out = self.out();
         }
         #[cfg(target_arch = "x86_64")]
-        {
-            // SAFETY: `Packet::new` returned Some, so AVX2 is available; the
-            // buffers hold `cap` entries (checked just above), and
-            // `walk_avx2` writes at most one entry per step for at most
-            // `cap - 1` steps.
-            unsafe { avx2::walk(self, &init, out) }
+        // SAFETY: `unit` was chosen by `vector_unit`, which detected the
+        // features at run time; every lane's buffer holds `cap` entries
+        // (checked just above), and a kernel writes at most one entry per
+        // lane per step for at most `cap - 1` steps.
+        unsafe {
+            match self.unit {
+                Kernel::Avx512 => kernels::walk_avx512(self, &init, out),
+                Kernel::Avx2 => kernels::walk_avx2(self, &init, out),
+            }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = init;
-            out.ok = [false; LANES];
-        }
+        let _ = init;
     }
 }
 
-fn avx2_available() -> bool {
+/// The vector unit of this machine for the packet walk, if any.
+/// `CELLC_PACKET=avx2` restricts it to AVX2 (to compare the two), and
+/// `CELLC_PACKET=scalar` turns the packet walk off.
+fn vector_unit() -> Option<Kernel> {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2")
+        static UNIT: std::sync::OnceLock<Option<Kernel>> = std::sync::OnceLock::new();
+        *UNIT.get_or_init(|| {
+            let available = available_kernels();
+            match std::env::var("CELLC_PACKET").unwrap_or_default().as_str() {
+                "scalar" => None,
+                "avx2" if available.contains(&Kernel::Avx2) => Some(Kernel::Avx2),
+                _ => available.first().copied(),
+            }
+        })
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        false
+        None
     }
 }
 
-/// The starting state of the four lanes, laid out for vector loads. A lane
+/// The starting state of the lanes, laid out for vector loads. A lane
 /// without a ray is inactive (`active = 0`).
 #[derive(Debug, Clone, Copy)]
 struct LaneInit {
@@ -235,7 +305,7 @@ impl LaneInit {
 }
 
 #[cfg(target_arch = "x86_64")]
-mod avx2 {
+mod kernels {
     use super::{LANES, LaneInit, Packet, PacketOut};
     use std::arch::x86_64::*;
 
@@ -243,10 +313,10 @@ mod avx2 {
     /// operation matches the scalar code).
     ///
     /// # Safety
-    /// AVX2 must be available, and every buffer of `out` must hold at least
-    /// `packet.cap` entries.
+    /// AVX2 must be available, and every lane's buffer of `out` must hold
+    /// at least `packet.cap` entries.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn walk(packet: &Packet, init: &LaneInit, out: &mut PacketOut) {
+    pub(super) unsafe fn walk_avx2(packet: &Packet, init: &LaneInit, out: &mut PacketOut) {
         let load = |v: &[f64; LANES]| unsafe { _mm256_loadu_pd(v.as_ptr()) };
         let splat = |v: f64| _mm256_set1_pd(v);
         let [mut tx, mut ty, mut tz] = init.next_time.each_ref().map(load);
@@ -275,20 +345,20 @@ mod avx2 {
         let above = splat(1.0 + 1e-12);
         let mut in_order = ones;
         let mut len = [0usize; LANES];
-        let [c0, c1, c2, c3] = &mut out.cells;
-        let [b0, b1, b2, b3] = &mut out.bins;
-        let (c0, c1, c2, c3) = (
-            c0.as_mut_ptr(),
-            c1.as_mut_ptr(),
-            c2.as_mut_ptr(),
-            c3.as_mut_ptr(),
-        );
-        let (b0, b1, b2, b3) = (
-            b0.as_mut_ptr(),
-            b1.as_mut_ptr(),
-            b2.as_mut_ptr(),
-            b3.as_mut_ptr(),
-        );
+        let cap = out.cap;
+        let (cells, bins) = (out.cells.as_mut_ptr(), out.bins.as_mut_ptr());
+        // SAFETY: lane l's buffer is l * cap .. (l + 1) * cap, inside both
+        // vectors (LANES * cap long).
+        let (c0, c1, c2, c3) = unsafe {
+            (
+                cells,
+                cells.add(cap),
+                cells.add(2 * cap),
+                cells.add(3 * cap),
+            )
+        };
+        let (b0, b1, b2, b3) =
+            unsafe { (bins, bins.add(cap), bins.add(2 * cap), bins.add(3 * cap)) };
         let mut finished = false;
         for _ in 0..packet.cap - 1 {
             // The axis choice of `Walk::step`: x on ties with y or z, then y.
@@ -382,6 +452,133 @@ mod avx2 {
         out.len = len;
         for (l, ok) in out.ok.iter_mut().enumerate() {
             *ok = finished && order_bits >> l & 1 == 1;
+        }
+    }
+
+    /// The lockstep walk of eight lanes: the same operations as
+    /// `walk_avx2` on 512-bit vectors, with comparisons into mask
+    /// registers, and each step's entries scattered to the lanes' buffers.
+    ///
+    /// # Safety
+    /// AVX-512 F, VL and DQ must be available, and every lane's buffer of
+    /// `out` must hold at least `packet.cap` entries.
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq")]
+    pub(super) unsafe fn walk_avx512(packet: &Packet, init: &LaneInit, out: &mut PacketOut) {
+        let load = |v: &[f64; LANES]| unsafe { _mm512_loadu_pd(v.as_ptr()) };
+        let splat = |v: f64| _mm512_set1_pd(v);
+        let [mut tx, mut ty, mut tz] = init.next_time.each_ref().map(load);
+        let [mut ix, mut iy, mut iz] = init.index.each_ref().map(load);
+        let [dx, dy, dz] = init.delta.each_ref().map(load);
+        let [ax, ay, az] = init.ahead.each_ref().map(load);
+        let [inv_x, inv_y, inv_z] = init.inv_dir.each_ref().map(load);
+        let mut t_current = load(&init.t_current);
+        let t_end = load(&init.t_end);
+        let mut active: __mmask8 = init
+            .active
+            .iter()
+            .enumerate()
+            .fold(0, |m, (l, a)| m | (((a.to_bits() != 0) as u8) << l));
+        let [first_x, first_y, first_z] = packet.first_face.map(splat);
+        let [centre_x, centre_y, centre_z] = packet.centre_origin.map(splat);
+        let [f_x, f_y, f_z] = packet.focal_m.map(splat);
+        let h = splat(packet.cell_m);
+        let nx = splat(packet.nx_f);
+        let nxy = splat(packet.nxy_f);
+        let window = &packet.window;
+        let safe_min_sq = splat(window.safe_min_sq());
+        let safe_max_sq = splat(window.safe_max_sq());
+        let range_min = splat(window.range_min_m());
+        let range_max = splat(window.range_max_m());
+        let bin_min = splat(packet.range_min_m);
+        let slice = splat(packet.slice_m);
+        let above = splat(1.0 + 1e-12);
+        let mut previous_sq = splat(f64::NEG_INFINITY);
+        let mut in_order: __mmask8 = 0xff;
+        let cap = out.cap;
+        // Lane l writes at l * cap + len[l] (a lane's entry count stays
+        // below cap: at most one per step, at most cap - 1 steps).
+        let lane_base = _mm256_mullo_epi32(
+            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+            _mm256_set1_epi32(cap as i32),
+        );
+        let mut len = _mm256_setzero_si256();
+        let one = _mm256_set1_epi32(1);
+        let (cells, bins) = (out.cells.as_mut_ptr(), out.bins.as_mut_ptr());
+        let mut finished = false;
+        for _ in 0..packet.cap - 1 {
+            let x_first =
+                _mm512_cmp_pd_mask::<_CMP_LE_OQ>(tx, ty) & _mm512_cmp_pd_mask::<_CMP_LE_OQ>(tx, tz);
+            let y_first = !x_first & _mm512_cmp_pd_mask::<_CMP_LE_OQ>(ty, tz);
+            let z_first = !(x_first | y_first);
+            let t_face = _mm512_min_pd(_mm512_min_pd(tx, ty), tz);
+            let t_next = _mm512_min_pd(t_face, t_end);
+            let crossed = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(t_next, t_current) & active;
+            let offset = |centre: __m512d, i: __m512d, f: __m512d| {
+                let d = _mm512_sub_pd(_mm512_add_pd(centre, _mm512_mul_pd(i, h)), f);
+                _mm512_mul_pd(d, d)
+            };
+            let depth_sq = _mm512_add_pd(
+                _mm512_add_pd(offset(centre_x, ix, f_x), offset(centre_y, iy, f_y)),
+                offset(centre_z, iz, f_z),
+            );
+            let depth = _mm512_sqrt_pd(depth_sq);
+            let holds = (_mm512_cmp_pd_mask::<_CMP_GT_OQ>(depth_sq, safe_min_sq)
+                & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(depth_sq, safe_max_sq))
+                | (_mm512_cmp_pd_mask::<_CMP_LE_OQ>(range_min, depth)
+                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(depth, range_max));
+            let emit = crossed & holds;
+            let cell = _mm512_add_pd(
+                _mm512_add_pd(ix, _mm512_mul_pd(nx, iy)),
+                _mm512_mul_pd(nxy, iz),
+            );
+            let bin = _mm512_div_pd(_mm512_sub_pd(depth, bin_min), slice);
+            let after =
+                _mm512_cmp_pd_mask::<_CMP_GT_OQ>(depth_sq, _mm512_mul_pd(previous_sq, above));
+            in_order &= after | !emit;
+            previous_sq = _mm512_mask_blend_pd(emit, previous_sq, depth_sq);
+            let at = _mm256_add_epi32(lane_base, len);
+            // SAFETY: every index l * cap + len[l] is below LANES * cap.
+            unsafe {
+                _mm256_mask_i32scatter_epi32::<4>(
+                    cells as *mut _,
+                    emit,
+                    at,
+                    _mm512_cvttpd_epi32(cell),
+                );
+                _mm256_mask_i32scatter_epi32::<4>(
+                    bins as *mut _,
+                    emit,
+                    at,
+                    _mm512_cvttpd_epi32(bin),
+                );
+            }
+            len = _mm256_mask_add_epi32(len, emit, len, one);
+            // The end of the range (no test of the grid's sides is needed,
+            // see `walk_avx2`), then the step.
+            active &= !_mm512_cmp_pd_mask::<_CMP_GE_OQ>(t_next, t_end);
+            if active == 0 {
+                finished = true;
+                break;
+            }
+            ix = _mm512_mask_add_pd(ix, x_first, ix, dx);
+            iy = _mm512_mask_add_pd(iy, y_first, iy, dy);
+            iz = _mm512_mask_add_pd(iz, z_first, iz, dz);
+            let face_time =
+                |first: __m512d, i: __m512d, ahead: __m512d, f: __m512d, inv: __m512d| {
+                    let face = _mm512_add_pd(first, _mm512_mul_pd(_mm512_add_pd(i, ahead), h));
+                    _mm512_mul_pd(_mm512_sub_pd(face, f), inv)
+                };
+            tx = _mm512_mask_blend_pd(x_first, tx, face_time(first_x, ix, ax, f_x, inv_x));
+            ty = _mm512_mask_blend_pd(y_first, ty, face_time(first_y, iy, ay, f_y, inv_y));
+            tz = _mm512_mask_blend_pd(z_first, tz, face_time(first_z, iz, az, f_z, inv_z));
+            t_current = _mm512_mask_blend_pd(active, t_current, t_next);
+        }
+        let mut lens = [0i32; LANES];
+        // SAFETY: LANES = 8 i32s, one 256-bit store.
+        unsafe { _mm256_storeu_si256(lens.as_mut_ptr() as *mut __m256i, len) };
+        for (l, &lane_len) in lens.iter().enumerate() {
+            out.len[l] = lane_len as usize;
+            out.ok[l] = finished && in_order >> l & 1 == 1;
         }
     }
 }
