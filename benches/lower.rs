@@ -2,8 +2,18 @@
 //! 836,381-cell grid (example A at s = 0) and the robot prior of a 3R arm
 //! sampled on a 24 x 10 x 18 grid. Prints times, sizes and peak memory.
 //! Run with `cargo bench --bench lower`.
+//!
+//! Three timings of the same lowering: the walk as the evaluation's fused
+//! pass runs it (every entry made, handed over and dropped: the hot path
+//! never stores the incidence), `lower_into` into the allocations of a
+//! previous result (the stored incidence, as a search over stored poses
+//! would make it), and `lower_sensor` into fresh memory, which adds the
+//! first touch of 300 MB; that cost is printed on its own too, measured on
+//! a plain buffer of the same size.
 
+use cellc::lower::incidence::PixelLowering;
 use cellc::lower::{Grid, lower_sensor, priors, sensor_pose, testing};
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Peak resident memory of this process (VmHWM), in MiB.
@@ -126,7 +136,68 @@ fn main() {
         median(times.clone()),
         times.len()
     );
+    let entries = reused.n_entries();
     drop(reused);
+
+    // The hot path's lowering: every pixel walked, its entries made and
+    // handed over (counted here), nothing stored.
+    let lowering = PixelLowering::new(&grid, sensor.width_px, sensor.height_px, &range, &pose);
+    let (width, height) = (sensor.width_px as usize, sensor.height_px as usize);
+    let mut times = Vec::new();
+    let mut walked = 0;
+    for _ in 0..runs {
+        let start = Instant::now();
+        walked = (0..height)
+            .into_par_iter()
+            .map_init(
+                || lowering.buffers(),
+                |buffers, v| {
+                    let mut count = 0;
+                    let mut u = 0;
+                    while u < width {
+                        let n = lowering.group().min(width - u);
+                        lowering.lower(v * width + u, n, buffers);
+                        count += (0..n).map(|l| buffers.get(l).0.len()).sum::<usize>();
+                        u += n;
+                    }
+                    count
+                },
+            )
+            .sum::<usize>();
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    assert_eq!(walked, entries, "the walk makes the stored entries");
+    println!(
+        "walk as the fused pass runs it ({} pixels per packet): median {:.1} ms over {} runs",
+        lowering.group(),
+        median(times),
+        runs
+    );
+
+    // What fresh memory costs by itself: the first touch of a buffer as
+    // large as a fresh incidence's two arrays, written in parallel.
+    let mut times = Vec::new();
+    for _ in 0..runs {
+        let start = Instant::now();
+        let mut buffer = vec![0u32; 0];
+        buffer.reserve_exact(2 * entries);
+        buffer
+            .spare_capacity_mut()
+            .par_chunks_mut(1 << 16)
+            .for_each(|chunk| {
+                for value in chunk {
+                    value.write(1);
+                }
+            });
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+        drop(std::hint::black_box(buffer));
+    }
+    println!(
+        "first touch of {:.0} MB of fresh memory: median {:.1} ms over {} runs",
+        (8 * entries) as f64 / 1e6,
+        median(times),
+        runs
+    );
 
     if std::env::var("CELLC_BENCH_SKIP_PRIORS").is_ok() {
         return;
