@@ -5,6 +5,10 @@
 //! (two sensors from the cache), where the time goes (lowering, the
 //! per-sensor pass, fusion and cost), the per-sensor pass with other chunk
 //! counts, and the peak resident memory. Scenarios are built in code.
+//!
+//! Like the `cellc` binary, the benchmark first calls
+//! `cellc::keep_freed_memory` (freed blocks kept for reuse);
+//! `CELLC_BENCH_SYSTEM_MALLOC=1` leaves the allocator as it is.
 
 use cellc::ir::{Affine, Aggregate, Mount, Orientation, Scenario, SensorKind};
 use cellc::lower::testing::{paper_example_a, param, sensor};
@@ -156,6 +160,9 @@ fn time_ms<T>(runs: usize, mut f: impl FnMut() -> T) -> Timing {
 }
 
 fn main() {
+    if std::env::var_os("CELLC_BENCH_SYSTEM_MALLOC").is_none() {
+        cellc::keep_freed_memory();
+    }
     println!(
         "stage 4 benchmark, {} rayon threads, {} cores on this machine (shared)",
         rayon::current_num_threads(),

@@ -10,6 +10,10 @@
 //! would make it), and `lower_sensor` into fresh memory, which adds the
 //! first touch of 300 MB; that cost is printed on its own too, measured on
 //! a plain buffer of the same size.
+//!
+//! Like the `cellc` binary, the benchmark first calls
+//! `cellc::keep_freed_memory` (freed blocks kept for reuse);
+//! `CELLC_BENCH_SYSTEM_MALLOC=1` leaves the allocator as it is.
 
 use cellc::lower::incidence::PixelLowering;
 use cellc::lower::{Grid, lower_sensor, priors, sensor_pose, testing};
@@ -55,6 +59,9 @@ fn median(mut times: Vec<f64>) -> f64 {
 }
 
 fn main() {
+    if std::env::var_os("CELLC_BENCH_SYSTEM_MALLOC").is_none() {
+        cellc::keep_freed_memory();
+    }
     let scenario = testing::paper_example_a();
     let grid = Grid::from_workcell(&scenario.workcell);
     // CELLC_BENCH_SCALE=4 lowers a 160 x 120 image (for callgrind);
