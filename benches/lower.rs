@@ -181,8 +181,10 @@ fn main() {
         runs
     );
 
-    // What fresh memory costs by itself: the first touch of a buffer as
-    // large as a fresh incidence's two arrays, written in parallel.
+    // What a new allocation costs by itself: a buffer as large as a fresh
+    // incidence's two arrays, written in parallel (first touch of fresh
+    // pages with the system allocator; reused pages with
+    // `keep_freed_memory`).
     let mut times = Vec::new();
     for _ in 0..runs {
         let start = Instant::now();
@@ -200,7 +202,7 @@ fn main() {
         drop(std::hint::black_box(buffer));
     }
     println!(
-        "first touch of {:.0} MB of fresh memory: median {:.1} ms over {} runs",
+        "writing {:.0} MB into a new allocation: median {:.1} ms over {} runs",
         (8 * entries) as f64 / 1e6,
         median(times),
         runs
