@@ -473,3 +473,42 @@ fn every_packet_kernel_matches_the_scalar_walk_lane_by_lane() {
         }
     }
 }
+
+/// The packet walk declines what its lanes cannot hold: a non-positive
+/// slice width, and grids whose lane buffers would need indices of 2^31
+/// or more; the scalar path lowers those.
+#[test]
+fn the_packet_walk_declines_what_its_lanes_cannot_hold() {
+    use cellc::lower::packet::{Packet, available_kernels};
+    let pose = SensorPose {
+        position_m: [-1.0, 0.5, 0.5],
+        rotation: [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]],
+        k: [[4.0, 0.0, 4.0], [0.0, 4.0, 4.0], [0.0, 0.0, 1.0]],
+    };
+    let mut range = RangeAndSlices {
+        range_min_m: 0.0,
+        range_max_m: 10.0,
+        slice_m: -0.1,
+        subrays: 1,
+    };
+    let small = small_grid([4, 4, 4], 0.25, [0.125; 3]);
+    // One long row of cells: fewer than 2^31 of them, but 8 lane buffers of
+    // nx + ny + nz + 1 entries would need larger indices.
+    let long = small_grid([(1 << 28) + 1, 1, 1], 0.01, [0.0; 3]);
+    for kernel in available_kernels() {
+        let axes = GridAxes::new(&small);
+        assert!(Packet::with_kernel(kernel, &small, &axes, &pose, &range, (0.0, 10.0)).is_none());
+        range.slice_m = 0.1;
+        assert!(Packet::with_kernel(kernel, &small, &axes, &pose, &range, (0.0, 10.0)).is_some());
+        // (Axes that do not match their grid are declined too, without
+        // being read.)
+        let long_axes = GridAxes {
+            faces: [vec![0.0, 1.0], vec![0.0, 1.0], vec![0.0, 1.0]],
+            centres: [vec![0.5], vec![0.5], vec![0.5]],
+            dims: long.dims,
+        };
+        let declined = Packet::with_kernel(kernel, &long, &long_axes, &pose, &range, (0.0, 10.0));
+        assert!(declined.is_none(), "{kernel:?}");
+        range.slice_m = -0.1;
+    }
+}

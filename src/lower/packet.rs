@@ -140,6 +140,12 @@ impl Packet {
         if n_cells == 0 || n_cells >= 1 << 31 {
             return None;
         }
+        let cap = grid.dims.iter().sum::<usize>() + 1;
+        let axes_fit =
+            axes.dims == grid.dims && (0..3).all(|a| axes.faces[a].len() == grid.dims[a] + 1);
+        if !lane_indices_fit(grid.dims) || !axes_fit {
+            return None;
+        }
         // The largest bin any cell can have: its centre is at most the
         // farthest box corner away.
         let farthest_m = (0..8)
@@ -158,14 +164,14 @@ impl Packet {
             })
             .fold(0.0, f64::max);
         let max_bin = (farthest_m - range.range_min_m) / range.slice_m;
-        let bins_fit = max_bin.is_finite() && max_bin < (1u64 << 30) as f64;
+        let bins_fit = range.slice_m > 0.0 && max_bin.is_finite() && max_bin < (1u64 << 30) as f64;
         if !bins_fit || !pose.position_m.iter().all(|v| v.is_finite()) {
             return None;
         }
         let h = grid.cell_m;
         Some(Packet {
             unit,
-            cap: grid.dims.iter().sum::<usize>() + 1,
+            cap,
             first_face: [axes.faces[0][0], axes.faces[1][0], axes.faces[2][0]],
             centre_origin: grid.origin_m,
             cell_m: h,
@@ -215,7 +221,10 @@ impl Packet {
         }
         out.ok = [false; LANES];
         out.len = [0; LANES];
-        if out.cap != self.cap || out.cells.len() < LANES * self.cap {
+        if out.cap != self.cap
+            || out.cells.len() < LANES * self.cap
+            || out.bins.len() < LANES * self.cap
+        {
             *out = self.out();
         }
         #[cfg(target_arch = "x86_64")]
@@ -232,6 +241,15 @@ impl Packet {
         #[cfg(not(target_arch = "x86_64"))]
         let _ = init;
     }
+}
+
+/// Whether every lane buffer index `l * cap + len` (`cap = nx + ny + nz +
+/// 1`) fits the 32-bit lanes of the AVX-512 kernel's scattered stores.
+fn lane_indices_fit(dims: [usize; 3]) -> bool {
+    let cap = dims.iter().sum::<usize>() + 1;
+    LANES
+        .checked_mul(cap)
+        .is_some_and(|n| n < i32::MAX as usize)
 }
 
 /// The vector unit of this machine for the packet walk, if any.
@@ -537,7 +555,8 @@ mod kernels {
             in_order &= after | !emit;
             previous_sq = _mm512_mask_blend_pd(emit, previous_sq, depth_sq);
             let at = _mm256_add_epi32(lane_base, len);
-            // SAFETY: every index l * cap + len[l] is below LANES * cap.
+            // SAFETY: every index l * cap + len[l] is below LANES * cap,
+            // which `with_kernel` keeps below 2^31 (no 32-bit overflow).
             unsafe {
                 _mm256_mask_i32scatter_epi32::<4>(
                     cells as *mut _,
@@ -580,5 +599,18 @@ mod kernels {
             out.len[l] = lane_len as usize;
             out.ok[l] = finished && in_order >> l & 1 == 1;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lane_indices_fit_32_bits_or_the_packet_is_declined() {
+        assert!(lane_indices_fit([91, 91, 101]));
+        assert!(lane_indices_fit([(1 << 28) - 8, 1, 1]));
+        assert!(!lane_indices_fit([1 << 28, 1, 1]));
+        assert!(!lane_indices_fit([usize::MAX / 2, 0, 0]));
     }
 }
