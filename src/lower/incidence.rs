@@ -422,9 +422,9 @@ impl<'a> PixelLowering<'a> {
 /// Per pixel `p = v * width + u`: the cells crossed by its central ray (or
 /// the union over its k x k sub-rays; see `traverse` for which cells a ray
 /// crosses) whose centre depth is in `[range_min, range_max)`, sorted by
-/// centre depth, ties by cell index, with their bins. Image rows are
-/// lowered in parallel into their final places (a counting pass, then a
-/// filling pass), so the result does not depend on the number of threads.
+/// centre depth, ties by cell index, with their bins. Blocks of image rows
+/// are lowered in parallel and placed in row order (see `lower_into`), so
+/// the result does not depend on the number of threads.
 /// A pose with a non-finite focal centre, or rays that miss the grid, give
 /// pixels without entries.
 pub fn lower_sensor(grid: &Grid, sensor: &Sensor, pose: &SensorPose) -> Incidence {

@@ -6,10 +6,16 @@
 //! recurrence along the ray, and the scatter of each slice's probabilities
 //! to its cells. The scatter is the only cross-pixel step. To keep its
 //! result bit-identical for any number of threads, pixels are cut into a
-//! fixed number of chunks (`CHUNKS`, balanced by entry count, independent of
-//! the thread pool); each chunk accumulates into its own buffer, covering
-//! only the range of cell indices it touches, and the buffers are merged
-//! per cell in chunk order.
+//! fixed number of chunks of whole image rows (`CHUNKS`, fixed by the image
+//! size, independent of the thread pool and of the entries); each chunk
+//! accumulates into its own buffer, and the buffers are merged per cell in
+//! chunk order.
+//!
+//! The pass reads each pixel's entries from a `Source`: a stored
+//! `Incidence` (`sensor_cells`), or the pose itself, each pixel lowered as
+//! the pass reaches it (`sensor_cells_lowered`, the fused pass the
+//! evaluator uses). Both visit the pixels in the same order, so they give
+//! the same bits.
 
 use crate::ir::{Aggregate, SensorKind};
 use crate::lower::Incidence;
