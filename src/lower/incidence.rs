@@ -351,10 +351,6 @@ impl<'a> PixelLowering<'a> {
         self.width
     }
 
-    pub fn range(&self) -> &RangeAndSlices {
-        &self.range
-    }
-
     /// Pixels lowered per call of `lower` at most (1 without the packet walk).
     pub fn group(&self) -> usize {
         self.packet.as_ref().map_or(1, Packet::lanes)
@@ -595,9 +591,9 @@ fn copy_rows<'r>(dest: &mut [std::mem::MaybeUninit<u32>], rows: impl Iterator<It
     });
 }
 
-/// The same result as `lower_with` by an exact two-pass method (count every
-/// pixel, then fill): the fallback of `lower_into` should a bound ever be
-/// short, and a cross-check for the tests.
+/// The same result as `lower_with` by another route, scalar throughout
+/// (every pixel by `pixel_entries`, never the packet walk; count every
+/// pixel, then fill): the reference the tests hold the fast path to.
 pub fn lower_two_pass(
     grid: &Grid,
     width: u32,
