@@ -22,14 +22,18 @@
 //! and the axis choice uses the same comparisons in the same tie order.
 //! Lanes only differ from the scalar walk in that they are walked together.
 //! One thing the scalar path does that a lane does not is sorting: a lane
-//! checks that its cells come in order of (centre depth, cell index), which
-//! is the traversal order for every ray measured so far, and reports a ray
-//! for which they do not; the caller then lowers that pixel by the scalar
-//! path, which sorts.
+//! checks that each cell's squared centre depth is clearly above the one
+//! before (so its depth strictly greater), which holds along every ray
+//! measured so far, and reports a ray for which it does not (a near tie);
+//! the caller then lowers that pixel by the scalar path, which sorts.
+//! The grid-side test of `Walk::step` is left out: it never triggers (see
+//! the kernels).
 //!
-//! Cell indices and bins are converted to 32-bit signed integers in the
-//! lanes, so `Packet::new` declines grids of 2^31 cells or more and depth
-//! ranges of 2^31 bins or more (the scalar path takes those).
+//! Cell indices, bins and lane-buffer offsets are 32-bit signed integers in
+//! the lanes, so `Packet::with_kernel` declines grids of 2^31 cells or
+//! more, depth ranges of 2^30 bins or more, non-positive slice widths and
+//! grids whose eight lane buffers would need offsets of 2^31 or more; the
+//! scalar path lowers those.
 
 use super::incidence::{DepthWindow, RangeAndSlices};
 use super::traverse::{GridAxes, Ray, Walk};
