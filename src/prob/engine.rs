@@ -4,8 +4,9 @@
 //! An `Evaluator` lowers the grid and the priors once. Each evaluation
 //! checks s against the constraints, poses every sensor, takes each
 //! sensor's per-cell vectors from a small per-sensor cache keyed by the bits
-//! of the parameters that sensor uses (lowering and running the slice pass
-//! only on a miss), fuses them and sums the cost. A search that moves one
+//! of the parameters that sensor uses (on a miss, one fused pass lowers the
+//! sensor and runs the slice pass, `Lowering::sensor_cells`), fuses them
+//! and sums the cost. A search that moves one
 //! sensor at a time thus pays for one sensor per step.
 
 use crate::ir::{Aggregate, Objective, Scenario, Sensor, Vec3};
@@ -347,9 +348,10 @@ impl Evaluator {
         self.cache_hits
             .fetch_add(sensors.len() - missing.len(), Ordering::Relaxed);
         self.lowerings.fetch_add(missing.len(), Ordering::Relaxed);
-        // One sensor at a time: lowering and the pass are parallel inside,
-        // and a paper-size incidence holds 300 MB, so lowering several at
-        // once would multiply the peak memory without any gain in speed.
+        // One sensor at a time: the fused pass is parallel inside (chunks of
+        // image rows) and keeps both cores busy, so passing several sensors
+        // at once would only multiply the accumulators in memory (80 MB
+        // per sensor on the paper's grid) without any gain in speed.
         let fresh = missing
             .iter()
             .map(|&i| {
