@@ -160,13 +160,9 @@ fn main() {
                 || lowering.buffers(),
                 |buffers, v| {
                     let mut count = 0;
-                    let mut u = 0;
-                    while u < width {
-                        let n = lowering.group().min(width - u);
-                        lowering.lower(v * width + u, n, buffers);
-                        count += (0..n).map(|l| buffers.get(l).0.len()).sum::<usize>();
-                        u += n;
-                    }
+                    lowering.for_each_in(v * width..(v + 1) * width, buffers, |cells, _| {
+                        count += cells.len()
+                    });
                     count
                 },
             )

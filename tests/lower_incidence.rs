@@ -6,6 +6,7 @@
 use cellc::ir::{Sensor, SensorKind, Vec3};
 use cellc::lower::incidence::{
     RangeAndSlices, centre_depth_m, lower_into, lower_two_pass, lower_with, subray_points,
+    traversal_window,
 };
 use cellc::lower::traverse::{GridAxes, Ray, cell_interval, traverse, visit_bound};
 use cellc::lower::{
@@ -433,11 +434,7 @@ fn every_packet_kernel_matches_the_scalar_walk_lane_by_lane() {
     let grid = Grid::from_workcell(&scenario.workcell);
     let axes = GridAxes::new(&grid);
     let range = RangeAndSlices::of(&scenario.sensors[0], &grid);
-    let margin = grid.cell_m * 0.5 * 3f64.sqrt() * (1.0 + 1e-9) + 1e-12;
-    let window = (
-        (range.range_min_m - margin).max(0.0),
-        range.range_max_m + margin,
-    );
+    let window = traversal_window(&grid, &range);
     for kernel in kernels {
         for s in [0.0, 0.55] {
             let pose = sensor_pose(&scenario, 0, &[s]).unwrap();

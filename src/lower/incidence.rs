@@ -80,7 +80,7 @@ fn depth_margin_m(grid: &Grid) -> f64 {
 
 /// The ray parameters `[t_lo, t_hi]` to traverse: the range widened by the
 /// depth margin, so that every cell whose centre is in range is visited.
-fn traversal_window(grid: &Grid, range: &RangeAndSlices) -> (f64, f64) {
+pub fn traversal_window(grid: &Grid, range: &RangeAndSlices) -> (f64, f64) {
     let margin = depth_margin_m(grid);
     (
         (range.range_min_m - margin).max(0.0),
@@ -297,9 +297,8 @@ pub struct PixelLowering<'a> {
 /// The entries of the up to `LANES` pixels last lowered by
 /// `PixelLowering::lower`.
 pub struct PixelBuffers {
+    /// The packet's lanes; a lane it did not complete is in `cells`/`bins`.
     packet: Option<PacketOut>,
-    /// Per pixel: taken from the packet, or from `cells`/`bins` here.
-    from_packet: [bool; LANES],
     cells: [Vec<u32>; LANES],
     bins: [Vec<u32>; LANES],
     scratch: Vec<(f64, u32)>,
@@ -309,10 +308,10 @@ impl PixelBuffers {
     /// The `(cells, bins)` of the `l`-th pixel lowered.
     #[inline]
     pub fn get(&self, l: usize) -> (&[u32], &[u32]) {
-        match (&self.packet, self.from_packet[l]) {
-            (Some(packet), true) => packet.lane(l).unwrap_or((&[], &[])),
-            _ => (&self.cells[l], &self.bins[l]),
-        }
+        self.packet
+            .as_ref()
+            .and_then(|packet| packet.lane(l))
+            .unwrap_or((&self.cells[l], &self.bins[l]))
     }
 }
 
@@ -359,7 +358,6 @@ impl<'a> PixelLowering<'a> {
     pub fn buffers(&self) -> PixelBuffers {
         PixelBuffers {
             packet: self.packet.as_ref().map(Packet::out),
-            from_packet: [false; LANES],
             cells: Default::default(),
             bins: Default::default(),
             scratch: Vec::new(),
@@ -371,7 +369,6 @@ impl<'a> PixelLowering<'a> {
     pub fn lower(&self, first: usize, n: usize, out: &mut PixelBuffers) {
         let n = n.min(self.group());
         let at = |p: usize| ((p % self.width) as u32, (p / self.width) as u32);
-        out.from_packet = [false; LANES];
         if let (Some(packet), Some(lanes)) = (&self.packet, out.packet.as_mut()) {
             let dirs: [Option<Vec3>; LANES] = std::array::from_fn(|l| {
                 (l < n && first + l < self.n_pixels)
@@ -382,12 +379,9 @@ impl<'a> PixelLowering<'a> {
                     .flatten()
             });
             packet.walk(&self.axes, &dirs, lanes);
-            for l in 0..n {
-                out.from_packet[l] = lanes.ok[l];
-            }
         }
         for l in 0..n {
-            if out.from_packet[l] {
+            if out.packet.as_ref().is_some_and(|lanes| lanes.ok[l]) {
                 continue;
             }
             out.scratch.clear();
@@ -409,6 +403,26 @@ impl<'a> PixelLowering<'a> {
                 out.cells[l].push(cell);
                 out.bins[l].push(self.range.bin(depth_m));
             }
+        }
+    }
+
+    /// Lowers pixels `pixels` in order, a packet at a time, and hands each
+    /// pixel's `(cells, bins)` to `visit`.
+    pub fn for_each_in(
+        &self,
+        pixels: std::ops::Range<usize>,
+        buffers: &mut PixelBuffers,
+        mut visit: impl FnMut(&[u32], &[u32]),
+    ) {
+        let mut p = pixels.start;
+        while p < pixels.end {
+            let n = self.group().min(pixels.end - p);
+            self.lower(p, n, buffers);
+            for l in 0..n {
+                let (cells, bins) = buffers.get(l);
+                visit(cells, bins);
+            }
+            p += n;
         }
     }
 }
@@ -459,7 +473,6 @@ pub fn lower_into(
     pose: &SensorPose,
     out: &mut Incidence,
 ) {
-    let axes = GridAxes::new(grid);
     let n_pixels = width as usize * height as usize;
     out.n_cells = grid.n_cells();
     out.width = width;
@@ -474,6 +487,8 @@ pub fn lower_into(
         out.bins.clear();
         return;
     }
+    let lowering = PixelLowering::new(grid, width, height, range, pose);
+    let axes = &lowering.axes;
     // The capacity: the proven bound on each pixel's entries (O(1) per
     // ray), summed. Only the capacity: nothing is written at bounded places.
     let (t_lo, t_hi) = traversal_window(grid, range);
@@ -485,7 +500,7 @@ pub fn lower_into(
                     subray_points(u, v, range.subrays)
                         .filter_map(|(pu, pv)| ray_direction(pose, pu, pv))
                         .map(|dir| {
-                            visit_bound(&axes, &Ray::new(pose.position_m, dir), t_lo, t_hi) as u64
+                            visit_bound(axes, &Ray::new(pose.position_m, dir), t_lo, t_hi) as u64
                         })
                         .sum::<u64>()
                         .min(out.n_cells as u64)
@@ -504,7 +519,6 @@ pub fn lower_into(
     // parallel into per-row staging buffers, then copied, in parallel, to
     // their exact places after the blocks before. Every entry is written to
     // the result once, where it belongs: no zeroing, no gaps to close.
-    let lowering = PixelLowering::new(grid, width, height, range, pose);
     let mut staging: Vec<RowStage> = (0..BLOCK_ROWS.min(height as usize))
         .map(|_| RowStage::default())
         .collect();
@@ -518,18 +532,11 @@ pub fn lower_into(
                 stage.bins.clear();
                 stage.counts.clear();
                 let row_start = (block_start + i) * width;
-                let mut u = 0;
-                while u < width {
-                    let n = lowering.group().min(width - u);
-                    lowering.lower(row_start + u, n, buffers);
-                    for l in 0..n {
-                        let (cells, bins) = buffers.get(l);
-                        stage.cells.extend_from_slice(cells);
-                        stage.bins.extend_from_slice(bins);
-                        stage.counts.push(cells.len() as u64);
-                    }
-                    u += n;
-                }
+                lowering.for_each_in(row_start..row_start + width, buffers, |cells, bins| {
+                    stage.cells.extend_from_slice(cells);
+                    stage.bins.extend_from_slice(bins);
+                    stage.counts.push(cells.len() as u64);
+                });
             },
         );
         let block_len: usize = staging[..rows].iter().map(|s| s.cells.len()).sum();
@@ -594,6 +601,7 @@ fn copy_rows<'r>(dest: &mut [std::mem::MaybeUninit<u32>], rows: impl Iterator<It
 /// The same result as `lower_with` by another route, scalar throughout
 /// (every pixel by `pixel_entries`, never the packet walk; count every
 /// pixel, then fill): the reference the tests hold the fast path to.
+/// (`pixel_count` and this function exist for the tests alone.)
 pub fn lower_two_pass(
     grid: &Grid,
     width: u32,
@@ -601,8 +609,8 @@ pub fn lower_two_pass(
     range: &RangeAndSlices,
     pose: &SensorPose,
 ) -> Incidence {
-    let axes = GridAxes::new(grid);
-    let squares = squared_offsets(&axes, pose.position_m);
+    let axes = &GridAxes::new(grid);
+    let squares = &squared_offsets(axes, pose.position_m);
     let mut out = Incidence {
         n_cells: grid.n_cells(),
         width,
@@ -611,25 +619,10 @@ pub fn lower_two_pass(
         cells: Vec::new(),
         bins: Vec::new(),
     };
-    if width as usize * height as usize > 0 {
-        lower_exact_two_pass(&axes, &squares, grid, width, height, range, pose, &mut out);
-    }
-    out
-}
-
-/// The two passes of `lower_two_pass` on prepared axes.
-#[allow(clippy::too_many_arguments)]
-fn lower_exact_two_pass(
-    axes: &GridAxes,
-    squares: &[Vec<f64>; 3],
-    grid: &Grid,
-    width: u32,
-    height: u32,
-    range: &RangeAndSlices,
-    pose: &SensorPose,
-    out: &mut Incidence,
-) {
     let n_pixels = width as usize * height as usize;
+    if n_pixels == 0 {
+        return out;
+    }
     let mut counts = vec![0u32; n_pixels];
     counts
         .par_chunks_mut(width as usize)
@@ -647,9 +640,7 @@ fn lower_exact_two_pass(
                 );
             }
         });
-    out.pixel_ptr.clear();
-    out.pixel_ptr.reserve(n_pixels + 1);
-    out.pixel_ptr.push(0);
+    out.pixel_ptr.reserve(n_pixels);
     let mut total = 0u64;
     for &c in &counts {
         total += c as u64;
@@ -684,6 +675,7 @@ fn lower_exact_two_pass(
                 offset += n;
             }
         });
+    out
 }
 
 #[cfg(test)]
