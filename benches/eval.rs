@@ -10,9 +10,11 @@
 //! `cellc::keep_freed_memory` (freed blocks kept for reuse);
 //! `CELLC_BENCH_SYSTEM_MALLOC=1` leaves the allocator as it is.
 
-use cellc::ir::{Affine, Aggregate, Mount, Orientation, Scenario, SensorKind};
+use cellc::ir::{Affine, Aggregate, Model, Mount, Orientation, Scenario, SensorKind};
+use cellc::lower::incidence::RangeAndSlices;
 use cellc::lower::testing::{paper_example_a, param, sensor};
-use cellc::prob::cells::{complements, sensor_cells_in_chunks};
+use cellc::lower::view::view_fractions;
+use cellc::prob::cells::{Aggregation, attenuations, complements, sensor_cells_in_chunks};
 use cellc::prob::{Evaluation, Evaluator};
 use std::time::Instant;
 
@@ -61,6 +63,7 @@ fn three_sensor_scenario() -> Scenario {
         };
         if kind == SensorKind::Presence {
             s.slice_m = scenario.workcell.cell_m;
+            s.slice_declared = false;
         }
         scenario.sensors.push(s);
     }
@@ -168,7 +171,29 @@ fn main() {
         rayon::current_num_threads(),
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
-    let a = paper_example_a();
+    // `cargo bench --bench eval -- pass` times only the per-sensor pass;
+    // `-- consistent` or `-- paper` only that model.
+    let args: Vec<String> = std::env::args().collect();
+    let only_pass = args.iter().any(|a| a == "pass");
+    let models: Vec<Model> = match (
+        args.iter().any(|a| a == "consistent"),
+        args.iter().any(|a| a == "paper"),
+    ) {
+        (true, false) => vec![Model::Consistent],
+        (false, true) => vec![Model::Paper],
+        _ => vec![Model::Consistent, Model::Paper],
+    };
+    for model in models {
+        println!("== model: {model:?} ==");
+        bench_model(model, only_pass);
+    }
+    println!("peak RSS (VmHWM): {:.0} MiB", peak_rss_mib());
+}
+
+/// The benchmark of one model: example A uncached, the per-sensor pass
+/// alone, three sensors with one moved.
+fn bench_model(model: Model, only_pass: bool) {
+    let a = paper_example_a().with_model(model, Aggregate::Union);
     let t = Instant::now();
     let evaluator = Evaluator::new(&a, false).expect("example A lowers");
     println!(
@@ -176,8 +201,6 @@ fn main() {
         evaluator.grid().n_cells(),
         t.elapsed().as_secs_f64() * 1e3
     );
-    // `cargo bench --bench eval -- pass` times only the per-sensor pass.
-    let only_pass = std::env::args().any(|a| a == "pass");
     let runs: Vec<(f64, Evaluation)> = (0..if only_pass { 1 } else { 7 })
         .map(|i| timed(&evaluator, &[0.1 + 0.1 * i as f64]))
         .collect();
@@ -199,25 +222,52 @@ fn main() {
         t.elapsed().as_secs_f64() * 1e3
     );
     let priors = evaluator.priors();
-    let complements = complements(&priors.p_obstacle, &priors.p_robot);
+    let (values, aggregations, view) = match model {
+        Model::Paper => (
+            complements(&priors.p_obstacle, &priors.p_robot),
+            vec![Aggregation::Union, Aggregation::Mean],
+            None,
+        ),
+        Model::Consistent => {
+            let range = RangeAndSlices::of(&a.sensors[0], evaluator.grid());
+            let t = Instant::now();
+            let view = view_fractions(evaluator.grid(), 640, 480, &range, &pose);
+            println!(
+                "view fractions of one pose: {:.1} ms",
+                t.elapsed().as_secs_f64() * 1e3
+            );
+            (
+                attenuations(&priors.mu_obstacle, &priors.mu_robot),
+                vec![Aggregation::ChordMean],
+                Some(view),
+            )
+        }
+    };
     for kind in [SensorKind::Depth, SensorKind::Presence] {
-        for aggregate in [Aggregate::Union, Aggregate::Mean] {
+        for &aggregation in &aggregations {
             for n_chunks in if only_pass { vec![4] } else { vec![1, 2, 4, 8] } {
                 let timing = time_ms(5, || {
-                    sensor_cells_in_chunks(&incidence, kind, &complements, aggregate, n_chunks)
+                    sensor_cells_in_chunks(
+                        &incidence,
+                        kind,
+                        &values,
+                        aggregation,
+                        view.as_deref(),
+                        n_chunks,
+                    )
                 });
                 println!(
-                    "  per-sensor pass, {kind:?}, {aggregate:?}, {n_chunks} chunk(s): {timing}"
+                    "  per-sensor pass, {kind:?}, {aggregation:?}, {n_chunks} chunk(s): {timing}"
                 );
             }
         }
     }
-    drop((incidence, complements, evaluator));
+    drop((incidence, values, evaluator));
     if only_pass {
         return;
     }
 
-    let c = three_sensor_scenario();
+    let c = three_sensor_scenario().with_model(model, Aggregate::Union);
     let evaluator = Evaluator::new(&c, false).expect("the three-sensor scenario lowers");
     let start = c.start();
     let cold = timed(&evaluator, &start);
@@ -231,5 +281,4 @@ fn main() {
     }
     report("three sensors, one moved", &moved);
     println!("  stats: {:?}", evaluator.stats());
-    println!("peak RSS (VmHWM): {:.0} MiB", peak_rss_mib());
 }

@@ -160,8 +160,8 @@ fn main() {
                 || lowering.buffers(),
                 |buffers, v| {
                     let mut count = 0;
-                    lowering.for_each_in(v * width..(v + 1) * width, buffers, |cells, _| {
-                        count += cells.len()
+                    lowering.for_each_in(v * width..(v + 1) * width, buffers, |pixel| {
+                        count += pixel.cells.len()
                     });
                     count
                 },

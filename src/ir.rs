@@ -150,9 +150,26 @@ pub struct Occupancy {
     pub distribution: Distribution,
     /// Only cells whose centre z lies in `[lo, hi]` get a value.
     pub height_m: Option<(f64, f64)>,
+    /// The thickness of the body this source describes along a line of
+    /// sight (a person: about 30 cm): the correlation length lambda of the
+    /// consistent model, whose attenuation is `-ln(1 - p) / lambda`.
+    pub thickness_m: f64,
+    /// Where the thickness was written; `None` when it is the default.
+    #[serde(skip)]
+    pub thickness_span: Option<Span>,
     #[serde(skip)]
     pub span: Option<Span>,
 }
+
+/// The thickness of an occupancy source that does not declare one: a
+/// person's body along a line of sight.
+pub const DEFAULT_OCCUPANCY_THICKNESS_M: f64 = 0.30;
+
+/// The slice width of a presence sensor that does not declare one, under
+/// the consistent model: the depth resolution of the paper's depth sensor,
+/// so that both kinds of sensor are compared on slices of the same width.
+/// (The paper's model takes the cell side, as it always did.)
+pub const DEFAULT_PRESENCE_SLICE_M: f64 = 0.02;
 
 /// The shape of an occupancy source; every variant yields a value in
 /// `[0, peak]`.
@@ -277,6 +294,14 @@ pub struct Robot {
     /// Every body is inflated by this much.
     pub padding_m: f64,
     pub sampling: Sampling,
+    /// The thickness of the robot's links along a line of sight: the
+    /// correlation length of its attenuation in the consistent model. By
+    /// default the mean thickness of its bodies, padding included
+    /// (`Robot::mean_body_thickness_m`).
+    pub thickness_m: f64,
+    /// Where the thickness was written; `None` when it is the default.
+    #[serde(skip)]
+    pub thickness_span: Option<Span>,
     #[serde(skip)]
     pub span: Option<Span>,
 }
@@ -427,9 +452,12 @@ pub struct Sensor {
     pub range_m: Option<(f64, f64)>,
     /// Depth resolution (depth sensors).
     pub resolution_m: Option<f64>,
-    /// Width of a depth slice: the resolution for a depth sensor, the cell
-    /// side for a presence sensor unless declared.
+    /// Width of a depth slice: the resolution for a depth sensor; for a
+    /// presence sensor the declared width, else `DEFAULT_PRESENCE_SLICE_M`
+    /// under the consistent model and the cell side under the paper's.
     pub slice_m: f64,
+    /// Whether the slice width was written in the scenario.
+    pub slice_declared: bool,
     /// k x k sub-rays per pixel (1 = the central ray only).
     pub subrays: u32,
     pub mount: Mount,
@@ -444,8 +472,24 @@ pub struct Sensor {
 // Objective and solver
 // ---------------------------------------------------------------------------
 
+/// Which model of the cost J is evaluated (docs/model.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Model {
+    /// The resolution-consistent model: occupancy as attenuation along the
+    /// line of sight, chord lengths in every incidence entry, slices by
+    /// optical depth, the chord-weighted mean back to cells, partly seen
+    /// cells by their volume fraction in view, conservative rasterisation
+    /// of static obstacles. The default.
+    Consistent,
+    /// The paper's model read literally, with its aggregation
+    /// (`Objective::aggregate`): kept for comparison and for the paper's
+    /// snapshots.
+    Paper,
+}
+
 /// How a sensor's slice probabilities return to a cell crossed by several
-/// rays (MODEL.md section 6).
+/// rays under the paper's model (docs/model.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Aggregate {
@@ -466,9 +510,47 @@ pub struct Objective {
     /// Focal centres closer than this are penalised (0 = no penalty).
     pub separation_m: f64,
     pub separation_weight: f64,
+    pub model: Model,
+    /// The aggregation of the paper's model (unused by the consistent one).
     pub aggregate: Aggregate,
     #[serde(skip)]
     pub span: Option<Span>,
+}
+
+impl Objective {
+    /// The model's name as results print it: `consistent`, `paper (union)`
+    /// or `paper (mean)`.
+    pub fn model_label(&self) -> &'static str {
+        self.model_info().label()
+    }
+
+    /// The model as results serialise it.
+    pub fn model_info(&self) -> ModelInfo {
+        ModelInfo {
+            name: self.model,
+            aggregate: (self.model == Model::Paper).then_some(self.aggregate),
+        }
+    }
+}
+
+/// The model of a result, for JSON: `{"name": "consistent"}` or
+/// `{"name": "paper", "aggregate": "union"}`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct ModelInfo {
+    pub name: Model,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub aggregate: Option<Aggregate>,
+}
+
+impl ModelInfo {
+    /// `consistent`, `paper (union)` or `paper (mean)`.
+    pub fn label(&self) -> &'static str {
+        match (self.name, self.aggregate) {
+            (Model::Consistent, _) => "consistent",
+            (Model::Paper, Some(Aggregate::Mean)) => "paper (mean)",
+            (Model::Paper, _) => "paper (union)",
+        }
+    }
 }
 
 impl Default for Objective {
@@ -479,6 +561,7 @@ impl Default for Objective {
             scale_by_n: true,
             separation_m: 0.0,
             separation_weight: 1.0,
+            model: Model::Consistent,
             aggregate: Aggregate::Union,
             span: None,
         }
@@ -528,14 +611,30 @@ impl Scenario {
 // ---------------------------------------------------------------------------
 
 impl Scenario {
-    /// The same scenario with another cell side (`--cell-size`). Presence
-    /// sensors whose slice width defaulted to the cell side follow it.
+    /// The same scenario with another cell side (`--cell-size`). Under the
+    /// paper's model, presence sensors whose slice width defaulted to the
+    /// cell side follow it (the consistent model's slices are lengths of
+    /// the world and do not move).
     pub fn with_cell_size(mut self, cell_m: f64) -> Self {
-        let old = self.workcell.cell_m;
         self.workcell.cell_m = cell_m;
+        if self.objective.model == Model::Paper {
+            for sensor in &mut self.sensors {
+                if sensor.kind == SensorKind::Presence && !sensor.slice_declared {
+                    sensor.slice_m = cell_m;
+                }
+            }
+        }
+        self
+    }
+
+    /// The same scenario under another model (`--model`): presence sensors
+    /// whose slice width was not declared take that model's default.
+    pub fn with_model(mut self, model: Model, aggregate: Aggregate) -> Self {
+        self.objective.model = model;
+        self.objective.aggregate = aggregate;
         for sensor in &mut self.sensors {
-            if sensor.kind == SensorKind::Presence && sensor.slice_m == old {
-                sensor.slice_m = cell_m;
+            if sensor.kind == SensorKind::Presence && !sensor.slice_declared {
+                sensor.slice_m = default_presence_slice_m(model, self.workcell.cell_m);
             }
         }
         self
@@ -549,6 +648,40 @@ impl Scenario {
             sensor.height_px = height_px;
         }
         self
+    }
+}
+
+/// The slice width of a presence sensor that declares none.
+pub fn default_presence_slice_m(model: Model, cell_m: f64) -> f64 {
+    match model {
+        Model::Consistent => DEFAULT_PRESENCE_SLICE_M,
+        Model::Paper => cell_m,
+    }
+}
+
+impl Robot {
+    /// The mean thickness of the robot's bodies, padding included: a
+    /// segment's or sphere's diameter, a box's smallest side. The default
+    /// of `thickness_m`; 0 for a robot without bodies.
+    pub fn mean_body_thickness_m(bodies: &[Body], padding_m: f64) -> f64 {
+        if bodies.is_empty() {
+            return 0.0;
+        }
+        let thickness = |body: &Body| -> f64 {
+            let core = match body {
+                Body::Segment { radius_m, .. } => 2.0 * radius_m,
+                Body::Attached { shape, .. } => match shape {
+                    Shape::Box { half_extent_m, .. } => {
+                        2.0 * half_extent_m.iter().copied().fold(f64::INFINITY, f64::min)
+                    }
+                    Shape::Cylinder { radius_m, .. }
+                    | Shape::Sphere { radius_m, .. }
+                    | Shape::Capsule { radius_m, .. } => 2.0 * radius_m,
+                },
+            };
+            core + 2.0 * padding_m
+        };
+        bodies.iter().map(thickness).sum::<f64>() / bodies.len() as f64
     }
 }
 

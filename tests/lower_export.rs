@@ -28,6 +28,8 @@ fn exported_files_read_back_equal_the_model() {
         peak: 0.3,
         distribution: cellc::ir::Distribution::Uniform,
         height_m: Some((0.0, 1.9)),
+        thickness_m: 0.3,
+        thickness_span: None,
         span: None,
     });
     let mut presence = testing::sensor(

@@ -14,21 +14,23 @@ use cellc::lower::{
 };
 use proptest::prelude::*;
 
-/// Per pixel, the `(cell, bin)` entries by brute force: every cell of the
-/// grid is slab-tested against every sub-ray (from t = 0, no clipping), the
-/// cells in range are sorted by (depth, cell) and deduplicated.
+/// Per pixel, the `(cell, bin)` entries and their chords by brute force:
+/// every cell of the grid is slab-tested against every sub-ray (from t = 0,
+/// no clipping), the cells in range are sorted by (depth, cell) and
+/// deduplicated, and each chord is the slab test's interval length, summed
+/// over the sub-rays that cross the cell and divided by their number.
 fn brute_force(
     grid: &Grid,
     width: u32,
     height: u32,
     range: &RangeAndSlices,
     pose: &SensorPose,
-) -> Vec<Vec<(u32, u32)>> {
+) -> Vec<Vec<(u32, u32, f64)>> {
     let axes = GridAxes::new(grid);
     let mut pixels = Vec::new();
     for v in 0..height {
         for u in 0..width {
-            let mut entries: Vec<(f64, u32)> = Vec::new();
+            let mut entries: Vec<(f64, u32, f64)> = Vec::new();
             for (pu, pv) in subray_points(u, v, range.subrays) {
                 let Some(dir) = ray_direction(pose, pu, pv) else {
                     continue;
@@ -36,19 +38,34 @@ fn brute_force(
                 let ray = Ray::new(pose.position_m, dir);
                 for cell in 0..grid.n_cells() {
                     let c = grid.coords(cell);
-                    if cell_interval(&axes, &ray, c, 0.0, f64::INFINITY).is_some() {
+                    if let Some((enter, exit)) = cell_interval(&axes, &ray, c, 0.0, f64::INFINITY) {
                         let depth = centre_depth_m(&axes, pose.position_m, c);
                         if range.range_min_m <= depth && depth < range.range_max_m {
-                            entries.push((depth, cell as u32));
+                            entries.push((depth, cell as u32, exit - enter));
                         }
                     }
                 }
             }
             entries.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            entries.dedup_by_key(|e| e.1);
-            let bins: Vec<(u32, u32)> = entries
+            let mut merged: Vec<(f64, u32, f64)> = Vec::new();
+            for e in entries {
+                match merged.last_mut() {
+                    Some(last) if last.1 == e.1 => last.2 += e.2,
+                    _ => merged.push(e),
+                }
+            }
+            let per_ray = 1.0 / f64::from(range.subrays * range.subrays);
+            let bins: Vec<(u32, u32, f64)> = merged
                 .iter()
-                .map(|&(d, c)| (c, ((d - range.range_min_m) / range.slice_m).floor() as u32))
+                .map(|&(d, c, chord)| {
+                    let bin = ((d - range.range_min_m) / range.slice_m).floor() as u32;
+                    let chord = if range.subrays > 1 {
+                        chord * per_ray
+                    } else {
+                        chord
+                    };
+                    (c, bin, chord)
+                })
                 .collect();
             pixels.push(bins);
         }
@@ -75,8 +92,20 @@ fn assert_matches_brute_force(
             .pixel_entries(p)
             .map(|e| (incidence.cells[e], incidence.bins[e]))
             .collect();
-        assert_eq!(&got, want, "pixel {p}");
-        for &(cell, bin) in want {
+        let want_cells: Vec<(u32, u32)> = want.iter().map(|&(c, b, _)| (c, b)).collect();
+        assert_eq!(got, want_cells, "pixel {p}");
+        for (e, &(_, _, chord)) in incidence.pixel_entries(p).zip(want) {
+            let got = incidence.chords[e];
+            // One ray: the slab test's own interval, bit for bit; sub-rays:
+            // the same chords summed in another order.
+            let exact = range.subrays == 1 && got == chord;
+            assert!(
+                exact || (range.subrays > 1 && (got - chord).abs() <= 1e-12 * chord),
+                "pixel {p} entry {e}: chord {got} against {chord}"
+            );
+            assert!(got > 0.0);
+        }
+        for &(cell, bin, _) in want {
             match expected_rows.last_mut() {
                 Some(row) if row.0 == p as u32 && row.1 == bin => row.2.push(cell),
                 _ => expected_rows.push((p as u32, bin, vec![cell])),
@@ -180,7 +209,11 @@ proptest! {
         let Some(dir) = cellc::lower::geom::normalize(dir) else { return Ok(()) };
         let ray = Ray::new(origin_m, dir);
         let mut visited = Vec::new();
-        traverse(&axes, &ray, 0.0, f64::INFINITY, |x, y, z| visited.push(grid.index(x, y, z)));
+        let mut chords = Vec::new();
+        traverse(&axes, &ray, 0.0, f64::INFINITY, |x, y, z, chord| {
+            visited.push(grid.index(x, y, z));
+            chords.push(chord);
+        });
         prop_assert!(visit_bound(&axes, &ray, 0.0, f64::INFINITY) >= visited.len());
         let mut expected = Vec::new();
         for cell in 0..grid.n_cells() {
@@ -193,10 +226,15 @@ proptest! {
                 exit = exit.min(lo.max(hi));
             }
             if enter < exit {
-                expected.push((enter, cell));
+                expected.push((enter, cell, exit - enter));
             }
         }
         expected.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (got, want) in chords.iter().zip(&expected) {
+            // The chord is the length of the cell's interval (computed here
+            // with a division instead of a multiplication by 1 / d).
+            prop_assert!((got - want.2).abs() <= 1e-12, "chord {} against {}", got, want.2);
+        }
         let expected: Vec<usize> = expected.into_iter().map(|e| e.1).collect();
         prop_assert_eq!(visited, expected);
     }
@@ -211,7 +249,7 @@ fn visit(grid: &Grid, origin_m: Vec3, dir: Vec3) -> Vec<[usize; 3]> {
         &Ray::new(origin_m, dir),
         0.0,
         f64::INFINITY,
-        |x, y, z| cells.push([x, y, z]),
+        |x, y, z, _| cells.push([x, y, z]),
     );
     cells
 }
@@ -450,16 +488,28 @@ fn every_packet_kernel_matches_the_scalar_walk_lane_by_lane() {
                 packet.walk(&axes, &dirs, &mut out);
                 for l in 0..packet.lanes() {
                     total += 1;
-                    if let Some((cells, bins)) = out.lane(l) {
+                    if let Some(lane) = out.lane(l) {
                         complete += 1;
                         let e = reference.pixel_entries(first + l);
                         assert_eq!(
-                            cells,
+                            lane.cells,
                             &reference.cells[e.clone()],
                             "{kernel:?} pixel {}",
                             first + l
                         );
-                        assert_eq!(bins, &reference.bins[e], "{kernel:?} pixel {}", first + l);
+                        assert_eq!(
+                            lane.bins,
+                            &reference.bins[e.clone()],
+                            "{kernel:?} pixel {}",
+                            first + l
+                        );
+                        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(
+                            bits(lane.chords),
+                            bits(&reference.chords[e]),
+                            "{kernel:?} pixel {}: chords",
+                            first + l
+                        );
                     }
                 }
             }

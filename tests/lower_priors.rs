@@ -137,6 +137,8 @@ fn occupancy(peak: f64, distribution: Distribution) -> Occupancy {
         peak,
         distribution,
         height_m: None,
+        thickness_m: 0.3,
+        thickness_span: None,
         span: None,
     }
 }

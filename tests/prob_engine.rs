@@ -33,6 +33,7 @@ fn random_case(seed: u64) -> (cellc::ir::Scenario, Arc<FakeLowering>) {
         scale_by_n: rng.below(2) == 0,
         separation_m: 2.0 * rng.unit(),
         separation_weight: rng.unit(),
+        model: MODELS[rng.below(3)].0,
         aggregate: if rng.below(2) == 0 {
             Aggregate::Union
         } else {
@@ -53,11 +54,21 @@ fn random_case(seed: u64) -> (cellc::ir::Scenario, Arc<FakeLowering>) {
 }
 
 fn reference_at(scenario: &cellc::ir::Scenario, lowering: &FakeLowering, s: &[f64]) -> Reference {
-    let chosen: Vec<(SensorKind, &Incidence)> = scenario
+    let n_cells = lowering.priors.p_obstacle.len();
+    let views: Vec<Vec<f32>> = (0..s.len())
+        .map(|i| fake_view(i, s[i] as usize, n_cells))
+        .collect();
+    let chosen: Vec<(SensorKind, &Incidence, Option<&[f32]>)> = scenario
         .sensors
         .iter()
         .enumerate()
-        .map(|(i, sensor)| (sensor.kind, &lowering.incidences[i][s[i] as usize]))
+        .map(|(i, sensor)| {
+            (
+                sensor.kind,
+                &lowering.incidences[i][s[i] as usize],
+                Some(views[i].as_slice()),
+            )
+        })
         .collect();
     let positions: Vec<[f64; 3]> = (0..s.len()).map(|i| [i as f64, s[i], 0.0]).collect();
     reference(&chosen, &lowering.priors, &scenario.objective, &positions)
@@ -240,12 +251,8 @@ fn same_bits_with_one_and_two_threads() {
         random_priors(&mut rng, n_cells),
         incidences,
     ));
-    for aggregate in [Aggregate::Union, Aggregate::Mean] {
-        let objective = Objective {
-            aggregate,
-            ..Objective::default()
-        };
-        let scenario = scenario(dims, &kinds, 1, objective);
+    for model in MODELS {
+        let scenario = scenario(dims, &kinds, 1, objective(model));
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -279,6 +286,7 @@ fn a_malformed_incidence_is_an_error_not_a_panic() {
         pixel_ptr: vec![0, 2],
         cells: vec![0, 1],
         bins: vec![0, 1],
+        chords: vec![0.03, 0.03],
     };
     let out_of_grid = Incidence {
         cells: vec![0, n_cells as u32],
@@ -296,6 +304,8 @@ fn a_malformed_incidence_is_an_error_not_a_panic() {
         let priors = cellc::lower::Priors {
             p_obstacle: vec![0.0; n_cells],
             p_robot: vec![0.5; n_cells],
+            mu_obstacle: vec![0.0; n_cells],
+            mu_robot: vec![1.0; n_cells],
         };
         let lowering = Arc::new(FakeLowering::new(priors, vec![vec![bad]]));
         let scenario = scenario(DIMS, &[SensorKind::Depth], 1, Objective::default());

@@ -1,15 +1,18 @@
 //! The fused pass (`prob::cells::sensor_cells_lowered`: each pixel lowered
 //! as the per-sensor pass reaches it, the incidence never stored) against
 //! the pass over the stored incidence of `lower_sensor`: the same bits, for
-//! both sensor kinds, both aggregations, sub-rays, several poses and any
-//! thread count. `prob_real.rs` ties the stored pass to the loop-based
+//! both sensor kinds, both models (and both aggregations of the paper's),
+//! sub-rays, several poses and any thread count. `prob_real.rs` ties the stored pass to the loop-based
 //! reference over the faer matrix A, so this closes the chain.
 
-use cellc::ir::{Aggregate, SensorKind};
+use cellc::ir::{Aggregate, Model, SensorKind};
 use cellc::lower::incidence::{PixelLowering, RangeAndSlices};
 use cellc::lower::testing::paper_example_a;
+use cellc::lower::view::view_fractions;
 use cellc::lower::{Grid, lower_sensor, priors, sensor_pose};
-use cellc::prob::cells::{SensorCells, complements, sensor_cells, sensor_cells_lowered};
+use cellc::prob::cells::{
+    Aggregation, SensorCells, attenuations, complements, sensor_cells, sensor_cells_lowered,
+};
 
 #[test]
 fn the_fused_pass_gives_the_stored_pass_bit_for_bit() {
@@ -19,6 +22,7 @@ fn the_fused_pass_gives_the_stored_pass_bit_for_bit() {
     let grid = Grid::from_workcell(&scenario.workcell);
     let priors = priors(&scenario, &grid, false);
     let complements = complements(&priors.p_obstacle, &priors.p_robot);
+    let attenuations = attenuations(&priors.mu_obstacle, &priors.mu_robot);
     let mut checked = 0;
     for s in [0.0, 0.27, 0.6] {
         let pose = sensor_pose(&scenario, 0, &[s]).unwrap();
@@ -36,48 +40,71 @@ fn the_fused_pass_gives_the_stored_pass_bit_for_bit() {
                 let range = RangeAndSlices::of(&sensor, &grid);
                 let lowering =
                     PixelLowering::new(&grid, sensor.width_px, sensor.height_px, &range, &pose);
-                for aggregate in [Aggregate::Union, Aggregate::Mean] {
-                    let stored = sensor_cells(&incidence, kind, &complements, aggregate).unwrap();
+                let view = view_fractions(&grid, 80, 60, &range, &pose);
+                for aggregation in [
+                    Aggregation::Union,
+                    Aggregation::Mean,
+                    Aggregation::ChordMean,
+                ] {
+                    let (values, view) = match aggregation {
+                        Aggregation::ChordMean => (&attenuations, Some(view.as_slice())),
+                        _ => (&complements, None),
+                    };
+                    let stored = sensor_cells(&incidence, kind, values, aggregation, view).unwrap();
                     let fused =
-                        sensor_cells_lowered(&lowering, kind, &complements, aggregate).unwrap();
+                        sensor_cells_lowered(&lowering, kind, values, aggregation, view).unwrap();
                     assert_same_bits(
                         &stored,
                         &fused,
-                        &format!("s {s} {kind:?} k {subrays} {aggregate:?}"),
+                        &format!("s {s} {kind:?} k {subrays} {aggregation:?}"),
                     );
                     checked += 1;
                 }
             }
         }
     }
-    assert_eq!(checked, 24);
+    assert_eq!(checked, 36);
 }
 
 #[test]
 fn the_fused_pass_does_not_depend_on_the_thread_count() {
-    let scenario = paper_example_a()
-        .with_cell_size(0.09)
-        .with_image_size(80, 60);
-    let grid = Grid::from_workcell(&scenario.workcell);
-    let priors = priors(&scenario, &grid, false);
-    let complements = complements(&priors.p_obstacle, &priors.p_robot);
-    let sensor = &scenario.sensors[0];
-    let pose = sensor_pose(&scenario, 0, &[0.4]).unwrap();
-    let range = RangeAndSlices::of(sensor, &grid);
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let lowering =
-                PixelLowering::new(&grid, sensor.width_px, sensor.height_px, &range, &pose);
-            sensor_cells_lowered(&lowering, sensor.kind, &complements, Aggregate::Union).unwrap()
-        })
-    };
-    let one = run(1);
-    assert!(one.seen.iter().filter(|&&s| s).count() > 1000);
-    assert_same_bits(&one, &run(3), "1 vs 3 threads");
+    for model in [Model::Paper, Model::Consistent] {
+        let scenario = paper_example_a()
+            .with_cell_size(0.09)
+            .with_image_size(80, 60)
+            .with_model(model, Aggregate::Union);
+        let grid = Grid::from_workcell(&scenario.workcell);
+        let priors = priors(&scenario, &grid, false);
+        let (values, aggregation) = match model {
+            Model::Paper => (
+                complements(&priors.p_obstacle, &priors.p_robot),
+                Aggregation::Union,
+            ),
+            Model::Consistent => (
+                attenuations(&priors.mu_obstacle, &priors.mu_robot),
+                Aggregation::ChordMean,
+            ),
+        };
+        let sensor = &scenario.sensors[0];
+        let pose = sensor_pose(&scenario, 0, &[0.4]).unwrap();
+        let range = RangeAndSlices::of(sensor, &grid);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let view = view_fractions(&grid, 80, 60, &range, &pose);
+                let view = (aggregation == Aggregation::ChordMean).then_some(view.as_slice());
+                let lowering =
+                    PixelLowering::new(&grid, sensor.width_px, sensor.height_px, &range, &pose);
+                sensor_cells_lowered(&lowering, sensor.kind, &values, aggregation, view).unwrap()
+            })
+        };
+        let one = run(1);
+        assert!(one.seen.iter().filter(|&&s| s).count() > 1000);
+        assert_same_bits(&one, &run(3), &format!("{model:?}: 1 vs 3 threads"));
+    }
 }
 
 #[test]
@@ -89,11 +116,26 @@ fn the_fused_pass_refuses_complements_of_another_grid() {
     let range = RangeAndSlices::of(sensor, &grid);
     let lowering = PixelLowering::new(&grid, sensor.width_px, sensor.height_px, &range, &pose);
     let wrong = vec![[1.0, 1.0]; grid.n_cells() + 1];
-    assert!(sensor_cells_lowered(&lowering, sensor.kind, &wrong, Aggregate::Union).is_err());
+    assert!(
+        sensor_cells_lowered(&lowering, sensor.kind, &wrong, Aggregation::Union, None).is_err()
+    );
+    let right = vec![[0.0, 0.0]; grid.n_cells()];
+    let short_view = vec![1.0f32; grid.n_cells() - 1];
+    assert!(
+        sensor_cells_lowered(
+            &lowering,
+            sensor.kind,
+            &right,
+            Aggregation::ChordMean,
+            Some(&short_view)
+        )
+        .is_err()
+    );
 }
 
 fn assert_same_bits(a: &SensorCells, b: &SensorCells, what: &str) {
     assert_eq!(a.seen, b.seen, "{what}: seen");
+    assert_eq!(a.view, b.view, "{what}: view");
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert!(bits(&a.p_ga) == bits(&b.p_ga), "{what}: P_GA differs");
     assert!(bits(&a.p_vda) == bits(&b.p_vda), "{what}: P_VDA differs");

@@ -294,15 +294,17 @@ impl Checker {
             }
         };
         let cell_m = workcell.as_ref().map_or(0.03, |w: &ir::Workcell| w.cell_m);
+        // The objective first: the model decides a presence sensor's default
+        // slice width.
+        let objective = self.objective(&objectives);
         let sensors: Vec<ir::Sensor> = sensors
             .iter()
-            .filter_map(|s| self.sensor(s, cell_m))
+            .filter_map(|s| self.sensor(s, cell_m, objective.model))
             .collect();
         let constraints: Vec<ir::Constraint> = constraints
             .iter()
             .filter_map(|c| self.constraint(c))
             .collect();
-        let objective = self.objective(&objectives);
         let solver = self.solver(&solvers);
         self.report_unused_params();
 

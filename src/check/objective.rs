@@ -24,7 +24,8 @@ impl Checker {
             return out;
         };
         out.span = Some(block.span);
-        let mut seen: [Option<((), Span)>; 5] = [None; 5];
+        let mut seen: [Option<((), Span)>; 6] = [None; 6];
+        let mut aggregate_span = None;
         for stmt in &block.stmts {
             match stmt {
                 ast::ObjectiveStmt::K(q, span) => {
@@ -63,13 +64,39 @@ impl Checker {
                 }
                 ast::ObjectiveStmt::Aggregate { mean, span } => {
                     self.once(&mut seen[4], (), *span, "the aggregation");
+                    aggregate_span = Some(*span);
                     out.aggregate = if *mean {
                         ir::Aggregate::Mean
                     } else {
                         ir::Aggregate::Union
                     };
                 }
+                ast::ObjectiveStmt::Model { paper, span } => {
+                    self.once(&mut seen[5], (), *span, "the model");
+                    out.model = if *paper {
+                        ir::Model::Paper
+                    } else {
+                        ir::Model::Consistent
+                    };
+                }
             }
+        }
+        if let Some(span) = aggregate_span
+            && out.model == ir::Model::Consistent
+        {
+            self.push(
+                Diagnostic::error(
+                    codes::NOT_APPLICABLE,
+                    "`aggregate` is a setting of the paper's model",
+                    span,
+                    "the consistent model has no aggregation to choose",
+                )
+                .with_help(
+                    "write `model paper` in this block to use the paper's model with this \
+                     aggregation, or remove the line: the consistent model (the default) \
+                     returns to cells by the chord-weighted mean",
+                ),
+            );
         }
         out
     }

@@ -23,6 +23,7 @@ impl Checker {
         let mut joints: Option<(&Vec<ast::JointDecl>, Span)> = None;
         let mut padding: Option<(Option<f64>, Span)> = None;
         let mut sample: Option<(&Sample, Span)> = None;
+        let mut thickness: Option<(Option<f64>, Span)> = None;
         for stmt in &r.stmts {
             match stmt {
                 RobotStmt::Base {
@@ -49,6 +50,10 @@ impl Checker {
                     self.once(&mut padding, v, *span, "the padding");
                 }
                 RobotStmt::Sample(s, span) => self.once(&mut sample, s, *span, "the sampling"),
+                RobotStmt::Thickness(q, span) => {
+                    let v = self.positive(q, Dimension::Length, "the thickness");
+                    self.once(&mut thickness, v, *span, "the thickness");
+                }
             }
         }
         let Some((joint_decls, _)) = joints else {
@@ -99,6 +104,10 @@ impl Checker {
             Some((p, _)) => p?,
             None => 0.0,
         };
+        let (thickness_m, thickness_span) = match thickness {
+            Some((t, span)) => (t?, Some(span)),
+            None => (ir::Robot::mean_body_thickness_m(&bodies, padding_m), None),
+        };
         Some(ir::Robot {
             name: r.name.value.clone(),
             base_position_m,
@@ -108,6 +117,8 @@ impl Checker {
             bodies,
             padding_m,
             sampling,
+            thickness_m,
+            thickness_span,
             span: Some(r.span),
         })
     }

@@ -237,11 +237,16 @@ impl Checker {
     pub(super) fn occupancy(&mut self, o: &ast::Occupancy) -> Option<ir::Occupancy> {
         let mut distribution: Option<(Option<(f64, ir::Distribution)>, Span)> = None;
         let mut height: Option<(Option<(f64, f64)>, Span)> = None;
+        let mut thickness: Option<(Option<f64>, Span)> = None;
         for stmt in &o.stmts {
             match stmt {
                 OccupancyStmt::Height(range, span) => {
                     let r = self.range(range, Dimension::Length, "the height range", false);
                     self.once(&mut height, r, *span, "the height range");
+                }
+                OccupancyStmt::Thickness(q, span) => {
+                    let v = self.positive(q, Dimension::Length, "the thickness");
+                    self.once(&mut thickness, v, *span, "the thickness");
                 }
                 other => {
                     let d = self.distribution(other);
@@ -251,7 +256,8 @@ impl Checker {
                         | OccupancyStmt::LinearPoint { span, .. }
                         | OccupancyStmt::LinearRegion { span, .. }
                         | OccupancyStmt::Gaussian { span, .. }
-                        | OccupancyStmt::Height(_, span) => *span,
+                        | OccupancyStmt::Height(_, span)
+                        | OccupancyStmt::Thickness(_, span) => *span,
                     };
                     self.once(&mut distribution, d, span, "the distribution");
                 }
@@ -270,11 +276,17 @@ impl Checker {
             Some((h, _)) => Some(h?),
             None => None,
         };
+        let (thickness_m, thickness_span) = match thickness {
+            Some((t, span)) => (t?, Some(span)),
+            None => (ir::DEFAULT_OCCUPANCY_THICKNESS_M, None),
+        };
         Some(ir::Occupancy {
             name: o.name.value.clone(),
             peak,
             distribution,
             height_m,
+            thickness_m,
+            thickness_span,
             span: Some(o.span),
         })
     }
@@ -387,7 +399,7 @@ impl Checker {
                 let mean_m = [m[0], m[1], m.get(2).copied().unwrap_or(0.0)];
                 Some((p, ir::Distribution::Gaussian { mean_m, sigma_m }))
             }
-            OccupancyStmt::Height(..) => None,
+            OccupancyStmt::Height(..) | OccupancyStmt::Thickness(..) => None,
         }
     }
 }

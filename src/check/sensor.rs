@@ -37,7 +37,12 @@ pub fn default_start_dir(normal: Vec3) -> Vec3 {
 }
 
 impl Checker {
-    pub(super) fn sensor(&mut self, s: &ast::Sensor, cell_m: f64) -> Option<ir::Sensor> {
+    pub(super) fn sensor(
+        &mut self,
+        s: &ast::Sensor,
+        cell_m: f64,
+        model: ir::Model,
+    ) -> Option<ir::Sensor> {
         let kind = s.kind.value;
         let mut preset_slot: Option<(&ast::Spanned<String>, Span)> = None;
         let mut image: Option<(Option<(u32, u32)>, Span)> = None;
@@ -218,10 +223,11 @@ impl Checker {
             }
             (SensorKind::Presence, _) => None,
         };
+        let slice_declared = slice.is_some();
         let slice_m = match (kind, slice) {
             (SensorKind::Depth, _) => resolution_m.unwrap_or(cell_m),
             (SensorKind::Presence, Some((v, _))) => v?,
-            (SensorKind::Presence, None) => cell_m,
+            (SensorKind::Presence, None) => ir::default_presence_slice_m(model, cell_m),
         };
         let subrays = match subrays {
             Some((v, _)) => v?,
@@ -257,6 +263,7 @@ impl Checker {
             range_m,
             resolution_m,
             slice_m,
+            slice_declared,
             subrays,
             mount: mount?,
             orientation: orientation?,

@@ -183,7 +183,7 @@ fn s_display(scenario: &Scenario, s: &[f64]) -> Map<String, Value> {
 }
 
 /// The JSON object of one evaluation: `J`, `so`, `uo`, `penalty`, `s`
-/// (display units), `coverage`, `aggregate`, `sensors`.
+/// (display units), `coverage`, `model`, `sensors`.
 pub fn evaluation_json(scenario: &Scenario, evaluation: &Evaluation) -> Value {
     json!({
         "J": evaluation.j,
@@ -192,7 +192,7 @@ pub fn evaluation_json(scenario: &Scenario, evaluation: &Evaluation) -> Value {
         "penalty": evaluation.penalty,
         "s": s_display(scenario, &evaluation.s),
         "coverage": evaluation.coverage,
-        "aggregate": evaluation.aggregate,
+        "model": evaluation.model,
         "sensors": evaluation.sensors,
     })
 }
@@ -228,7 +228,7 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
         100.0 * c.unobserved,
         100.0 * c.unviewed
     );
-    out += &format!("aggregation: {:?}\n", e.aggregate).to_lowercase();
+    out += &format!("model: {}\n", e.model.label());
     for sensor in &e.sensors {
         let [x, y, z] = sensor.position_m;
         out += &format!(

@@ -88,8 +88,21 @@ pub fn traversal_window(grid: &Grid, range: &RangeAndSlices) -> (f64, f64) {
     )
 }
 
-/// The entries of one pixel, appended to `out` as `(depth, cell)` sorted by
-/// depth, ties by cell index, each cell once.
+/// One entry of a pixel while it is lowered: the cell, its centre depth
+/// (squared until the entries are sorted) and the chord length of the
+/// pixel's ray in the cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Entry {
+    pub depth_m: f64,
+    pub cell: u32,
+    pub chord_m: f64,
+}
+
+/// The entries of one pixel, appended to `out` sorted by centre depth, ties
+/// by cell index, each cell once. With k x k sub-rays a cell crossed by
+/// several of them is one entry whose chord is the sum of their chords
+/// divided by k^2 (the mean over the pixel's sub-rays, 0 for those that
+/// miss it): the pixel's beam is the bundle of its sub-rays.
 fn pixel_entries(
     axes: &GridAxes,
     grid: &Grid,
@@ -97,7 +110,7 @@ fn pixel_entries(
     range: &RangeAndSlices,
     squares: &[Vec<f64>; 3],
     (u, v): (u32, u32),
-    out: &mut Vec<(f64, u32)>,
+    out: &mut Vec<Entry>,
 ) {
     let start = out.len();
     let (t_lo, t_hi) = traversal_window(grid, range);
@@ -110,10 +123,14 @@ fn pixel_entries(
             continue;
         };
         let ray = Ray::new(pose.position_m, dir);
-        traverse(axes, &ray, t_lo, t_hi, |ix, iy, iz| {
+        traverse(axes, &ray, t_lo, t_hi, |ix, iy, iz, chord_m| {
             let depth_sq = sq_x[ix] + sq_y[iy] + sq_z[iz];
             if window.holds(depth_sq) {
-                out.push((depth_sq, (ix + nx * iy + nxy * iz) as u32));
+                out.push(Entry {
+                    depth_m: depth_sq,
+                    cell: (ix + nx * iy + nxy * iz) as u32,
+                    chord_m,
+                });
             }
         });
     }
@@ -122,7 +139,9 @@ fn pixel_entries(
     // go by cell index.
     let entries = &mut out[start..];
     if range.subrays > 1 {
-        entries.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        // Stable, so that the sub-rays of one cell keep their order and
+        // their chords are summed in it.
+        entries.sort_by(|a, b| a.depth_m.total_cmp(&b.depth_m).then(a.cell.cmp(&b.cell)));
     } else {
         insertion_sort(entries);
     }
@@ -131,23 +150,29 @@ fn pixel_entries(
     let mut previous = (f64::NEG_INFINITY, 0u32);
     let mut out_of_order = false;
     for entry in entries.iter_mut() {
-        entry.0 = entry.0.sqrt();
-        out_of_order |= entry.0 == previous.0 && entry.1 < previous.1;
-        previous = *entry;
+        entry.depth_m = entry.depth_m.sqrt();
+        out_of_order |= entry.depth_m == previous.0 && entry.cell < previous.1;
+        previous = (entry.depth_m, entry.cell);
     }
     if out_of_order {
         insertion_sort(entries);
     }
     if range.subrays > 1 {
         // The union over sub-rays: equal cells are adjacent now.
+        let per_ray = 1.0 / f64::from(range.subrays * range.subrays);
         let mut write = start;
         for read in start..out.len() {
-            if write == start || out[read].1 != out[write - 1].1 {
+            if write == start || out[read].cell != out[write - 1].cell {
                 out[write] = out[read];
                 write += 1;
+            } else {
+                out[write - 1].chord_m += out[read].chord_m;
             }
         }
         out.truncate(write);
+        for entry in &mut out[start..] {
+            entry.chord_m *= per_ray;
+        }
     }
 }
 
@@ -201,10 +226,11 @@ impl DepthWindow {
     }
 }
 
-/// Insertion sort by (depth, cell): the traversal order is almost the depth
-/// order, so this is close to linear.
-fn insertion_sort(entries: &mut [(f64, u32)]) {
-    let before = |a: &(f64, u32), b: &(f64, u32)| a.0 < b.0 || (a.0 == b.0 && a.1 < b.1);
+/// Insertion sort by (depth, cell), stable: the traversal order is almost
+/// the depth order, so this is close to linear.
+fn insertion_sort(entries: &mut [Entry]) {
+    let before =
+        |a: &Entry, b: &Entry| a.depth_m < b.depth_m || (a.depth_m == b.depth_m && a.cell < b.cell);
     for i in 1..entries.len() {
         let item = entries[i];
         let mut j = i;
@@ -249,7 +275,7 @@ fn pixel_count(
     range: &RangeAndSlices,
     squares: &[Vec<f64>; 3],
     (u, v): (u32, u32),
-    scratch: &mut Vec<(f64, u32)>,
+    scratch: &mut Vec<Entry>,
 ) -> u32 {
     if range.subrays > 1 {
         scratch.clear();
@@ -268,7 +294,7 @@ fn pixel_count(
         &Ray::new(pose.position_m, dir),
         t_lo,
         t_hi,
-        |ix, iy, iz| {
+        |ix, iy, iz, _| {
             count += window.holds(sq_x[ix] + sq_y[iy] + sq_z[iz]) as u32;
         },
     );
@@ -297,21 +323,36 @@ pub struct PixelLowering<'a> {
 /// The entries of the up to `LANES` pixels last lowered by
 /// `PixelLowering::lower`.
 pub struct PixelBuffers {
-    /// The packet's lanes; a lane it did not complete is in `cells`/`bins`.
+    /// The packet's lanes; a lane it did not complete is in `cells`,
+    /// `bins` and `chords`.
     packet: Option<PacketOut>,
     cells: [Vec<u32>; LANES],
     bins: [Vec<u32>; LANES],
-    scratch: Vec<(f64, u32)>,
+    chords: [Vec<f64>; LANES],
+    scratch: Vec<Entry>,
+}
+
+/// The entries of one pixel as the probability pass reads them: cell
+/// indices, depth bins and chord lengths (metres), in depth order.
+#[derive(Debug, Clone, Copy)]
+pub struct PixelEntries<'a> {
+    pub cells: &'a [u32],
+    pub bins: &'a [u32],
+    pub chords: &'a [f64],
 }
 
 impl PixelBuffers {
-    /// The `(cells, bins)` of the `l`-th pixel lowered.
+    /// The entries of the `l`-th pixel lowered.
     #[inline]
-    pub fn get(&self, l: usize) -> (&[u32], &[u32]) {
+    pub fn get(&self, l: usize) -> PixelEntries<'_> {
         self.packet
             .as_ref()
             .and_then(|packet| packet.lane(l))
-            .unwrap_or((&self.cells[l], &self.bins[l]))
+            .unwrap_or(PixelEntries {
+                cells: &self.cells[l],
+                bins: &self.bins[l],
+                chords: &self.chords[l],
+            })
     }
 }
 
@@ -360,6 +401,7 @@ impl<'a> PixelLowering<'a> {
             packet: self.packet.as_ref().map(Packet::out),
             cells: Default::default(),
             bins: Default::default(),
+            chords: Default::default(),
             scratch: Vec::new(),
         }
     }
@@ -387,6 +429,7 @@ impl<'a> PixelLowering<'a> {
             out.scratch.clear();
             out.cells[l].clear();
             out.bins[l].clear();
+            out.chords[l].clear();
             if first + l >= self.n_pixels {
                 continue;
             }
@@ -399,28 +442,28 @@ impl<'a> PixelLowering<'a> {
                 at(first + l),
                 &mut out.scratch,
             );
-            for &(depth_m, cell) in &out.scratch {
-                out.cells[l].push(cell);
-                out.bins[l].push(self.range.bin(depth_m));
+            for entry in &out.scratch {
+                out.cells[l].push(entry.cell);
+                out.bins[l].push(self.range.bin(entry.depth_m));
+                out.chords[l].push(entry.chord_m);
             }
         }
     }
 
     /// Lowers pixels `pixels` in order, a packet at a time, and hands each
-    /// pixel's `(cells, bins)` to `visit`.
+    /// pixel's entries to `visit`.
     pub fn for_each_in(
         &self,
         pixels: std::ops::Range<usize>,
         buffers: &mut PixelBuffers,
-        mut visit: impl FnMut(&[u32], &[u32]),
+        mut visit: impl FnMut(PixelEntries<'_>),
     ) {
         let mut p = pixels.start;
         while p < pixels.end {
             let n = self.group().min(pixels.end - p);
             self.lower(p, n, buffers);
             for l in 0..n {
-                let (cells, bins) = buffers.get(l);
-                visit(cells, bins);
+                visit(buffers.get(l));
             }
             p += n;
         }
@@ -457,6 +500,7 @@ pub fn lower_with(
         pixel_ptr: Vec::new(),
         cells: Vec::new(),
         bins: Vec::new(),
+        chords: Vec::new(),
     };
     lower_into(grid, width, height, range, pose, &mut incidence);
     incidence
@@ -485,6 +529,7 @@ pub fn lower_into(
         out.pixel_ptr.push(0);
         out.cells.clear();
         out.bins.clear();
+        out.chords.clear();
         return;
     }
     let lowering = PixelLowering::new(grid, width, height, range, pose);
@@ -513,8 +558,10 @@ pub fn lower_into(
     out.pixel_ptr.push(0);
     out.cells.clear();
     out.bins.clear();
+    out.chords.clear();
     out.cells.reserve(capacity as usize);
     out.bins.reserve(capacity as usize);
+    out.chords.reserve(capacity as usize);
     // Blocks of image rows in order: the rows of a block are lowered in
     // parallel into per-row staging buffers, then copied, in parallel, to
     // their exact places after the blocks before. Every entry is written to
@@ -530,12 +577,14 @@ pub fn lower_into(
             |buffers, (i, stage)| {
                 stage.cells.clear();
                 stage.bins.clear();
+                stage.chords.clear();
                 stage.counts.clear();
                 let row_start = (block_start + i) * width;
-                lowering.for_each_in(row_start..row_start + width, buffers, |cells, bins| {
-                    stage.cells.extend_from_slice(cells);
-                    stage.bins.extend_from_slice(bins);
-                    stage.counts.push(cells.len() as u64);
+                lowering.for_each_in(row_start..row_start + width, buffers, |pixel| {
+                    stage.cells.extend_from_slice(pixel.cells);
+                    stage.bins.extend_from_slice(pixel.bins);
+                    stage.chords.extend_from_slice(pixel.chords);
+                    stage.counts.push(pixel.cells.len() as u64);
                 });
             },
         );
@@ -544,6 +593,7 @@ pub fn lower_into(
         // A no-op while the bound holds (it is proven to).
         out.cells.reserve(block_len);
         out.bins.reserve(block_len);
+        out.chords.reserve(block_len);
         copy_rows(
             &mut out.cells.spare_capacity_mut()[..block_len],
             staging[..rows].iter().map(|s| s.cells.as_slice()),
@@ -552,11 +602,17 @@ pub fn lower_into(
             &mut out.bins.spare_capacity_mut()[..block_len],
             staging[..rows].iter().map(|s| s.bins.as_slice()),
         );
+        copy_rows(
+            &mut out.chords.spare_capacity_mut()[..block_len],
+            staging[..rows].iter().map(|s| s.chords.as_slice()),
+        );
         // SAFETY: `copy_rows` wrote all `block_len` places after `start`
-        // (the rows' lengths sum to `block_len`).
+        // in each of the three vectors (the rows' lengths sum to
+        // `block_len`).
         unsafe {
             out.cells.set_len(start + block_len);
             out.bins.set_len(start + block_len);
+            out.chords.set_len(start + block_len);
         }
         let mut end = *out.pixel_ptr.last().unwrap_or(&0);
         for stage in &staging[..rows] {
@@ -578,12 +634,16 @@ const BLOCK_ROWS: usize = 16;
 struct RowStage {
     cells: Vec<u32>,
     bins: Vec<u32>,
+    chords: Vec<f64>,
     counts: Vec<u64>,
 }
 
 /// Copies consecutive rows into `dest` (whose length is the rows' total),
 /// in parallel.
-fn copy_rows<'r>(dest: &mut [std::mem::MaybeUninit<u32>], rows: impl Iterator<Item = &'r [u32]>) {
+fn copy_rows<'r, T: Copy + Send + Sync + 'r>(
+    dest: &mut [std::mem::MaybeUninit<T>],
+    rows: impl Iterator<Item = &'r [T]>,
+) {
     let mut parts = Vec::new();
     let mut rest = dest;
     for row in rows {
@@ -618,6 +678,7 @@ pub fn lower_two_pass(
         pixel_ptr: vec![0],
         cells: Vec::new(),
         bins: Vec::new(),
+        chords: Vec::new(),
     };
     let n_pixels = width as usize * height as usize;
     if n_pixels == 0 {
@@ -648,8 +709,13 @@ pub fn lower_two_pass(
     }
     out.cells.resize(total as usize, 0);
     out.bins.resize(total as usize, 0);
+    out.chords.resize(total as usize, 0.0);
     let mut parts = Vec::with_capacity(height as usize);
-    let (mut cells_rest, mut bins_rest) = (out.cells.as_mut_slice(), out.bins.as_mut_slice());
+    let (mut cells_rest, mut bins_rest, mut chords_rest) = (
+        out.cells.as_mut_slice(),
+        out.bins.as_mut_slice(),
+        out.chords.as_mut_slice(),
+    );
     for v in 0..height as usize {
         let len =
             (out.pixel_ptr[(v + 1) * width as usize] - out.pixel_ptr[v * width as usize]) as usize;
@@ -657,24 +723,28 @@ pub fn lower_two_pass(
         cells_rest = tail;
         let (bins_row, tail) = bins_rest.split_at_mut(len);
         bins_rest = tail;
-        parts.push((v, cells_row, bins_row));
+        let (chords_row, tail) = chords_rest.split_at_mut(len);
+        chords_rest = tail;
+        parts.push((v, cells_row, bins_row, chords_row));
     }
-    parts
-        .into_par_iter()
-        .for_each_init(Vec::new, |scratch, (v, cells_row, bins_row)| {
+    parts.into_par_iter().for_each_init(
+        Vec::new,
+        |scratch, (v, cells_row, bins_row, chords_row)| {
             let mut offset = 0;
             for u in 0..width {
                 scratch.clear();
                 pixel_entries(axes, grid, pose, range, squares, (u, v as u32), scratch);
                 // Pass 1 counted the same traversal, so the lengths agree.
                 let n = scratch.len().min(cells_row.len() - offset);
-                for (k, &(depth_m, cell)) in scratch[..n].iter().enumerate() {
-                    cells_row[offset + k] = cell;
-                    bins_row[offset + k] = range.bin(depth_m);
+                for (k, entry) in scratch[..n].iter().enumerate() {
+                    cells_row[offset + k] = entry.cell;
+                    bins_row[offset + k] = range.bin(entry.depth_m);
+                    chords_row[offset + k] = entry.chord_m;
                 }
                 offset += n;
             }
-        });
+        },
+    );
     out
 }
 
@@ -705,8 +775,16 @@ mod tests {
 
     #[test]
     fn equal_depths_are_ordered_by_cell_index() {
-        let mut entries = vec![(1.0, 7), (1.0, 3), (2.0, 1), (0.5, 9)];
+        let entry = |depth_m, cell| Entry {
+            depth_m,
+            cell,
+            chord_m: cell as f64,
+        };
+        let mut entries = vec![entry(1.0, 7), entry(1.0, 3), entry(2.0, 1), entry(0.5, 9)];
         insertion_sort(&mut entries);
-        assert_eq!(entries, vec![(0.5, 9), (1.0, 3), (1.0, 7), (2.0, 1)]);
+        assert_eq!(
+            entries,
+            vec![entry(0.5, 9), entry(1.0, 3), entry(1.0, 7), entry(2.0, 1)]
+        );
     }
 }

@@ -74,18 +74,31 @@ impl Incidence {
     /// the slice. Column indices are sorted within each row, as faer expects.
     /// Indices are u32: an incidence must have fewer than 2^32 entries.
     pub fn to_faer(&self) -> SparseRowMat<u32, f64> {
+        self.matrix(|_| 1.0)
+    }
+
+    /// The chord matrix L of the consistent model: A's pattern with the
+    /// entry's chord length (metres) as its value, so that `L mu` is each
+    /// slice's optical depth and the columns of L weigh each cell's slices.
+    pub fn to_faer_chords(&self) -> SparseRowMat<u32, f64> {
+        self.matrix(|e| self.chords[e])
+    }
+
+    /// A's pattern with `value(entry)` at each entry.
+    fn matrix(&self, value: impl Fn(usize) -> f64) -> SparseRowMat<u32, f64> {
         let mut row_ptr = vec![0u32];
-        let mut col_idx = Vec::with_capacity(self.cells.len());
+        let mut entries: Vec<(u32, f64)> = Vec::with_capacity(self.cells.len());
         self.for_each_row(|row| {
-            let start = col_idx.len();
-            col_idx.extend_from_slice(&self.cells[row.start as usize..row.end as usize]);
-            col_idx[start..].sort_unstable();
+            let start = entries.len();
+            entries
+                .extend((row.start as usize..row.end as usize).map(|e| (self.cells[e], value(e))));
+            entries[start..].sort_unstable_by_key(|&(cell, _)| cell);
             row_ptr.push(
-                u32::try_from(col_idx.len()).expect("an incidence has fewer than 2^32 entries"),
+                u32::try_from(entries.len()).expect("an incidence has fewer than 2^32 entries"),
             );
         });
         let n_rows = row_ptr.len() - 1;
-        let values = vec![1.0; col_idx.len()];
+        let (col_idx, values): (Vec<u32>, Vec<f64>) = entries.into_iter().unzip();
         let symbolic =
             SymbolicSparseRowMat::new_checked(n_rows, self.n_cells, row_ptr, None, col_idx);
         SparseRowMat::new(symbolic, values)

@@ -5,6 +5,7 @@
 //! engine reads a `Grid`, a `Priors` and, per sensor, an `Incidence`.
 
 use crate::ir::{Mat3, Vec3};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// The cell grid: node-centred cubic cells, x fastest, then y, then z:
@@ -52,13 +53,19 @@ impl Grid {
     }
 }
 
-/// Per-cell prior probabilities, in cell order (MODEL.md section 2).
+/// Per-cell priors, in cell order (docs/model.md).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Priors {
     /// P_O: obstacle (static obstacles are exactly 1).
     pub p_obstacle: Vec<f64>,
     /// P_R: robot body, by frequency over sampled configurations.
     pub p_robot: Vec<f64>,
+    /// mu_O, 1/m (consistent model; empty under the paper's): the
+    /// occupancy sources' attenuations added, infinite in static obstacles.
+    pub mu_obstacle: Vec<f64>,
+    /// mu_R, 1/m (consistent model; empty under the paper's):
+    /// `-ln(1 - P_R) / thickness` of the robot.
+    pub mu_robot: Vec<f64>,
 }
 
 /// A sensor's pose and intrinsics at one value of s.
@@ -91,6 +98,9 @@ pub struct Incidence {
     /// Depth bin of each entry, `floor((depth - range_min) / slice_m)`;
     /// non-decreasing within a pixel.
     pub bins: Vec<u32>,
+    /// Chord length of each entry, metres: the length of the pixel's ray
+    /// inside the cell's cube (with sub-rays, their mean), always positive.
+    pub chords: Vec<f64>,
 }
 
 impl Incidence {
@@ -112,24 +122,34 @@ pub mod geom;
 pub mod incidence;
 pub mod matrix;
 pub mod obstacle;
+pub mod overlap;
 pub mod packet;
 pub mod pose;
 pub mod robot;
 pub mod shape;
 pub mod testing;
 pub mod traverse;
+pub mod view;
 
 pub use incidence::{lower_sensor, ray_direction};
 pub use matrix::SliceRow;
 pub use pose::{PoseError, sensor_pose, separation_penalty};
 
 /// The priors of a scenario on its grid: P_O from the obstacles and
-/// occupancy, P_R by sampling the robot (0 everywhere without a robot). Both
-/// have the same bits for any number of threads. With `progress`, a bar on
-/// stderr shows the robot sampling once it has run for more than half a
-/// second.
+/// occupancy, P_R by sampling the robot (0 everywhere without a robot), and
+/// under the consistent model the attenuations mu_O and mu_R, with static
+/// obstacles rasterised conservatively. All have the same bits for any
+/// number of threads. With `progress`, a bar on stderr shows the robot
+/// sampling once it has run for more than half a second.
 pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Priors {
-    let p_obstacle = obstacle::obstacle_prior(scenario, grid);
+    let consistent = scenario.objective.model == crate::ir::Model::Consistent;
+    let rasterisation = if consistent {
+        obstacle::Rasterisation::Conservative
+    } else {
+        obstacle::Rasterisation::Centre
+    };
+    let (p_obstacle, mu_obstacle) =
+        obstacle::obstacle_prior(scenario, grid, rasterisation, consistent);
     let p_robot = match &scenario.robot {
         None => vec![0.0; grid.n_cells()],
         Some(robot) => {
@@ -159,8 +179,18 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
             p_robot
         }
     };
+    let mu_robot = match (&scenario.robot, consistent) {
+        (Some(robot), true) => p_robot
+            .par_iter()
+            .map(|&p| obstacle::attenuation(p, robot.thickness_m))
+            .collect(),
+        (None, true) => vec![0.0; grid.n_cells()],
+        (_, false) => Vec::new(),
+    };
     Priors {
         p_obstacle,
         p_robot,
+        mu_obstacle,
+        mu_robot,
     }
 }

@@ -1,51 +1,124 @@
-//! Stage 3 (lower): the obstacle prior P_O per cell (MODEL.md section 2),
-//! from static obstacles (exactly 1 inside) and occupancy distributions,
-//! combined as independent sources: `1 - prod(1 - p_source)`.
+//! Stage 3 (lower): the obstacle prior P_O per cell (docs/model.md), from
+//! static obstacles (exactly 1) and occupancy distributions, combined as
+//! independent sources: `1 - prod(1 - p_source)`; and, for the consistent
+//! model, the obstacle attenuation mu_O per cell.
 
 use super::Grid;
+use super::overlap::OverlapShape;
 use super::shape::{bounding_box, contains};
 use crate::ir::{Distribution, Occupancy, Scenario, Vec3, Workcell};
 use rayon::prelude::*;
 
-/// P_O for every cell of `grid`, in cell order. Each cell is computed on its
-/// own (no reduction across cells), so the result does not depend on the
-/// number of threads. Every value is in `[0, 1]`; a cell whose centre lies in
-/// a static obstacle is exactly 1.
-pub fn obstacle_prior(scenario: &Scenario, grid: &Grid) -> Vec<f64> {
+/// Which cells a static obstacle claims.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rasterisation {
+    /// The cells whose centre lies in it (the paper's model).
+    Centre,
+    /// The cells whose cube it overlaps by any volume (the consistent
+    /// model), so that thin walls block rays at every cell size.
+    Conservative,
+}
+
+/// P_O for every cell of `grid`, in cell order, and (with `attenuation`)
+/// the obstacle attenuation mu_O in 1/m: infinite in static obstacles,
+/// else the sum over the occupancy sources of `-ln(1 - p) / thickness`.
+/// Each cell is computed on its own (no reduction across cells), so the
+/// result does not depend on the number of threads. Every P_O is in
+/// `[0, 1]`; a static obstacle's cell is exactly 1.
+pub fn obstacle_prior(
+    scenario: &Scenario,
+    grid: &Grid,
+    rasterisation: Rasterisation,
+    attenuation: bool,
+) -> (Vec<f64>, Vec<f64>) {
     let obstacle_boxes: Vec<(Vec3, Vec3)> = scenario
         .obstacles
         .iter()
         .map(|o| bounding_box(&o.shape))
         .collect();
+    let overlap: Vec<OverlapShape> = match rasterisation {
+        Rasterisation::Centre => Vec::new(),
+        Rasterisation::Conservative => scenario
+            .obstacles
+            .iter()
+            .map(|o| OverlapShape::new(&o.shape))
+            .collect(),
+    };
+    let half_m = 0.5 * grid.cell_m;
     let plane = grid.dims[0] * grid.dims[1];
     let mut p_obstacle = vec![0.0; grid.n_cells()];
+    let mut mu_obstacle = vec![0.0; if attenuation { grid.n_cells() } else { 0 }];
     if plane == 0 {
-        return p_obstacle;
+        return (p_obstacle, mu_obstacle);
     }
-    p_obstacle
-        .par_chunks_mut(plane)
-        .enumerate()
-        .for_each(|(iz, layer)| {
-            for (offset, p) in layer.iter_mut().enumerate() {
-                let index = iz * plane + offset;
-                let centre_m = grid.centre(index);
-                let in_static =
-                    scenario
-                        .obstacles
-                        .iter()
-                        .zip(&obstacle_boxes)
-                        .any(|(obstacle, (lo, hi))| {
-                            (0..3).all(|a| lo[a] <= centre_m[a] && centre_m[a] <= hi[a])
-                                && contains(&obstacle.shape, centre_m)
-                        });
-                *p = if in_static {
-                    1.0
+    let in_static = |centre_m: Vec3| match rasterisation {
+        Rasterisation::Centre => {
+            scenario
+                .obstacles
+                .iter()
+                .zip(&obstacle_boxes)
+                .any(|(obstacle, (lo, hi))| {
+                    (0..3).all(|a| lo[a] <= centre_m[a] && centre_m[a] <= hi[a])
+                        && contains(&obstacle.shape, centre_m)
+                })
+        }
+        Rasterisation::Conservative => overlap.iter().any(|o| o.overlaps_cube(centre_m, half_m)),
+    };
+    let fill = |iz: usize, layer: &mut [f64], mut mu_layer: Option<&mut [f64]>| {
+        for (offset, p) in layer.iter_mut().enumerate() {
+            let index = iz * plane + offset;
+            let centre_m = grid.centre(index);
+            let wall = in_static(centre_m);
+            *p = if wall {
+                1.0
+            } else {
+                occupancy_at(&scenario.occupancy, &scenario.workcell, centre_m)
+            };
+            if let Some(mu) = mu_layer.as_deref_mut() {
+                mu[offset] = if wall {
+                    f64::INFINITY
                 } else {
-                    occupancy_at(&scenario.occupancy, &scenario.workcell, centre_m)
+                    occupancy_attenuation(&scenario.occupancy, &scenario.workcell, centre_m)
                 };
             }
-        });
-    p_obstacle
+        }
+    };
+    if attenuation {
+        p_obstacle
+            .par_chunks_mut(plane)
+            .zip(mu_obstacle.par_chunks_mut(plane))
+            .enumerate()
+            .for_each(|(iz, (layer, mu_layer))| fill(iz, layer, Some(mu_layer)));
+    } else {
+        p_obstacle
+            .par_chunks_mut(plane)
+            .enumerate()
+            .for_each(|(iz, layer)| fill(iz, layer, None));
+    }
+    (p_obstacle, mu_obstacle)
+}
+
+/// The attenuation of a point probability `p` of a body of thickness
+/// `thickness_m` along the line of sight: `-ln(1 - p) / thickness`, in
+/// 1/m (0 for `p = 0`, infinite for `p = 1`).
+pub fn attenuation(p: f64, thickness_m: f64) -> f64 {
+    let p = p.clamp(0.0, 1.0);
+    if p == 0.0 {
+        0.0
+    } else if p == 1.0 {
+        f64::INFINITY
+    } else {
+        -(-p).ln_1p() / thickness_m
+    }
+}
+
+/// The occupancy sources' attenuation at one point: their attenuations add
+/// (independent bodies along the line of sight).
+pub fn occupancy_attenuation(sources: &[Occupancy], workcell: &Workcell, point_m: Vec3) -> f64 {
+    sources
+        .iter()
+        .map(|source| attenuation(source_value(source, workcell, point_m), source.thickness_m))
+        .sum()
 }
 
 /// The combined probability of the occupancy sources at one point:

@@ -35,7 +35,7 @@
 //! grids whose eight lane buffers would need offsets of 2^31 or more; the
 //! scalar path lowers those.
 
-use super::incidence::{DepthWindow, RangeAndSlices};
+use super::incidence::{DepthWindow, PixelEntries, RangeAndSlices};
 use super::traverse::{GridAxes, Ray, Walk};
 use super::{Grid, SensorPose};
 
@@ -45,9 +45,11 @@ pub const LANES: usize = 8;
 /// The entries of the (up to) eight pixels of one packet.
 #[derive(Debug, Clone)]
 pub struct PacketOut {
-    /// Lane `l`'s entries are `cells[l * cap..][..len[l]]`, likewise `bins`.
+    /// Lane `l`'s entries are `cells[l * cap..][..len[l]]`, likewise `bins`
+    /// and `chords`.
     cells: Vec<u32>,
     bins: Vec<u32>,
+    chords: Vec<f64>,
     cap: usize,
     len: [usize; LANES],
     /// Whether the lane's entries are complete and in order; when false the
@@ -57,9 +59,13 @@ pub struct PacketOut {
 
 impl PacketOut {
     /// The entries of lane `l`, when the lane succeeded.
-    pub fn lane(&self, l: usize) -> Option<(&[u32], &[u32])> {
+    pub fn lane(&self, l: usize) -> Option<PixelEntries<'_>> {
         let range = l * self.cap..l * self.cap + self.len[l];
-        self.ok[l].then(|| (&self.cells[range.clone()], &self.bins[range]))
+        self.ok[l].then(|| PixelEntries {
+            cells: &self.cells[range.clone()],
+            bins: &self.bins[range.clone()],
+            chords: &self.chords[range],
+        })
     }
 }
 
@@ -203,6 +209,7 @@ impl Packet {
         PacketOut {
             cells: vec![0; LANES * self.cap],
             bins: vec![0; LANES * self.cap],
+            chords: vec![0.0; LANES * self.cap],
             cap: self.cap,
             len: [0; LANES],
             ok: [false; LANES],
@@ -228,6 +235,7 @@ impl Packet {
         if out.cap != self.cap
             || out.cells.len() < LANES * self.cap
             || out.bins.len() < LANES * self.cap
+            || out.chords.len() < LANES * self.cap
         {
             *out = self.out();
         }
@@ -381,6 +389,15 @@ mod kernels {
         };
         let (b0, b1, b2, b3) =
             unsafe { (bins, bins.add(cap), bins.add(2 * cap), bins.add(3 * cap)) };
+        let chords = out.chords.as_mut_ptr();
+        let (h0, h1, h2, h3) = unsafe {
+            (
+                chords,
+                chords.add(cap),
+                chords.add(2 * cap),
+                chords.add(3 * cap),
+            )
+        };
         let mut finished = false;
         for _ in 0..packet.cap - 1 {
             // The axis choice of `Walk::step`: x on ties with y or z, then y.
@@ -393,7 +410,11 @@ mod kernels {
             let t_face = _mm256_min_pd(_mm256_min_pd(tx, ty), tz);
             let t_next = _mm256_min_pd(t_face, t_end);
             let crossed = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(t_next, t_current), active);
-            // The cell left behind: centre depth, range test, bin, index.
+            // The cell left behind: its chord (as `Walk::step` computes
+            // it), centre depth, range test, bin, index.
+            let mut chord = [0.0f64; 4];
+            // SAFETY: four f64s, one unaligned 256-bit store.
+            unsafe { _mm256_storeu_pd(chord.as_mut_ptr(), _mm256_sub_pd(t_next, t_current)) };
             let offset = |centre: __m256d, i: __m256d, f: __m256d| {
                 let d = _mm256_sub_pd(_mm256_add_pd(centre, _mm256_mul_pd(i, h)), f);
                 _mm256_mul_pd(d, d)
@@ -441,6 +462,10 @@ mod kernels {
                 *b1.add(len[1]) = _mm_extract_epi32::<1>(bin_i) as u32;
                 *b2.add(len[2]) = _mm_extract_epi32::<2>(bin_i) as u32;
                 *b3.add(len[3]) = _mm_extract_epi32::<3>(bin_i) as u32;
+                *h0.add(len[0]) = chord[0];
+                *h1.add(len[1]) = chord[1];
+                *h2.add(len[2]) = chord[2];
+                *h3.add(len[3]) = chord[3];
             }
             len[0] += bits & 1;
             len[1] += (bits >> 1) & 1;
@@ -526,6 +551,7 @@ mod kernels {
         let mut len = _mm256_setzero_si256();
         let one = _mm256_set1_epi32(1);
         let (cells, bins) = (out.cells.as_mut_ptr(), out.bins.as_mut_ptr());
+        let chords = out.chords.as_mut_ptr();
         let mut finished = false;
         for _ in 0..packet.cap - 1 {
             let x_first =
@@ -573,6 +599,12 @@ mod kernels {
                     emit,
                     at,
                     _mm512_cvttpd_epi32(bin),
+                );
+                _mm512_mask_i32scatter_pd::<8>(
+                    chords as *mut _,
+                    emit,
+                    at,
+                    _mm512_sub_pd(t_next, t_current),
                 );
             }
             len = _mm256_mask_add_epi32(len, emit, len, one);

@@ -54,6 +54,7 @@ pub fn sensor(
             SensorKind::Presence => None,
         },
         slice_m: 0.02,
+        slice_declared: true,
         subrays: 1,
         mount: Mount::Point {
             coords: position_m.map(Affine::constant),
@@ -144,6 +145,8 @@ pub fn arm_3r(base_m: Vec3, h0: f64, l1: f64, l2: f64, radius_m: f64, counts: [u
         sampling: Sampling::Grid {
             counts: counts.to_vec(),
         },
+        thickness_m: 2.0 * radius_m,
+        thickness_span: None,
         span: None,
     }
 }

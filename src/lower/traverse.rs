@@ -173,20 +173,23 @@ pub fn visit_bound(axes: &GridAxes, ray: &Ray, t_lo: f64, t_hi: f64) -> usize {
 }
 
 /// Visits, in order of increasing t, every cell the ray crosses within
-/// `[t_lo, t_hi]` (see the module doc), calling `visit(ix, iy, iz)` once per
-/// cell. Non-finite origins or directions cross nothing.
+/// `[t_lo, t_hi]` (see the module doc), calling `visit(ix, iy, iz, chord)`
+/// once per cell, where `chord > 0` is the length of the parameter interval
+/// the ray spends in the cell (the exit time minus the entry time, clipped
+/// to the window: metres when the direction is a unit vector). Non-finite
+/// origins or directions cross nothing.
 #[inline]
 pub fn traverse(
     axes: &GridAxes,
     ray: &Ray,
     t_lo: f64,
     t_hi: f64,
-    mut visit: impl FnMut(usize, usize, usize),
+    mut visit: impl FnMut(usize, usize, usize, f64),
 ) {
     let mut walk = Walk::new(axes, ray, t_lo, t_hi);
     while !walk.done {
-        if let Some([x, y, z]) = walk.step(axes) {
-            visit(x, y, z);
+        if let Some(([x, y, z], chord)) = walk.step(axes) {
+            visit(x, y, z, chord);
         }
     }
 }
@@ -273,8 +276,9 @@ impl Walk {
         walk
     }
 
-    /// Crosses the next face: returns the cell left behind if the ray was
-    /// inside it for a positive length, and sets `done` after the last cell.
+    /// Crosses the next face: returns the cell left behind and the length of
+    /// the interval the ray was inside it (`t_next - t_current`), if that is
+    /// positive, and sets `done` after the last cell.
     ///
     /// One axis at a time: at a tie the cell entered first has an interval
     /// of zero length and is not returned, which gives the same cells as
@@ -283,7 +287,7 @@ impl Walk {
     /// in three steps); the three next face times are recomputed (L1 loads)
     /// and the stepped one kept.
     #[inline(always)]
-    pub fn step(&mut self, axes: &GridAxes) -> Option<[usize; 3]> {
+    pub fn step(&mut self, axes: &GridAxes) -> Option<([usize; 3], f64)> {
         let [tx, ty, tz] = self.next_time;
         let [ix, iy, iz] = self.index;
         let x_first = (tx <= ty) & (tx <= tz);
@@ -301,7 +305,7 @@ impl Walk {
         } else {
             self.t_end
         };
-        let crossed = (t_next > self.t_current).then_some([ix, iy, iz]);
+        let crossed = (t_next > self.t_current).then_some(([ix, iy, iz], t_next - self.t_current));
         if t_next >= self.t_end {
             self.done = true;
             return crossed;

@@ -17,11 +17,11 @@
 //! evaluator uses). Both visit the pixels in the same order, so they give
 //! the same bits.
 
-use crate::ir::{Aggregate, SensorKind};
+use crate::ir::{Aggregate, Model, Objective, SensorKind};
 use crate::lower::Incidence;
-use crate::lower::incidence::{PixelBuffers, PixelLowering};
+use crate::lower::incidence::{PixelBuffers, PixelEntries, PixelLowering};
 use crate::lower::packet::LANES;
-use crate::prob::slices::{DepthRay, presence_ray, select};
+use crate::prob::slices::{DepthRay, presence_ray, select, transmittance};
 use rayon::prelude::*;
 
 /// Number of pixel chunks of the scatter. A constant, so that results do not
@@ -32,20 +32,55 @@ pub const CHUNKS: usize = 4;
 /// Cells merged per parallel task in the final per-cell pass.
 const MERGE_BLOCK: usize = 1 << 14;
 
+/// How a sensor's slice probabilities return to the cells (docs/model.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Aggregation {
+    /// The paper's [19]: `1 - prod(1 - P(S))` over the slices holding the
+    /// cell. Per-cell values are the complements `[1 - P_O, 1 - P_R]`.
+    Union,
+    /// The paper's model with the mean of `P(S)` over those slices.
+    Mean,
+    /// The consistent model: the chord-weighted mean over the rays that
+    /// cross the cell, then the cell's volume fraction in view. Per-cell
+    /// values are the attenuations `[mu_O, mu_R]` (1/m, infinite for a
+    /// static obstacle), and each entry's complement is the transmittance
+    /// `exp(-chord * mu)`.
+    ChordMean,
+}
+
+impl Aggregation {
+    /// The aggregation an objective asks for.
+    pub fn of(objective: &Objective) -> Self {
+        match (objective.model, objective.aggregate) {
+            (Model::Consistent, _) => Aggregation::ChordMean,
+            (Model::Paper, Aggregate::Union) => Aggregation::Union,
+            (Model::Paper, Aggregate::Mean) => Aggregation::Mean,
+        }
+    }
+}
+
 /// One sensor's view of every cell, in cell order.
 ///
 /// Cells the sensor does not see hold the neutral values of the fusion [20]
 /// (`p_ga = 1`, `p_vda = 0`), so that the fusion can multiply over every
 /// sensor without consulting `seen`, and a cell no sensor sees ends up as
-/// fixed dark area [21] (`P_GA = 1`, `P_VDA = 0`) by construction.
+/// fixed dark area [21] (`P_GA = 1`, `P_VDA = 0`) by construction. Under
+/// the consistent model a partly seen cell mixes its chord-weighted mean
+/// with those neutral values by its volume fraction in view.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorCells {
-    /// P_GA^s(C) [19] for seen cells, 1 for unseen ones.
+    /// P_GA^s(C) for seen cells, 1 for unseen ones.
     pub p_ga: Vec<f64>,
-    /// P_VDA^s(C) [19] for seen cells, 0 for unseen ones.
+    /// P_VDA^s(C) for seen cells, 0 for unseen ones.
     pub p_vda: Vec<f64>,
-    /// E^s(C): the cell is in at least one slice of this sensor.
+    /// E^s(C): the cell is in at least one slice of this sensor (and, under
+    /// the consistent model, has part of its volume in view).
     pub seen: Vec<bool>,
+    /// The fraction of the cell's volume this sensor sees, as it entered
+    /// `p_ga` and `p_vda`: 0 or 1 under the paper's model (E^s), the
+    /// volume fraction in view under the consistent one (0 for a cell no
+    /// ray crosses).
+    pub view: Vec<f32>,
 }
 
 impl SensorCells {
@@ -55,12 +90,12 @@ impl SensorCells {
 
     /// Bytes held, for the cache's accounting.
     pub fn bytes(&self) -> usize {
-        self.seen.len() * (2 * std::mem::size_of::<f64>() + 1)
+        self.seen.len() * (2 * std::mem::size_of::<f64>() + 1 + std::mem::size_of::<f32>())
     }
 }
 
-/// Per-cell cells-complements `[1 - P_O(C), 1 - P_R(C)]`, the form the hot
-/// loop gathers (one 16-byte load per entry).
+/// Per-cell complements `[1 - P_O(C), 1 - P_R(C)]`, the values the paper's
+/// model gathers (one 16-byte load per entry).
 pub fn complements(p_obstacle: &[f64], p_robot: &[f64]) -> Vec<[f64; 2]> {
     p_obstacle
         .iter()
@@ -69,14 +104,120 @@ pub fn complements(p_obstacle: &[f64], p_robot: &[f64]) -> Vec<[f64; 2]> {
         .collect()
 }
 
+/// Per-cell attenuations `[mu_O(C), mu_R(C)]`, the values the consistent
+/// model gathers.
+pub fn attenuations(mu_obstacle: &[f64], mu_robot: &[f64]) -> Vec<[f64; 2]> {
+    mu_obstacle
+        .iter()
+        .zip(mu_robot)
+        .map(|(o, r)| [*o, *r])
+        .collect()
+}
+
 /// One cell's running aggregate within one chunk: products of `1 - P` for
-/// `Aggregate::Union`, sums of `P` for `Aggregate::Mean`, and the number
-/// of slices that hold the cell.
+/// the union, sums of `P` for the mean, sums of `chord * P` for the chord
+/// mean; and the weight of the slices that hold the cell (their number,
+/// or the sum of their chords).
 #[derive(Debug, Clone, Copy)]
 struct Accumulator {
     ga: f64,
     vda: f64,
-    count: u32,
+    weight: f64,
+}
+
+/// The per-entry and per-cell arithmetic of one aggregation, as a type, so
+/// that each hot loop is compiled for one of them.
+trait Rule: Copy + Send + Sync {
+    /// The accumulators' starting value.
+    const NEUTRAL: f64;
+    /// The entry's chord, when the rule uses it (else not even loaded).
+    fn chord(chords: &[f64], e: usize) -> f64;
+    /// The entry's complements `(1 - o, 1 - r)` from its cell's values.
+    fn complement(values: [f64; 2], chord_m: f64) -> [f64; 2];
+    fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, chord_m: f64);
+    fn merge(total: &mut Accumulator, a: &Accumulator);
+}
+
+#[derive(Clone, Copy)]
+struct UnionRule;
+#[derive(Clone, Copy)]
+struct MeanRule;
+#[derive(Clone, Copy)]
+struct ChordRule;
+
+impl Rule for UnionRule {
+    const NEUTRAL: f64 = 1.0;
+    #[inline(always)]
+    fn chord(_: &[f64], _: usize) -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn complement(values: [f64; 2], _: f64) -> [f64; 2] {
+        values
+    }
+    #[inline(always)]
+    fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, _: f64) {
+        a.ga *= 1.0 - p_ga;
+        a.vda *= 1.0 - p_vda;
+        a.weight += 1.0;
+    }
+    #[inline(always)]
+    fn merge(total: &mut Accumulator, a: &Accumulator) {
+        total.ga *= a.ga;
+        total.vda *= a.vda;
+        total.weight += a.weight;
+    }
+}
+
+impl Rule for MeanRule {
+    const NEUTRAL: f64 = 0.0;
+    #[inline(always)]
+    fn chord(_: &[f64], _: usize) -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn complement(values: [f64; 2], _: f64) -> [f64; 2] {
+        values
+    }
+    #[inline(always)]
+    fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, _: f64) {
+        a.ga += p_ga;
+        a.vda += p_vda;
+        a.weight += 1.0;
+    }
+    #[inline(always)]
+    fn merge(total: &mut Accumulator, a: &Accumulator) {
+        total.ga += a.ga;
+        total.vda += a.vda;
+        total.weight += a.weight;
+    }
+}
+
+impl Rule for ChordRule {
+    const NEUTRAL: f64 = 0.0;
+    #[inline(always)]
+    fn chord(chords: &[f64], e: usize) -> f64 {
+        chords[e]
+    }
+    #[inline(always)]
+    fn complement(mu: [f64; 2], chord_m: f64) -> [f64; 2] {
+        [
+            transmittance(chord_m * mu[0]),
+            transmittance(chord_m * mu[1]),
+        ]
+    }
+    #[inline(always)]
+    fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, chord_m: f64) {
+        a.ga += chord_m * p_ga;
+        a.vda += chord_m * p_vda;
+        a.weight += chord_m;
+    }
+    #[inline(always)]
+    fn merge(total: &mut Accumulator, a: &Accumulator) {
+        total.ga += a.ga;
+        total.vda += a.vda;
+        total.weight += a.weight;
+    }
 }
 
 /// The accumulators of one chunk for cells `first_cell..first_cell + len`.
@@ -86,15 +227,18 @@ struct ChunkAccumulators {
 }
 
 /// Computes one sensor's per-cell probabilities from its incidence.
-/// `complements` comes from `complements(...)` and must have
-/// `incidence.n_cells` entries.
+/// `values` holds, per cell, what `aggregation` gathers (`complements` for
+/// the paper's model, `attenuations` for the consistent one) and must have
+/// `incidence.n_cells` entries. `view` is the sensor's volume fraction in
+/// view per cell (the consistent model; `None`: 1 wherever a ray crosses).
 pub fn sensor_cells(
     incidence: &Incidence,
     kind: SensorKind,
-    complements: &[[f64; 2]],
-    aggregate: Aggregate,
+    values: &[[f64; 2]],
+    aggregation: Aggregation,
+    view: Option<&[f32]>,
 ) -> Result<SensorCells, String> {
-    sensor_cells_in_chunks(incidence, kind, complements, aggregate, CHUNKS)
+    sensor_cells_in_chunks(incidence, kind, values, aggregation, view, CHUNKS)
 }
 
 /// `sensor_cells` with another number of chunks (for the benchmark that
@@ -102,12 +246,13 @@ pub fn sensor_cells(
 pub fn sensor_cells_in_chunks(
     incidence: &Incidence,
     kind: SensorKind,
-    complements: &[[f64; 2]],
-    aggregate: Aggregate,
+    values: &[[f64; 2]],
+    aggregation: Aggregation,
+    view: Option<&[f32]>,
     n_chunks: usize,
 ) -> Result<SensorCells, String> {
-    check_structure(incidence, complements.len())?;
-    let union = aggregate == Aggregate::Union;
+    check_structure(incidence, values.len())?;
+    check_view(view, values.len())?;
     let n_chunks = n_chunks.max(1);
     let bounds = chunk_bounds(
         incidence.width as usize,
@@ -124,10 +269,10 @@ pub fn sensor_cells_in_chunks(
                 true => (0, 0),
                 false => index_range(cells),
             };
-            if last_cell >= complements.len() {
+            if last_cell >= values.len() {
                 return Err(format!(
                     "cell index {last_cell} is outside the grid of {} cells",
-                    complements.len()
+                    values.len()
                 ));
             }
             let span = if cells.is_empty() {
@@ -138,30 +283,31 @@ pub fn sensor_cells_in_chunks(
             Ok(scatter_chunk(
                 &source,
                 kind,
-                complements,
-                union,
+                values,
+                aggregation,
                 w[0]..w[1],
                 first_cell,
                 span,
             ))
         })
         .collect::<Result<_, String>>()?;
-    Ok(merge(&chunks, incidence.n_cells, union))
+    Ok(merge(&chunks, incidence.n_cells, aggregation, view))
 }
 
 /// The fused pass: one sensor's per-cell probabilities straight from its
 /// pose, lowering each pixel as the pass reaches it and never storing the
-/// incidence (38 million entries, 300 MB, for a 640 x 480 sensor over the
+/// incidence (38 million entries, 600 MB, for a 640 x 480 sensor over the
 /// paper's grid). The same chunks, the same pixel order and the same
 /// operations as `sensor_cells` over `lower_sensor`'s incidence, so the
 /// same bits (tested).
 pub fn sensor_cells_lowered(
     lowering: &PixelLowering,
     kind: SensorKind,
-    complements: &[[f64; 2]],
-    aggregate: Aggregate,
+    values: &[[f64; 2]],
+    aggregation: Aggregation,
+    view: Option<&[f32]>,
 ) -> Result<SensorCells, String> {
-    let n_cells = complements.len();
+    let n_cells = values.len();
     if n_cells > u32::MAX as usize {
         return Err(format!(
             "{n_cells} cells cannot be indexed (at most 2^32 - 1)"
@@ -173,16 +319,26 @@ pub fn sensor_cells_lowered(
             lowering.n_cells()
         ));
     }
-    let union = aggregate == Aggregate::Union;
+    check_view(view, n_cells)?;
     let width = lowering.width();
     let height = lowering.n_pixels().checked_div(width).unwrap_or(0);
     let bounds = chunk_bounds(width, height, CHUNKS);
     let source = Lowered(lowering);
     let chunks: Vec<ChunkAccumulators> = bounds
         .par_windows(2)
-        .map(|w| scatter_chunk(&source, kind, complements, union, w[0]..w[1], 0, n_cells))
+        .map(|w| scatter_chunk(&source, kind, values, aggregation, w[0]..w[1], 0, n_cells))
         .collect();
-    Ok(merge(&chunks, n_cells, union))
+    Ok(merge(&chunks, n_cells, aggregation, view))
+}
+
+fn check_view(view: Option<&[f32]>, n_cells: usize) -> Result<(), String> {
+    match view {
+        Some(v) if v.len() != n_cells => Err(format!(
+            "the view fractions cover {} cells, the grid has {n_cells}",
+            v.len()
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Where a chunk's pixels' entries come from: a stored incidence, or a
@@ -195,8 +351,8 @@ trait Source: Sync {
     fn group(&self) -> usize;
     /// Makes pixels `first..first + n` (`n <= group()`) available.
     fn load(&self, buffers: &mut Self::Buffers, first: usize, n: usize);
-    /// The `(cells, bins)` of pixel `first + l` of the last load.
-    fn get<'b>(&'b self, buffers: &'b Self::Buffers, l: usize) -> (&'b [u32], &'b [u32]);
+    /// The entries of pixel `first + l` of the last load.
+    fn get<'b>(&'b self, buffers: &'b Self::Buffers, l: usize) -> PixelEntries<'b>;
 }
 
 struct Stored<'a>(&'a Incidence);
@@ -216,9 +372,13 @@ impl Source for Stored<'_> {
         *first_pixel = first;
     }
 
-    fn get<'b>(&'b self, first_pixel: &'b usize, l: usize) -> (&'b [u32], &'b [u32]) {
+    fn get<'b>(&'b self, first_pixel: &'b usize, l: usize) -> PixelEntries<'b> {
         let range = self.0.pixel_entries(first_pixel + l);
-        (&self.0.cells[range.clone()], &self.0.bins[range])
+        PixelEntries {
+            cells: &self.0.cells[range.clone()],
+            bins: &self.0.bins[range.clone()],
+            chords: &self.0.chords[range],
+        }
     }
 }
 
@@ -239,7 +399,7 @@ impl Source for Lowered<'_, '_> {
         self.0.lower(first, n, buffers);
     }
 
-    fn get<'b>(&'b self, buffers: &'b PixelBuffers, l: usize) -> (&'b [u32], &'b [u32]) {
+    fn get<'b>(&'b self, buffers: &'b PixelBuffers, l: usize) -> PixelEntries<'b> {
         buffers.get(l)
     }
 }
@@ -259,8 +419,13 @@ fn check_structure(incidence: &Incidence, n_cells: usize) -> Result<(), String> 
     if ptr.len() != n_pixels + 1 || ptr[0] != 0 || ptr[n_pixels] != incidence.cells.len() as u64 {
         return Err("the pixel pointers do not span the entries".into());
     }
-    if incidence.bins.len() != incidence.cells.len() || ptr.windows(2).any(|w| w[0] > w[1]) {
-        return Err("the pixel pointers decrease or the bins do not match the cells".into());
+    if incidence.bins.len() != incidence.cells.len()
+        || incidence.chords.len() != incidence.cells.len()
+        || ptr.windows(2).any(|w| w[0] > w[1])
+    {
+        return Err(
+            "the pixel pointers decrease or the bins or chords do not match the cells".into(),
+        );
     }
     Ok(())
 }
@@ -301,20 +466,40 @@ fn index_range(cells: &[u32]) -> (usize, usize) {
 fn scatter_chunk<S: Source>(
     source: &S,
     kind: SensorKind,
-    complements: &[[f64; 2]],
-    union: bool,
+    values: &[[f64; 2]],
+    aggregation: Aggregation,
     pixels: std::ops::Range<usize>,
     first_cell: usize,
     span: usize,
 ) -> ChunkAccumulators {
-    let neutral = if union { 1.0 } else { 0.0 };
+    match aggregation {
+        Aggregation::Union => {
+            scatter_chunk_with::<S, UnionRule>(source, kind, values, pixels, first_cell, span)
+        }
+        Aggregation::Mean => {
+            scatter_chunk_with::<S, MeanRule>(source, kind, values, pixels, first_cell, span)
+        }
+        Aggregation::ChordMean => {
+            scatter_chunk_with::<S, ChordRule>(source, kind, values, pixels, first_cell, span)
+        }
+    }
+}
+
+fn scatter_chunk_with<S: Source, R: Rule>(
+    source: &S,
+    kind: SensorKind,
+    values: &[[f64; 2]],
+    pixels: std::ops::Range<usize>,
+    first_cell: usize,
+    span: usize,
+) -> ChunkAccumulators {
     let mut acc = ChunkAccumulators {
         first_cell,
         cells: vec![
             Accumulator {
-                ga: neutral,
-                vda: neutral,
-                count: 0
+                ga: R::NEUTRAL,
+                vda: R::NEUTRAL,
+                weight: 0.0,
             };
             span
         ],
@@ -323,7 +508,7 @@ fn scatter_chunk<S: Source>(
         return acc;
     }
     match kind {
-        SensorKind::Depth => depth_pixels(source, pixels, complements, union, &mut acc),
+        SensorKind::Depth => depth_pixels::<S, R>(source, pixels, values, &mut acc),
         SensorKind::Presence => {
             let mut scratch = PresenceScratch::default();
             let mut buffers = source.buffers();
@@ -332,8 +517,8 @@ fn scatter_chunk<S: Source>(
                 let n = source.group().min(pixels.end - p);
                 source.load(&mut buffers, p, n);
                 for l in 0..n {
-                    let (cells, bins) = source.get(&buffers, l);
-                    presence_pixel(cells, bins, complements, union, &mut acc, &mut scratch);
+                    let pixel = source.get(&buffers, l);
+                    presence_pixel::<R>(pixel, values, &mut acc, &mut scratch);
                 }
                 p += n;
             }
@@ -342,17 +527,14 @@ fn scatter_chunk<S: Source>(
     acc
 }
 
-#[inline]
-fn scatter_one(acc: &mut ChunkAccumulators, cell: u32, p_ga: f64, p_vda: f64, union: bool) {
-    let a = &mut acc.cells[cell as usize - acc.first_cell];
-    if union {
-        a.ga *= 1.0 - p_ga;
-        a.vda *= 1.0 - p_vda;
-    } else {
-        a.ga += p_ga;
-        a.vda += p_vda;
-    }
-    a.count += 1;
+#[inline(always)]
+fn scatter_one<R: Rule>(acc: &mut ChunkAccumulators, cell: u32, p_ga: f64, p_vda: f64, chord: f64) {
+    R::scatter(
+        &mut acc.cells[cell as usize - acc.first_cell],
+        p_ga,
+        p_vda,
+        chord,
+    );
 }
 
 /// Depth sensor: the recurrence is causal along the ray, so one streaming
@@ -365,11 +547,10 @@ fn scatter_one(acc: &mut ChunkAccumulators, cell: u32, p_ga: f64, p_vda: f64, un
 /// two pixels far apart in the chunk (one from each half, whose cells
 /// rarely coincide) are stepped in lock-step: the processor overlaps the
 /// two chains.
-fn depth_pixels<S: Source>(
+fn depth_pixels<S: Source, R: Rule>(
     source: &S,
     pixels: std::ops::Range<usize>,
-    complements: &[[f64; 2]],
-    union: bool,
+    values: &[[f64; 2]],
     acc: &mut ChunkAccumulators,
 ) {
     let half = pixels.len() / 2;
@@ -380,38 +561,34 @@ fn depth_pixels<S: Source>(
         source.load(&mut first, pixels.start + k, n);
         source.load(&mut second, pixels.start + half + k, n);
         for l in 0..n {
-            let (cells, bins) = source.get(&first, l);
-            let mut a = DepthCursor::new(cells, bins);
-            let (cells, bins) = source.get(&second, l);
-            let mut b = DepthCursor::new(cells, bins);
-            let common = a.cells.len().min(b.cells.len());
+            let mut a = DepthCursor::new(source.get(&first, l));
+            let mut b = DepthCursor::new(source.get(&second, l));
+            let common = a.pixel.cells.len().min(b.pixel.cells.len());
             for e in 0..common {
-                a.step(e, complements, union, acc);
-                b.step(e, complements, union, acc);
+                a.step::<R>(e, values, acc);
+                b.step::<R>(e, values, acc);
             }
-            for e in common..a.cells.len() {
-                a.step(e, complements, union, acc);
+            for e in common..a.pixel.cells.len() {
+                a.step::<R>(e, values, acc);
             }
-            for e in common..b.cells.len() {
-                b.step(e, complements, union, acc);
+            for e in common..b.pixel.cells.len() {
+                b.step::<R>(e, values, acc);
             }
         }
         k += n;
     }
     if pixels.len() % 2 == 1 {
         source.load(&mut first, pixels.end - 1, 1);
-        let (cells, bins) = source.get(&first, 0);
-        let mut last = DepthCursor::new(cells, bins);
-        for e in 0..last.cells.len() {
-            last.step(e, complements, union, acc);
+        let mut last = DepthCursor::new(source.get(&first, 0));
+        for e in 0..last.pixel.cells.len() {
+            last.step::<R>(e, values, acc);
         }
     }
 }
 
 /// The streaming state of one depth pixel.
 struct DepthCursor<'a> {
-    cells: &'a [u32],
-    bins: &'a [u32],
+    pixel: PixelEntries<'a>,
     ray: DepthRay,
     current_bin: u32,
     /// Complements of the slice being read, over its entries so far.
@@ -419,11 +596,10 @@ struct DepthCursor<'a> {
 }
 
 impl<'a> DepthCursor<'a> {
-    fn new(cells: &'a [u32], bins: &'a [u32]) -> Self {
-        let current_bin = bins.first().copied().unwrap_or(0);
+    fn new(pixel: PixelEntries<'a>) -> Self {
+        let current_bin = pixel.bins.first().copied().unwrap_or(0);
         DepthCursor {
-            cells,
-            bins,
+            pixel,
             ray: DepthRay::default(),
             current_bin,
             slice_q: [1.0, 1.0],
@@ -432,14 +608,9 @@ impl<'a> DepthCursor<'a> {
 
     /// Processes entry `e` (entries must come in order, each once).
     #[inline(always)]
-    fn step(
-        &mut self,
-        e: usize,
-        complements: &[[f64; 2]],
-        union: bool,
-        acc: &mut ChunkAccumulators,
-    ) {
-        let (cell, bin) = (self.cells[e], self.bins[e]);
+    fn step<R: Rule>(&mut self, e: usize, values: &[[f64; 2]], acc: &mut ChunkAccumulators) {
+        let (cell, bin) = (self.pixel.cells[e], self.pixel.bins[e]);
+        let chord = R::chord(self.pixel.chords, e);
         let starts_slice = bin != self.current_bin;
         self.ray = self.ray.select(
             starts_slice,
@@ -448,10 +619,10 @@ impl<'a> DepthCursor<'a> {
         self.slice_q[0] = select(starts_slice, 1.0, self.slice_q[0]);
         self.slice_q[1] = select(starts_slice, 1.0, self.slice_q[1]);
         self.current_bin = bin;
-        let q = complements[cell as usize];
+        let q = R::complement(values[cell as usize], chord);
         self.slice_q[0] *= q[0];
         self.slice_q[1] *= q[1];
-        scatter_one(acc, cell, self.ray.p_ga(), self.ray.p_vda(), union);
+        scatter_one::<R>(acc, cell, self.ray.p_ga(), self.ray.p_vda(), chord);
     }
 }
 
@@ -467,16 +638,19 @@ struct PresenceScratch {
 
 /// Presence sensor: every slice depends on the whole ray (up to the first
 /// wall), so the slice priors are computed first, then the equations, then
-/// the scatter. As in `depth_pixel`, slice boundaries are found without
+/// the scatter. As in `depth_pixels`, slice boundaries are found without
 /// branches.
-fn presence_pixel(
-    cells: &[u32],
-    bins: &[u32],
-    complements: &[[f64; 2]],
-    union: bool,
+fn presence_pixel<R: Rule>(
+    pixel: PixelEntries<'_>,
+    values: &[[f64; 2]],
     acc: &mut ChunkAccumulators,
     scratch: &mut PresenceScratch,
 ) {
+    let PixelEntries {
+        cells,
+        bins,
+        chords,
+    } = pixel;
     let Some(&first_bin) = bins.first() else {
         return;
     };
@@ -494,11 +668,11 @@ fn presence_pixel(
     // stored (never reloaded) after every entry: the last store per slice
     // is the slice's product.
     let mut running = [1.0, 1.0];
-    for (&cell, &bin) in cells.iter().zip(bins) {
+    for (e, (&cell, &bin)) in cells.iter().zip(bins).enumerate() {
         let starts_slice = bin != current_bin;
         slice += starts_slice as usize;
         current_bin = bin;
-        let q = complements[cell as usize];
+        let q = R::complement(values[cell as usize], R::chord(chords, e));
         running[0] = select(starts_slice, 1.0, running[0]) * q[0];
         running[1] = select(starts_slice, 1.0, running[1]) * q[1];
         q_o[slice] = running[0];
@@ -514,64 +688,106 @@ fn presence_pixel(
     );
     let mut slice = 0;
     let mut current_bin = first_bin;
-    for (&cell, &bin) in cells.iter().zip(bins) {
+    for (e, (&cell, &bin)) in cells.iter().zip(bins).enumerate() {
         slice += (bin != current_bin) as usize;
         current_bin = bin;
-        scatter_one(acc, cell, scratch.p_ga[slice], scratch.p_vda[slice], union);
+        scatter_one::<R>(
+            acc,
+            cell,
+            scratch.p_ga[slice],
+            scratch.p_vda[slice],
+            R::chord(chords, e),
+        );
     }
 }
 
 /// Merges the chunk buffers per cell, in chunk order, into the sensor's
 /// per-cell probabilities.
-fn merge(chunks: &[ChunkAccumulators], n_cells: usize, union: bool) -> SensorCells {
+fn merge(
+    chunks: &[ChunkAccumulators],
+    n_cells: usize,
+    aggregation: Aggregation,
+    view: Option<&[f32]>,
+) -> SensorCells {
+    match aggregation {
+        Aggregation::Union => merge_with::<UnionRule>(chunks, n_cells, |total, _| {
+            (1.0 - total.ga, 1.0 - total.vda, 1.0)
+        }),
+        Aggregation::Mean => merge_with::<MeanRule>(chunks, n_cells, |total, _| {
+            (total.ga / total.weight, total.vda / total.weight, 1.0)
+        }),
+        Aggregation::ChordMean => merge_with::<ChordRule>(chunks, n_cells, |total, cell| {
+            let f = view.map_or(1.0, |v| v[cell]);
+            let fraction = f64::from(f);
+            let mean_ga = total.ga / total.weight;
+            let mean_vda = total.vda / total.weight;
+            (
+                fraction * mean_ga + (1.0 - fraction),
+                fraction * mean_vda,
+                f,
+            )
+        }),
+    }
+}
+
+/// The per-cell merge: sums the chunks' accumulators in chunk order, then
+/// `finish(total, cell)` gives a crossed cell's `(p_ga, p_vda, view)`; a
+/// cell no ray crosses, or one with no volume in view, keeps the neutral
+/// values and is not seen.
+fn merge_with<R: Rule>(
+    chunks: &[ChunkAccumulators],
+    n_cells: usize,
+    finish: impl Fn(&Accumulator, usize) -> (f64, f64, f32) + Sync,
+) -> SensorCells {
     let mut p_ga = vec![1.0; n_cells];
     let mut p_vda = vec![0.0; n_cells];
     let mut seen = vec![false; n_cells];
+    let mut view = vec![0.0f32; n_cells];
     p_ga.par_chunks_mut(MERGE_BLOCK)
         .zip(p_vda.par_chunks_mut(MERGE_BLOCK))
         .zip(seen.par_chunks_mut(MERGE_BLOCK))
+        .zip(view.par_chunks_mut(MERGE_BLOCK))
         .enumerate()
-        .for_each(|(block, ((ga_out, vda_out), seen_out))| {
+        .for_each(|(block, (((ga_out, vda_out), seen_out), view_out))| {
             let block_start = block * MERGE_BLOCK;
-            for (offset, ((ga, vda), seen)) in
-                ga_out.iter_mut().zip(vda_out).zip(seen_out).enumerate()
+            for (offset, (((ga, vda), seen), view)) in ga_out
+                .iter_mut()
+                .zip(vda_out)
+                .zip(seen_out)
+                .zip(view_out)
+                .enumerate()
             {
                 let cell = block_start + offset;
-                let neutral = if union { 1.0 } else { 0.0 };
                 let mut total = Accumulator {
-                    ga: neutral,
-                    vda: neutral,
-                    count: 0,
+                    ga: R::NEUTRAL,
+                    vda: R::NEUTRAL,
+                    weight: 0.0,
                 };
                 for chunk in chunks {
                     if let Some(a) = cell
                         .checked_sub(chunk.first_cell)
                         .and_then(|i| chunk.cells.get(i))
                     {
-                        if union {
-                            total.ga *= a.ga;
-                            total.vda *= a.vda;
-                        } else {
-                            total.ga += a.ga;
-                            total.vda += a.vda;
-                        }
-                        total.count += a.count;
+                        R::merge(&mut total, a);
                     }
                 }
-                if total.count > 0 {
-                    *seen = true;
-                    if union {
-                        *ga = 1.0 - total.ga;
-                        *vda = 1.0 - total.vda;
-                    } else {
-                        let n = f64::from(total.count);
-                        *ga = total.ga / n;
-                        *vda = total.vda / n;
+                if total.weight > 0.0 {
+                    let (g, v, f) = finish(&total, cell);
+                    if f > 0.0 {
+                        *seen = true;
+                        *ga = g;
+                        *vda = v;
+                        *view = f;
                     }
                 }
             }
         });
-    SensorCells { p_ga, p_vda, seen }
+    SensorCells {
+        p_ga,
+        p_vda,
+        seen,
+        view,
+    }
 }
 
 #[cfg(test)]

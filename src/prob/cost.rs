@@ -18,19 +18,26 @@ const BLOCK: usize = 1 << 14;
 /// The robot-weighted volume split by what the sensors make of it.
 ///
 /// Each cell carries the weight w(C) of [24] (`P_R(C)` when
-/// `P_R(C) <= 1 - eps`, else 0). A cell that no sensor sees puts all of
-/// its weight in `unviewed`. A seen cell splits its weight by its fused
+/// `P_R(C) <= 1 - eps`, else 0). The part of a cell that no sensor views
+/// puts its weight in `unviewed`: all of it for a cell no sensor sees, and
+/// under the consistent model `w * prod_s (1 - f_s)` for a cell that
+/// sensor s views by the volume fraction f_s (the sensors' views taken as
+/// independent within the cell). The rest splits by the fused
 /// probabilities, taking the gray-area and variable-dark-area events as
-/// independent: `shadowed` gets `w * P_GA`, `unobserved` gets
-/// `w * (1 - P_GA) * P_VDA`, `clear` gets `w * (1 - P_GA) * (1 - P_VDA)`.
-/// Each field is that sum divided by the total weight, so the four add up
-/// to 1 (all are 0 when the total weight is 0, that is with no robot).
+/// independent: `shadowed` gets `w * P_GA` less the unviewed part,
+/// `unobserved` gets `w * (1 - P_GA) * P_VDA`, `clear` gets
+/// `w * (1 - P_GA) * (1 - P_VDA)`. Each field is that sum divided by the
+/// total weight, so the four add up to 1 (all are 0 when the total weight
+/// is 0, that is with no robot). `saturated` is the share of the weight in
+/// seen cells whose fused P_GA exceeds `SATURATED_P_GA`: where it is most
+/// of the weight, the cost can no longer tell placements apart.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Coverage {
     pub clear: f64,
     pub shadowed: f64,
     pub unobserved: f64,
     pub unviewed: f64,
+    pub saturated: f64,
     /// The total weight sum_C w(C), in cells (a robot-weighted volume in
     /// units of one cell).
     pub weight_cells: f64,
@@ -57,8 +64,12 @@ pub struct CellFields {
 }
 
 /// Partial sums of one block: weighted SO, weighted UO, then the coverage
-/// sums clear, shadowed, unobserved, unviewed, and the total weight.
-type Partial = [f64; 7];
+/// sums clear, shadowed, unobserved, unviewed, the total weight and the
+/// saturated weight.
+type Partial = [f64; 8];
+
+/// A fused P_GA above this counts as saturated (`Coverage::saturated`).
+pub const SATURATED_P_GA: f64 = 0.99;
 
 /// Where one block writes its fused fields: P_GA, P_VDA, P_SO, P_UO.
 type FieldSink<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [f64]);
@@ -85,16 +96,16 @@ pub fn fuse_and_cost(
     let block_sum = |block: usize, mut sink: Option<FieldSink>| -> Partial {
         let start = block * BLOCK;
         let end = (start + BLOCK).min(n_cells);
-        let mut partial = [0.0; 7];
+        let mut partial = [0.0; 8];
         for cell in start..end {
             // [20] with the neutral values of unseen cells, which also gives [21].
             let mut p_ga = 1.0;
             let mut keep_vda = 1.0;
-            let mut seen = false;
+            let mut unviewed = 1.0;
             for s in sensors {
                 p_ga *= s.p_ga[cell];
                 keep_vda *= 1.0 - s.p_vda[cell];
-                seen |= s.seen[cell];
+                unviewed *= 1.0 - f64::from(s.view[cell]);
             }
             let p_vda = 1.0 - keep_vda;
             let p_o = p_obstacle[cell];
@@ -104,10 +115,14 @@ pub fn fuse_and_cost(
             let w = if p_r <= weight_limit { p_r } else { 0.0 };
             partial[0] += w * p_so;
             partial[1] += w * p_uo;
-            if seen {
+            if unviewed < 1.0 {
                 partial[2] += w * (1.0 - p_ga) * (1.0 - p_vda);
-                partial[3] += w * p_ga;
+                partial[3] += w * p_ga - w * unviewed;
                 partial[4] += w * (1.0 - p_ga) * p_vda;
+                partial[5] += w * unviewed;
+                if p_ga > SATURATED_P_GA {
+                    partial[7] += w;
+                }
             } else {
                 partial[5] += w;
             }
@@ -137,7 +152,7 @@ pub fn fuse_and_cost(
             .map(|(b, (((ga, vda), so), uo))| block_sum(b, Some((ga, vda, so, uo))))
             .collect(),
     };
-    let mut total = [0.0; 7];
+    let mut total = [0.0; 8];
     for partial in &partials {
         for (t, p) in total.iter_mut().zip(partial) {
             *t += p;
@@ -158,6 +173,7 @@ pub fn fuse_and_cost(
             shadowed: fraction(total[3]),
             unobserved: fraction(total[4]),
             unviewed: fraction(total[5]),
+            saturated: fraction(total[7]),
             weight_cells: weight,
         },
     };

@@ -9,10 +9,11 @@
 //! and sums the cost. A search that moves one
 //! sensor at a time thus pays for one sensor per step.
 
-use crate::ir::{Aggregate, Objective, Scenario, Sensor, Vec3};
+use crate::ir::{ModelInfo, Objective, Scenario, Sensor, Vec3};
+use crate::lower::incidence::RangeAndSlices;
 use crate::lower::{Grid, Incidence, Priors, SensorPose};
 use crate::polytope::{Polytope, RowOrigin};
-use crate::prob::cells::{SensorCells, complements, sensor_cells};
+use crate::prob::cells::{Aggregation, SensorCells, attenuations, complements, sensor_cells};
 use crate::prob::cost::{CellFields, Coverage, fuse_and_cost};
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -40,19 +41,34 @@ pub trait Lowering: Send + Sync {
         s: &[f64],
     ) -> Result<SensorPose, String>;
     fn lower_sensor(&self, grid: &Grid, sensor: &Sensor, pose: &SensorPose) -> Incidence;
+    /// The sensor's volume fraction in view per cell (the consistent model).
+    fn view_fractions(&self, grid: &Grid, sensor: &Sensor, pose: &SensorPose) -> Vec<f32> {
+        let range = RangeAndSlices::of(sensor, grid);
+        crate::lower::view::view_fractions(grid, sensor.width_px, sensor.height_px, &range, pose)
+    }
     /// One sensor's per-cell vectors at a pose: by default `lower_sensor`
     /// then the pass over its incidence; the real stage 3 fuses the two
-    /// (same bits, never storing the incidence).
+    /// (same bits, never storing the incidence). `values` are what
+    /// `aggregation` gathers per cell (`cells::complements` or
+    /// `cells::attenuations`).
     fn sensor_cells(
         &self,
         grid: &Grid,
         sensor: &Sensor,
         pose: &SensorPose,
-        complements: &[[f64; 2]],
-        aggregate: Aggregate,
+        values: &[[f64; 2]],
+        aggregation: Aggregation,
     ) -> Result<SensorCells, String> {
         let incidence = self.lower_sensor(grid, sensor, pose);
-        sensor_cells(&incidence, sensor.kind, complements, aggregate)
+        let view = (aggregation == Aggregation::ChordMean)
+            .then(|| self.view_fractions(grid, sensor, pose));
+        sensor_cells(
+            &incidence,
+            sensor.kind,
+            values,
+            aggregation,
+            view.as_deref(),
+        )
     }
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64;
 }
@@ -127,7 +143,8 @@ pub struct Evaluation {
     pub uo: f64,
     pub penalty: f64,
     pub coverage: Coverage,
-    pub aggregate: Aggregate,
+    /// The model J was computed with.
+    pub model: ModelInfo,
     /// The parameters, SI units, declaration order.
     pub s: Vec<f64>,
     pub sensors: Vec<SensorPlacement>,
@@ -183,8 +200,10 @@ pub struct Evaluator {
     scenario: Scenario,
     grid: Grid,
     priors: Priors,
-    /// `[1 - P_O(C), 1 - P_R(C)]` per cell, the hot loop's input.
-    complements: Vec<[f64; 2]>,
+    /// What the hot loop gathers per cell: `[1 - P_O(C), 1 - P_R(C)]`
+    /// under the paper's model, `[mu_O(C), mu_R(C)]` under the consistent one.
+    values: Vec<[f64; 2]>,
+    aggregation: Aggregation,
     polytope: Polytope,
     lowering: Arc<dyn Lowering>,
     /// Per sensor: the indices of the parameters its pose depends on.
@@ -225,12 +244,22 @@ impl Evaluator {
             });
         }
         let priors = lowering.priors(scenario, &grid, progress);
-        if priors.p_obstacle.len() != n_cells || priors.p_robot.len() != n_cells {
+        let aggregation = Aggregation::of(&scenario.objective);
+        let consistent = aggregation == Aggregation::ChordMean;
+        let covers = |v: &Vec<f64>| v.len() == n_cells;
+        if !covers(&priors.p_obstacle)
+            || !covers(&priors.p_robot)
+            || (consistent && !(covers(&priors.mu_obstacle) && covers(&priors.mu_robot)))
+        {
             return Err(EvalError::Scenario {
                 message: "the priors do not cover the grid".into(),
             });
         }
-        let complements = complements(&priors.p_obstacle, &priors.p_robot);
+        let values = if consistent {
+            attenuations(&priors.mu_obstacle, &priors.mu_robot)
+        } else {
+            complements(&priors.p_obstacle, &priors.p_robot)
+        };
         Ok(Evaluator {
             polytope: Polytope::from_scenario(scenario),
             params_used: scenario.sensors.iter().map(Sensor::params_used).collect(),
@@ -242,7 +271,8 @@ impl Evaluator {
             scenario: scenario.clone(),
             grid,
             priors,
-            complements,
+            values,
+            aggregation,
             lowering,
             evaluations: AtomicUsize::new(0),
             lowerings: AtomicUsize::new(0),
@@ -356,15 +386,14 @@ impl Evaluator {
             .iter()
             .map(|&i| {
                 let started = Instant::now();
-                let aggregate = self.scenario.objective.aggregate;
                 let cells = self
                     .lowering
                     .sensor_cells(
                         &self.grid,
                         &sensors[i],
                         &poses[i],
-                        &self.complements,
-                        aggregate,
+                        &self.values,
+                        self.aggregation,
                     )
                     .map_err(|message| EvalError::Scenario {
                         message: format!("sensor `{}`: {message}", sensors[i].name),
@@ -445,7 +474,7 @@ impl Evaluator {
             uo: terms.uo,
             penalty,
             coverage: terms.coverage,
-            aggregate: objective.aggregate,
+            model: objective.model_info(),
             s: s.to_vec(),
             sensors: placements,
             timings,

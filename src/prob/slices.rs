@@ -25,6 +25,37 @@ pub fn slice_complements(complements: &[[f64; 2]], cells: &[u32]) -> [f64; 2] {
     [clear_of_obstacle, clear_of_robot]
 }
 
+/// Below this optical depth `transmittance` uses its Taylor polynomial.
+const TAYLOR_LIMIT: f64 = 1.0 / 64.0;
+
+/// The transmittance `exp(-x)` of a stretch of optical depth `x >= 0` (the
+/// consistent model's per-entry complement `1 - P`): exactly 1 for `x = 0`
+/// (and for a NaN from a zero chord through a wall, which crosses
+/// nothing), exactly 0 for `x = inf` (a static obstacle), and within an
+/// ulp or two of `exp(-x)` elsewhere.
+///
+/// Almost every entry of a real scene has a tiny optical depth (a person's
+/// attenuation is a few hundredths per metre, a chord a few centimetres),
+/// and there the Taylor polynomial of degree 7, whose first omitted term
+/// is below 1e-19, is several times cheaper than the library's `exp`: the
+/// evaluation computes two of these per entry, tens of millions per pose.
+#[inline(always)]
+pub fn transmittance(x: f64) -> f64 {
+    if !(x > 0.0) {
+        1.0
+    } else if x < TAYLOR_LIMIT {
+        let y = -x;
+        1.0 + y
+            * (1.0
+                + y * (1.0 / 2.0
+                    + y * (1.0 / 6.0
+                        + y * (1.0 / 24.0
+                            + y * (1.0 / 120.0 + y * (1.0 / 720.0 + y * (1.0 / 5040.0)))))))
+    } else {
+        (-x).exp()
+    }
+}
+
 /// Streaming state of the depth recurrences [15]-[18] along one ray. Feed
 /// the slices nearest first with `next`; each call returns the slice's
 /// `(P_GA, P_VDA)`, which depend only on the slices before it.
@@ -194,6 +225,25 @@ mod tests {
         let (mut ga, mut vda) = (vec![0.0; o.len()], vec![0.0; o.len()]);
         presence_ray_from_priors(o, r, &mut ga, &mut vda);
         (ga, vda)
+    }
+
+    #[test]
+    fn transmittance_is_exp_and_exact_at_its_ends() {
+        assert_eq!(transmittance(0.0), 1.0);
+        assert_eq!(transmittance(f64::INFINITY), 0.0);
+        assert_eq!(transmittance(f64::NAN), 1.0);
+        for k in 0..4000 {
+            // Optical depths from 1e-9 to 40, on both sides of the Taylor limit.
+            let x = 1e-9 * 1.0067f64.powi(k);
+            let expected = (-x).exp();
+            let got = transmittance(x);
+            assert!(
+                (got - expected).abs() <= 4.0 * f64::EPSILON * expected,
+                "x = {x}: {got} against {expected}"
+            );
+        }
+        let near = TAYLOR_LIMIT * (1.0 - 1e-15);
+        assert!((transmittance(near) - (-near).exp()).abs() < 4.0 * f64::EPSILON);
     }
 
     #[test]

@@ -2,10 +2,10 @@
 //! which calls `crate::lower` (grid priors, sensor poses, incidences and the
 //! separation penalty).
 
-use crate::ir::{Aggregate, Objective, Scenario, Sensor, Vec3};
+use crate::ir::{Objective, Scenario, Sensor, Vec3};
 use crate::lower::incidence::{PixelLowering, RangeAndSlices};
 use crate::lower::{Grid, Incidence, Priors, SensorPose};
-use crate::prob::cells::{SensorCells, sensor_cells_lowered};
+use crate::prob::cells::{Aggregation, SensorCells, sensor_cells_lowered};
 use crate::prob::engine::Lowering;
 
 /// The real stage 3.
@@ -35,12 +35,14 @@ impl Lowering for StageThree {
         grid: &Grid,
         sensor: &Sensor,
         pose: &SensorPose,
-        complements: &[[f64; 2]],
-        aggregate: Aggregate,
+        values: &[[f64; 2]],
+        aggregation: Aggregation,
     ) -> Result<SensorCells, String> {
         let range = RangeAndSlices::of(sensor, grid);
+        let view = (aggregation == Aggregation::ChordMean)
+            .then(|| self.view_fractions(grid, sensor, pose));
         let lowering = PixelLowering::new(grid, sensor.width_px, sensor.height_px, &range, pose);
-        sensor_cells_lowered(&lowering, sensor.kind, complements, aggregate)
+        sensor_cells_lowered(&lowering, sensor.kind, values, aggregation, view.as_deref())
     }
 
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64 {

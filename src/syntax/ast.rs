@@ -235,6 +235,8 @@ pub enum OccupancyStmt {
         span: Span,
     },
     Height(Range, Span),
+    /// `thickness 30 cm`: the body's thickness along a line of sight.
+    Thickness(Quantity, Span),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -343,6 +345,8 @@ pub enum RobotStmt {
     },
     Padding(Quantity, Span),
     Sample(Sample, Span),
+    /// `thickness 14 cm`: the links' thickness along a line of sight.
+    Thickness(Quantity, Span),
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -459,6 +463,11 @@ pub enum ObjectiveStmt {
     },
     Aggregate {
         mean: bool,
+        span: Span,
+    },
+    /// `model consistent` or `model paper`.
+    Model {
+        paper: bool,
         span: Span,
     },
 }

@@ -392,6 +392,7 @@ impl Builder {
                     span,
                 }
             }
+            Rule::thickness => OccupancyStmt::Thickness(self.quantity(next(&mut parts)), span),
             _ => OccupancyStmt::Height(self.range(next(&mut parts)), span),
         }
     }

@@ -66,6 +66,7 @@ impl Builder {
                 span,
             },
             Rule::padding => RobotStmt::Padding(self.quantity(next(&mut parts)), span),
+            Rule::thickness => RobotStmt::Thickness(self.quantity(next(&mut parts)), span),
             _ => {
                 let kind = next(&mut parts);
                 let kind_rule = kind.as_rule();
@@ -335,6 +336,10 @@ impl Builder {
                             span: s_span,
                         }
                     }
+                    Rule::obj_model => ObjectiveStmt::Model {
+                        paper: next(&mut parts).as_str() == "paper",
+                        span: s_span,
+                    },
                     _ => ObjectiveStmt::Aggregate {
                         mean: next(&mut parts).as_str() == "mean",
                         span: s_span,

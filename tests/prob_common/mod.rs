@@ -1,7 +1,9 @@
 //! Shared by the stage 4 tests: small scenarios built in code, a stand-in
 //! for stage 3 that serves hand-built incidences, and a plain loop-based
-//! reference implementation of MODEL.md sections 5 to 7 over dense
-//! incidence matrices, written for obviousness, not speed.
+//! reference implementation of both models (docs/model.md: the paper's
+//! sections on slices, cells, fusion and cost, and the consistent model)
+//! over the rows of the incidence matrices, written for obviousness, not
+//! speed.
 #![allow(dead_code)]
 
 use cellc::ir::*;
@@ -31,6 +33,7 @@ pub fn scenario(
             range_m: None,
             resolution_m: None,
             slice_m: 1.0,
+            slice_declared: true,
             subrays: 1,
             mount: Mount::Circle {
                 centre_m: [0.0; 3],
@@ -139,8 +142,40 @@ impl Lowering for FakeLowering {
         self.lowerings.fetch_add(1, Ordering::Relaxed);
         self.incidences[pose.position_m[0] as usize][pose.position_m[1].round() as usize].clone()
     }
+    fn view_fractions(&self, grid: &Grid, _sensor: &Sensor, pose: &SensorPose) -> Vec<f32> {
+        fake_view(
+            pose.position_m[0] as usize,
+            pose.position_m[1].round() as usize,
+            grid.n_cells(),
+        )
+    }
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64 {
         penalty(positions_m, objective)
+    }
+}
+
+/// The stand-in's view fractions of sensor `sensor` at placement
+/// `placement`: a fixed pattern of k/27 with zeros, ones and fractions.
+pub fn fake_view(sensor: usize, placement: usize, n_cells: usize) -> Vec<f32> {
+    (0..n_cells)
+        .map(|c| ((sensor * 7 + placement * 3 + c * 5) % 31).min(27) as f32 / 27.0)
+        .collect()
+}
+
+/// The three models the tests run: the paper's with each aggregation, and
+/// the consistent one.
+pub const MODELS: [(Model, Aggregate); 3] = [
+    (Model::Paper, Aggregate::Union),
+    (Model::Paper, Aggregate::Mean),
+    (Model::Consistent, Aggregate::Union),
+];
+
+/// The default objective under one of `MODELS`.
+pub fn objective(model: (Model, Aggregate)) -> Objective {
+    Objective {
+        model: model.0,
+        aggregate: model.1,
+        ..Objective::default()
     }
 }
 
@@ -172,19 +207,31 @@ impl SplitMix {
     }
 }
 
-/// Random priors: some walls (P_O = 1), some certain robot (P_R = 1).
+/// Random priors: some walls (P_O = 1), some certain robot (P_R = 1), and
+/// their attenuations for bodies 0.3 m (obstacles) and 0.15 m (robot) thick.
 pub fn random_priors(rng: &mut SplitMix, n_cells: usize) -> Priors {
+    let p_obstacle: Vec<f64> = (0..n_cells)
+        .map(|_| {
+            if rng.below(4) == 0 {
+                rng.probability()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let p_robot: Vec<f64> = (0..n_cells).map(|_| rng.probability()).collect();
+    priors_with_attenuation(p_obstacle, p_robot)
+}
+
+/// Priors from P_O and P_R, with attenuations for bodies 0.3 m (obstacles)
+/// and 0.15 m (robot) thick.
+pub fn priors_with_attenuation(p_obstacle: Vec<f64>, p_robot: Vec<f64>) -> Priors {
+    use cellc::lower::obstacle::attenuation;
     Priors {
-        p_obstacle: (0..n_cells)
-            .map(|_| {
-                if rng.below(4) == 0 {
-                    rng.probability()
-                } else {
-                    0.0
-                }
-            })
-            .collect(),
-        p_robot: (0..n_cells).map(|_| rng.probability()).collect(),
+        mu_obstacle: p_obstacle.iter().map(|&p| attenuation(p, 0.3)).collect(),
+        mu_robot: p_robot.iter().map(|&p| attenuation(p, 0.15)).collect(),
+        p_obstacle,
+        p_robot,
     }
 }
 
@@ -201,6 +248,7 @@ pub fn random_incidence(
     let mut pixel_ptr = vec![0u64];
     let mut cells = Vec::new();
     let mut bins = Vec::new();
+    let mut chords = Vec::new();
     for _ in 0..width * height {
         let n = rng.below(max_per_pixel.min(n_cells) + 1);
         let mut chosen: Vec<u32> = Vec::new();
@@ -214,6 +262,7 @@ pub fn random_incidence(
         for c in chosen {
             cells.push(c);
             bins.push(bin);
+            chords.push(0.05 + 1.6 * rng.unit());
             bin += rng.below(2) as u32;
         }
         pixel_ptr.push(cells.len() as u64);
@@ -225,6 +274,7 @@ pub fn random_incidence(
         pixel_ptr,
         cells,
         bins,
+        chords,
     }
 }
 
@@ -264,44 +314,62 @@ pub fn matrix_rows(incidence: &Incidence) -> (Vec<Vec<usize>>, Vec<usize>) {
     (rows, row_pixel)
 }
 
-/// Sections 5 to 7 by plain loops: per sensor the slice priors [8], [11],
-/// the recurrences as printed, [19] over the columns of A, then [20]-[24]
-/// and [6].
+/// The chord matrix L (`Incidence::to_faer_chords`) by rows: the
+/// `(cell, chord)` pairs of each slice.
+pub fn chord_rows(incidence: &Incidence) -> Vec<Vec<(usize, f64)>> {
+    let l = incidence.to_faer_chords();
+    let symbolic = l.symbolic();
+    let (row_ptr, col_idx) = (symbolic.row_ptr(), symbolic.col_idx());
+    let values = l.val();
+    (0..l.nrows())
+        .map(|r| {
+            (row_ptr[r] as usize..row_ptr[r + 1] as usize)
+                .map(|k| (col_idx[k] as usize, values[k]))
+                .collect()
+        })
+        .collect()
+}
+
+/// Both models by plain loops: per sensor the slice priors ([8], [11]:
+/// products over the cells of each row of A; consistent: `1 - exp(-L mu)`
+/// over the rows of the chord matrix L), the recurrences as printed, the
+/// return to cells over the columns of A ([19], union or mean) or of L
+/// (the chord-weighted mean, mixed with the neutral values by the view
+/// fraction `views[s]`, all 1 when `None`), then [20]-[24] and [6].
 pub fn reference(
-    sensors: &[(SensorKind, &Incidence)],
+    sensors: &[(SensorKind, &Incidence, Option<&[f32]>)],
     priors: &Priors,
     objective: &Objective,
     positions_m: &[Vec3],
 ) -> Reference {
     let n = priors.p_obstacle.len();
+    let consistent = objective.model == Model::Consistent;
     let mut per_sensor = Vec::new();
-    for &(kind, incidence) in sensors {
+    for &(kind, incidence, view) in sensors {
         let (a, row_pixel) = matrix_rows(incidence);
+        let l = chord_rows(incidence);
         let rows = a.len();
-        // [8], [11]: a product over the cells of each row.
-        let o: Vec<f64> = a
-            .iter()
-            .map(|cells| {
-                1.0 - cells
-                    .iter()
-                    .map(|&i| 1.0 - priors.p_obstacle[i])
-                    .product::<f64>()
-            })
+        let slice_prior = |p: &[f64], mu: &[f64], r: usize| -> f64 {
+            if consistent {
+                let depth: f64 = l[r].iter().map(|&(i, chord)| chord * mu[i]).sum();
+                1.0 - (-depth).exp()
+            } else {
+                1.0 - a[r].iter().map(|&i| 1.0 - p[i]).product::<f64>()
+            }
+        };
+        let o: Vec<f64> = (0..rows)
+            .map(|r| slice_prior(&priors.p_obstacle, &priors.mu_obstacle, r))
             .collect();
-        let rr: Vec<f64> = a
-            .iter()
-            .map(|cells| {
-                1.0 - cells
-                    .iter()
-                    .map(|&i| 1.0 - priors.p_robot[i])
-                    .product::<f64>()
-            })
+        let rr: Vec<f64> = (0..rows)
+            .map(|r| slice_prior(&priors.p_robot, &priors.mu_robot, r))
             .collect();
-        // The columns of A: the rows that hold each cell.
+        // The columns of L: the rows that hold each cell, with the chords.
         let mut holding_rows = vec![Vec::new(); n];
-        for (r, cells) in a.iter().enumerate() {
-            for &i in cells {
+        let mut holding_chords = vec![Vec::new(); n];
+        for (r, entries) in l.iter().enumerate() {
+            for &(i, chord) in entries {
                 holding_rows[i].push(r);
+                holding_chords[i].push(chord);
             }
         }
         let mut rays = vec![Vec::new(); incidence.n_pixels()];
@@ -355,6 +423,23 @@ pub fn reference(
             let holding = &holding_rows[i];
             seen[i] = !holding.is_empty();
             if !seen[i] {
+                continue;
+            }
+            if consistent {
+                let chords = &holding_chords[i];
+                let total: f64 = chords.iter().sum();
+                let mean = |p: &[f64]| {
+                    holding
+                        .iter()
+                        .zip(chords)
+                        .map(|(&r, c)| c * p[r])
+                        .sum::<f64>()
+                        / total
+                };
+                let f = f64::from(view.map_or(1.0, |v| v[i]));
+                seen[i] = f > 0.0;
+                cell_ga[i] = f * mean(&ga) + (1.0 - f);
+                cell_vda[i] = f * mean(&vda);
                 continue;
             }
             match objective.aggregate {
