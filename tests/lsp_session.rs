@@ -400,7 +400,9 @@ fn hover_and_outline_on_the_quickstart_scenario() {
     );
     let occupancy = hover("operator");
     assert!(
-        occupancy.starts_with("**occupancy** `operator`") && occupancy.contains("\"peak\": 0.01"),
+        occupancy.starts_with("**occupancy** `operator`")
+            && occupancy.contains("\"peak\": 0.062")
+            && occupancy.contains("\"thickness_m\": 0.3"),
         "{occupancy}"
     );
     let joint = hover("q2 in");

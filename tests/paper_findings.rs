@@ -11,7 +11,10 @@ use cellc::solve::{Objective, Options, Problem, Silent, solve};
 use cellc::sweep::{Sweep, parse_axis, run};
 
 fn coarse(name: &str) -> Scenario {
-    let path = format!("{}/scenarios/paper/{name}.cell", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/scenarios/paper/literal/{name}.cell",
+        env!("CARGO_MANIFEST_DIR")
+    );
     cellc::check::check_file(std::path::Path::new(&path))
         .scenario
         .unwrap_or_else(|| panic!("{name} checks"))

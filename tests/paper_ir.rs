@@ -69,7 +69,18 @@ fn example_a_lowers_dh_and_circle() {
             ..
         }
     ));
-    assert_eq!(s.occupancy[0].peak, 0.002);
+    assert_eq!(s.occupancy[0].peak, 0.0152);
+    assert_eq!(s.occupancy[0].thickness_m, 0.3);
+    assert_eq!(s.objective.model, cellc::ir::Model::Consistent);
+    let literal = load("paper/literal/a-depth.cell");
+    assert_eq!(literal.objective.model, cellc::ir::Model::Paper);
+    assert_eq!(literal.occupancy[0].peak, 0.002);
+    // Without `thickness`, the robot's is the mean of its links' diameters
+    // (16, 14 and 12 cm) and the operator's the default 30 cm.
+    let arm = literal.robot.as_ref().unwrap();
+    assert!((arm.thickness_m - 0.14).abs() < 1e-12 && arm.thickness_span.is_none());
+    assert!(literal.occupancy[0].thickness_span.is_none());
+    assert_eq!(literal.occupancy[0].thickness_m, 0.3);
     let sensor = &s.sensors[0];
     assert_eq!(sensor.kind, SensorKind::Depth);
     assert_eq!((sensor.width_px, sensor.height_px), (640, 480));
@@ -116,6 +127,10 @@ fn example_c_has_six_wall_parameters() {
     assert!((coords[0].constant + 1.5).abs() < 1e-12 && coords[0].terms.is_empty());
     assert_eq!(coords[1].terms, vec![(2, 1.0)]);
     assert_eq!(s.sensors[0].kind, SensorKind::Presence);
-    // A presence sensor without a declared slice takes the cell side.
-    assert!((s.sensors[0].slice_m - 0.03).abs() < 1e-15);
+    // A presence sensor without a declared slice takes 2 cm under the
+    // consistent model, the cell side under the paper's.
+    assert!((s.sensors[0].slice_m - 0.02).abs() < 1e-15);
+    assert!(!s.sensors[0].slice_declared);
+    let literal = load("paper/literal/c-three-sensors.cell");
+    assert!((literal.sensors[0].slice_m - 0.03).abs() < 1e-15);
 }

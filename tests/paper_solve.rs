@@ -7,7 +7,7 @@ use serde_json::Value;
 use std::process::Command;
 
 fn solve_json(name: &str, coarse: &[&str]) -> Value {
-    let file = format!("scenarios/paper/{name}.cell");
+    let file = format!("scenarios/paper/literal/{name}.cell");
     let output = Command::new(env!("CARGO_BIN_EXE_cellc"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(["solve", &file, "--json"])

@@ -1,6 +1,6 @@
 //! Tests of `cellc sweep` (the binary) on the paper scenarios at a very
 //! coarse resolution: the CSV layout and order, the plots, `--compare`,
-//! `--aggregate`, and refusals of bad arguments with exit code 1 or 2.
+//! `--model`, and refusals of bad arguments with exit code 1 or 2.
 
 use std::path::Path;
 use std::process::Command;
@@ -46,23 +46,23 @@ fn one_d_sweep_with_compare_writes_both_scenarios_in_order() {
     assert!(stdout.contains("a-depth: 5 points") && stdout.contains("a-presence: 5 points"));
     let csv = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines[0], "scenario,s_d,J,so,uo,penalty,error");
+    assert_eq!(lines[0], "scenario,model,s_d,J,so,uo,penalty,error");
     assert_eq!(lines.len(), 11);
     let s: Vec<&str> = lines[1..6]
         .iter()
-        .map(|l| l.split(',').nth(1).unwrap())
+        .map(|l| l.split(',').nth(2).unwrap())
         .collect();
     assert_eq!(s, ["0", "0.25", "0.5", "0.75", "1"]);
-    assert!(lines[6].starts_with("a-presence,0,"));
+    assert!(lines[6].starts_with("a-presence,consistent,0,"));
     for line in &lines[1..] {
-        let j: f64 = line.split(',').nth(2).unwrap().parse().unwrap();
+        let j: f64 = line.split(',').nth(3).unwrap().parse().unwrap();
         assert!(j.is_finite() && j > 0.0, "{line}");
     }
     assert_plots(dir.path());
 }
 
 #[test]
-fn two_d_sweep_and_aggregate_override() {
+fn two_d_sweep_and_model_override() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
     let args = [
@@ -77,19 +77,47 @@ fn two_d_sweep_and_aggregate_override() {
     ];
     let (code, _, stderr) = cellc(&args);
     assert_eq!(code, 0, "{stderr}");
-    let union = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
-    assert_eq!(union.lines().count(), 10);
+    let consistent = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
+    assert_eq!(consistent.lines().count(), 10);
     // Row-major: s_d outer, s_p inner; (0.5, 0) is the dependence point.
-    let row: Vec<&str> = union.lines().nth(4).unwrap().split(',').collect();
-    assert_eq!((row[1], row[2]), ("0.5", "0"));
-    assert!(row[3].parse::<f64>().unwrap() > 1.0, "penalty at (0.5, 0)");
+    let row: Vec<&str> = consistent.lines().nth(4).unwrap().split(',').collect();
+    assert_eq!((row[1], row[2], row[3]), ("consistent", "0.5", "0"));
+    assert!(row[4].parse::<f64>().unwrap() > 1.0, "penalty at (0.5, 0)");
     assert_plots(dir.path());
-    let mut mean_args = args.to_vec();
-    mean_args.extend(["--aggregate", "mean"]);
-    let (code, _, stderr) = cellc(&mean_args);
-    assert_eq!(code, 0, "{stderr}");
-    let mean = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
-    assert_ne!(union, mean, "the aggregation must change J");
+    let mut runs = vec![consistent];
+    for model in ["paper-union", "paper-mean"] {
+        let mut model_args = args.to_vec();
+        model_args.extend(["--model", model]);
+        let (code, _, stderr) = cellc(&model_args);
+        assert_eq!(code, 0, "{stderr}");
+        let csv = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
+        let label = if model == "paper-union" {
+            "paper (union)"
+        } else {
+            "paper (mean)"
+        };
+        assert!(
+            csv.lines()
+                .skip(1)
+                .all(|l| l.split(',').nth(1) == Some(label)),
+            "{csv}"
+        );
+        runs.push(csv);
+    }
+    // Each model gives other values of J.
+    let j = |csv: &str| {
+        csv.lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .nth(4)
+            .unwrap()
+            .to_string()
+    };
+    assert!(
+        j(&runs[0]) != j(&runs[1]) && j(&runs[1]) != j(&runs[2]),
+        "{runs:?}"
+    );
 }
 
 #[test]
@@ -101,16 +129,7 @@ fn bad_arguments_are_refused() {
     let cases: Vec<Vec<&str>> = vec![
         vec!["sweep", a, "--param", "nope", "--out", out],
         vec!["sweep", a, "--param", "s_d=1:0", "--out", out],
-        vec![
-            "sweep",
-            a,
-            "--param",
-            "s_d",
-            "--aggregate",
-            "max",
-            "--out",
-            out,
-        ],
+        vec!["sweep", a, "--param", "s_d", "--model", "max", "--out", out],
         vec!["sweep", b, "--param", "s_d", "--param", "s_d", "--out", out],
         vec![
             "sweep",

@@ -58,7 +58,8 @@ fn stream_answers_every_line_and_survives_bad_ones() {
     assert_eq!(lines.len(), 6, "one reply per non-blank line");
     assert!(lines[0]["J"].as_f64().unwrap() >= 0.0);
     assert_eq!(lines[0]["s"]["p0"], 1.0);
-    assert_eq!(lines[0]["aggregate"], "union");
+    assert_eq!(lines[0]["model"]["name"], "consistent");
+    assert!(lines[0]["model"].get("aggregate").is_none());
     for field in ["so", "uo", "penalty", "coverage", "sensors"] {
         assert!(!lines[0][field].is_null(), "{field}");
     }
@@ -153,7 +154,13 @@ fn the_binary_evaluates_the_paper_example() {
     );
     let json: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["s"]["s_d"], 0.25);
-    assert_eq!(json["aggregate"], "union");
+    assert_eq!(json["model"]["name"], "consistent");
+    // The paper's model on request, named as such.
+    let paper = cellc_eval(&["--json", "--at", "s_d=0.25", "--model", "paper-mean"], "");
+    let paper: Value = serde_json::from_slice(&paper.stdout).unwrap();
+    assert_eq!(paper["model"]["name"], "paper");
+    assert_eq!(paper["model"]["aggregate"], "mean");
+    assert_ne!(paper["J"], json["J"]);
     let j = json["J"].as_f64().unwrap();
     let parts = ["so", "uo", "penalty"].map(|k| json[k].as_f64().unwrap());
     assert!(j > 0.0 && (j - parts.iter().sum::<f64>()).abs() <= 1e-15 * j);

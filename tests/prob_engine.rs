@@ -71,7 +71,13 @@ fn reference_at(scenario: &cellc::ir::Scenario, lowering: &FakeLowering, s: &[f6
         })
         .collect();
     let positions: Vec<[f64; 3]> = (0..s.len()).map(|i| [i as f64, s[i], 0.0]).collect();
-    reference(&chosen, &lowering.priors, &scenario.objective, &positions)
+    reference(
+        &chosen,
+        &lowering.priors,
+        &scenario.objective,
+        &positions,
+        DIMS,
+    )
 }
 
 #[test]

@@ -59,6 +59,7 @@ fn real_lowering_matches_the_reference() {
                     evaluator.priors(),
                     &scenario.objective,
                     &[pose.position_m],
+                    evaluator.grid().dims,
                 );
                 let what = format!("{kind:?}, {model:?}, s = {s}");
                 assert!(

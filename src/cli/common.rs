@@ -17,6 +17,26 @@ pub struct ScenarioArgs {
     /// Override every sensor's image size (`160x120`).
     #[arg(long, value_name = "WxH")]
     pub image_size: Option<String>,
+    /// Override the model of J: `consistent` (the default of every
+    /// scenario), or the paper's model read literally, `paper` (with the
+    /// file's aggregation), `paper-union` or `paper-mean` (docs/model.md).
+    #[arg(long, value_name = "MODEL")]
+    pub model: Option<String>,
+}
+
+/// Parses `--model`: the model and, for the paper's, its aggregation
+/// (`None`: the file's own).
+pub fn parse_model(text: &str) -> Result<(crate::ir::Model, Option<crate::ir::Aggregate>), String> {
+    use crate::ir::{Aggregate, Model};
+    match text.trim() {
+        "consistent" => Ok((Model::Consistent, None)),
+        "paper" => Ok((Model::Paper, None)),
+        "paper-union" => Ok((Model::Paper, Some(Aggregate::Union))),
+        "paper-mean" => Ok((Model::Paper, Some(Aggregate::Mean))),
+        other => Err(format!(
+            "`{other}` is not a model; write consistent, paper, paper-union or paper-mean"
+        )),
+    }
 }
 
 /// Parses `160x120` into `(160, 120)`.
@@ -127,11 +147,17 @@ pub fn load_scenario_file(
     }
 }
 
-/// Applies `--cell-size` and `--image-size`.
+/// Applies `--model`, `--cell-size` and `--image-size`, in that order.
 pub fn apply_overrides(
     mut scenario: crate::ir::Scenario,
     args: &ScenarioArgs,
 ) -> Result<crate::ir::Scenario, LoadError> {
+    if let Some(text) = &args.model {
+        let (model, aggregate) =
+            parse_model(text).map_err(|e| LoadError::Usage(format!("--model: {e}")))?;
+        let aggregate = aggregate.unwrap_or(scenario.objective.aggregate);
+        scenario = scenario.with_model(model, aggregate);
+    }
     if let Some(text) = &args.cell_size {
         let cell_m = crate::units::parse_quantity(text, crate::ir::Dimension::Length)
             .map_err(|e| LoadError::Usage(format!("--cell-size: {e}")))?;

@@ -378,6 +378,7 @@ pub fn result_json(
         .collect();
     json!({
         "scenario": scenario.name,
+        "model": evaluation.model,
         "s_star": named(scenario, &result.best_point),
         "J_star": evaluation.j,
         "parts": serde_json::to_value(evaluation).unwrap_or(Value::Null),
@@ -408,7 +409,11 @@ pub fn result_table(
         StopReason::EvaluationBudget => "evaluation budget spent",
         StopReason::Interrupted => "interrupted (best point so far)",
     };
-    out.push_str(&format!("cellc solve: {} ({stop})\n\n", scenario.name));
+    out.push_str(&format!(
+        "cellc solve: {} ({stop}), {} model\n\n",
+        scenario.name,
+        evaluation.model.label()
+    ));
     out.push_str(&format!(
         "  {:<16} {:>14} {:<5} {:>12} {:>12} {:>12}\n",
         "parameter", "s*", "unit", "lower", "upper", "start"

@@ -3,7 +3,7 @@
 //! overlaid on a 1-D chart by `--compare` (the paper's Fig. 10 and 12).
 
 use crate::cli::common::{ScenarioArgs, resolve_at};
-use crate::ir::{Aggregate, Scenario};
+use crate::ir::Scenario;
 use crate::prob::Evaluator;
 use crate::report::plot::{Grid2, Labels, Series, heat_map, line_chart};
 use crate::sweep::{Axis, Sweep, parse_axis};
@@ -25,10 +25,6 @@ pub struct Args {
     /// declaration position.
     #[arg(long, value_name = "FILE")]
     pub compare: Vec<PathBuf>,
-    /// Override the aggregation of every scenario (`union`, the paper's
-    /// [19], or `mean`).
-    #[arg(long, value_name = "union|mean")]
-    pub aggregate: Option<String>,
     /// Directory for sweep.csv, sweep.png and sweep.svg.
     #[arg(long, value_name = "DIR", default_value = "sweep-out")]
     pub out: PathBuf,
@@ -51,13 +47,7 @@ fn run_inner(args: &Args) -> Result<(), String> {
     if args.params.len() == 2 && !args.compare.is_empty() {
         return Err("--compare overlays 1-D sweeps; drop it or sweep one parameter".into());
     }
-    let aggregate = match args.aggregate.as_deref() {
-        None => None,
-        Some("union") => Some(Aggregate::Union),
-        Some("mean") => Some(Aggregate::Mean),
-        Some(other) => return Err(format!("--aggregate {other}: write union or mean")),
-    };
-    let scenario = load(&args.scenario, &args.scenario.file, aggregate)?;
+    let scenario = load(&args.scenario, &args.scenario.file)?;
     let axes: Vec<Axis> = args
         .params
         .iter()
@@ -70,7 +60,7 @@ fn run_inner(args: &Args) -> Result<(), String> {
         sweep_one(&scenario, &base, &axes)?,
     ));
     for file in &args.compare {
-        let other = load(&args.scenario, file, aggregate)?;
+        let other = load(&args.scenario, file)?;
         let other_axes = match_axes(&scenario, &other, &axes, file)?;
         let other_base = resolve_at(&other, &[]).map_err(|e| format!("{}: {e}", file.display()))?;
         runs.push((stem(file), sweep_one(&other, &other_base, &other_axes)?));
@@ -147,7 +137,12 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             })
             .collect();
         let labels = Labels {
-            title: format!("J({}): {}", axes[0].name, scenario.name),
+            title: format!(
+                "J({}): {} ({} model)",
+                axes[0].name,
+                scenario.name,
+                scenario.objective.model_label()
+            ),
             x: axes[0].label(),
             y: "J".into(),
         };
@@ -168,7 +163,13 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             z: sweep.j_values(),
         };
         let labels = Labels {
-            title: format!("J({}, {}): {}", axes[0].name, axes[1].name, scenario.name),
+            title: format!(
+                "J({}, {}): {} ({} model)",
+                axes[0].name,
+                axes[1].name,
+                scenario.name,
+                scenario.objective.model_label()
+            ),
             x: axes[0].label(),
             y: axes[1].label(),
         };
@@ -209,16 +210,8 @@ fn stem(path: &Path) -> String {
     )
 }
 
-/// Reads and checks `file` (diagnostics to stderr) and applies the coarse
-/// overrides of `args` and the aggregation override.
-fn load(
-    args: &ScenarioArgs,
-    file: &Path,
-    aggregate: Option<Aggregate>,
-) -> Result<Scenario, String> {
-    let mut scenario = crate::cli::common::load_scenario_file(file, args)?;
-    if let Some(aggregate) = aggregate {
-        scenario.objective.aggregate = aggregate;
-    }
-    Ok(scenario)
+/// Reads and checks `file` (diagnostics to stderr) and applies the
+/// overrides of `args` (`--model` among them).
+fn load(args: &ScenarioArgs, file: &Path) -> Result<Scenario, String> {
+    Ok(crate::cli::common::load_scenario_file(file, args)?)
 }

@@ -20,11 +20,21 @@ pub enum Rasterisation {
 }
 
 /// P_O for every cell of `grid`, in cell order, and (with `attenuation`)
-/// the obstacle attenuation mu_O in 1/m: infinite in static obstacles,
-/// else the sum over the occupancy sources of `-ln(1 - p) / thickness`.
-/// Each cell is computed on its own (no reduction across cells), so the
-/// result does not depend on the number of threads. Every P_O is in
-/// `[0, 1]`; a static obstacle's cell is exactly 1.
+/// the obstacle attenuation mu_O in 1/m. Each cell is computed on its own
+/// (no reduction across cells), so the result does not depend on the
+/// number of threads. Every P_O is in `[0, 1]`.
+///
+/// With `Rasterisation::Centre` (the paper's model) a cell whose centre
+/// lies in a static obstacle has P_O = 1 exactly, any other the occupancy
+/// sources' combined value. With `Rasterisation::Conservative` (the
+/// consistent model) a cell that a static obstacle overlaps by any volume
+/// blocks every ray (mu_O infinite), while its P_O, which weighs the cost
+/// terms [22] and [23], counts the share of the cell inside static
+/// obstacles (of its 27 lattice points, as for the view fractions) and
+/// the occupancy in the rest: `1 - (1 - f_static)(1 - p_occupancy)`, so a
+/// fat rasterised wall does not swallow the free half of the cells it
+/// touches. A cell wholly inside an obstacle is exactly 1. Elsewhere
+/// mu_O is the sum over the occupancy sources of `-ln(1 - p) / thickness`.
 pub fn obstacle_prior(
     scenario: &Scenario,
     grid: &Grid,
@@ -51,31 +61,52 @@ pub fn obstacle_prior(
     if plane == 0 {
         return (p_obstacle, mu_obstacle);
     }
-    let in_static = |centre_m: Vec3| match rasterisation {
-        Rasterisation::Centre => {
-            scenario
-                .obstacles
-                .iter()
-                .zip(&obstacle_boxes)
-                .any(|(obstacle, (lo, hi))| {
-                    (0..3).all(|a| lo[a] <= centre_m[a] && centre_m[a] <= hi[a])
-                        && contains(&obstacle.shape, centre_m)
-                })
+    let in_static = |point_m: Vec3| {
+        scenario
+            .obstacles
+            .iter()
+            .zip(&obstacle_boxes)
+            .any(|(obstacle, (lo, hi))| {
+                (0..3).all(|a| lo[a] <= point_m[a] && point_m[a] <= hi[a])
+                    && contains(&obstacle.shape, point_m)
+            })
+    };
+    // (whether the cell blocks rays, the share of it inside static obstacles)
+    let static_part = |centre_m: Vec3| -> (bool, f64) {
+        match rasterisation {
+            Rasterisation::Centre => {
+                let wall = in_static(centre_m);
+                (wall, if wall { 1.0 } else { 0.0 })
+            }
+            Rasterisation::Conservative => {
+                if !overlap.iter().any(|o| o.overlaps_cube(centre_m, half_m)) {
+                    return (false, 0.0);
+                }
+                let inside = lattice_points(centre_m, grid.cell_m)
+                    .filter(|&p| in_static(p))
+                    .count();
+                let share = if inside == LATTICE_POINTS {
+                    1.0
+                } else {
+                    inside as f64 / LATTICE_POINTS as f64
+                };
+                (true, share)
+            }
         }
-        Rasterisation::Conservative => overlap.iter().any(|o| o.overlaps_cube(centre_m, half_m)),
     };
     let fill = |iz: usize, layer: &mut [f64], mut mu_layer: Option<&mut [f64]>| {
         for (offset, p) in layer.iter_mut().enumerate() {
             let index = iz * plane + offset;
             let centre_m = grid.centre(index);
-            let wall = in_static(centre_m);
-            *p = if wall {
+            let (blocks, share) = static_part(centre_m);
+            *p = if share == 1.0 {
                 1.0
             } else {
-                occupancy_at(&scenario.occupancy, &scenario.workcell, centre_m)
+                let occupancy = occupancy_at(&scenario.occupancy, &scenario.workcell, centre_m);
+                (share + occupancy * (1.0 - share)).clamp(0.0, 1.0)
             };
             if let Some(mu) = mu_layer.as_deref_mut() {
-                mu[offset] = if wall {
+                mu[offset] = if blocks {
                     f64::INFINITY
                 } else {
                     occupancy_attenuation(&scenario.occupancy, &scenario.workcell, centre_m)
@@ -96,6 +127,22 @@ pub fn obstacle_prior(
             .for_each(|(iz, layer)| fill(iz, layer, None));
     }
     (p_obstacle, mu_obstacle)
+}
+
+/// Points of a cell's lattice: the centres of its 3 x 3 x 3 sub-cubes.
+pub const LATTICE_POINTS: usize = 27;
+
+/// The 27 lattice points of the cube of side `side_m` centred at `centre_m`.
+pub fn lattice_points(centre_m: Vec3, side_m: f64) -> impl Iterator<Item = Vec3> {
+    let step = side_m / 3.0;
+    (0..LATTICE_POINTS).map(move |n| {
+        let o = |i: usize| (i as f64 - 1.0) * step;
+        [
+            centre_m[0] + o(n % 3),
+            centre_m[1] + o(n / 3 % 3),
+            centre_m[2] + o(n / 9),
+        ]
+    })
 }
 
 /// The attenuation of a point probability `p` of a body of thickness

@@ -74,6 +74,54 @@ pub const SATURATED_P_GA: f64 = 0.99;
 /// Where one block writes its fused fields: P_GA, P_VDA, P_SO, P_UO.
 type FieldSink<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [f64]);
 
+/// How the sums over cells stand for integrals over the work cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quadrature {
+    /// Every cell counts once and `scale 1/N` divides by the number of
+    /// cells (the paper's [6]).
+    Cells,
+    /// The consistent model's volume average: the node-centred cells on
+    /// the work cell's faces are half outside it, so a cell counts by the
+    /// share of its cube inside the work cell (1/2 per axis on which it
+    /// lies on a face: the trapezoidal rule), and `scale 1/N` divides by
+    /// the work cell's volume in cells, `prod (n_a - 1)`. Without this J
+    /// would carry a factor `(L / (L + h))^3` that moves with the cell
+    /// side h (7 % between 9 cm and 3 cm cells on the paper's cell).
+    Volume { dims: [usize; 3] },
+}
+
+impl Quadrature {
+    /// The weight of cell `index`, and the sum of all weights.
+    fn weight(&self, index: usize) -> f64 {
+        match *self {
+            Quadrature::Cells => 1.0,
+            Quadrature::Volume { dims } => {
+                let coords = [
+                    index % dims[0],
+                    (index / dims[0]) % dims[1],
+                    index / (dims[0] * dims[1]),
+                ];
+                let mut w = 1.0;
+                for a in 0..3 {
+                    if dims[a] > 1 && (coords[a] == 0 || coords[a] == dims[a] - 1) {
+                        w *= 0.5;
+                    }
+                }
+                w
+            }
+        }
+    }
+
+    fn total(&self, n_cells: usize) -> f64 {
+        match *self {
+            Quadrature::Cells => n_cells as f64,
+            Quadrature::Volume { dims } => {
+                dims.iter().map(|&n| n.max(2) - 1).product::<usize>() as f64
+            }
+        }
+    }
+}
+
 /// Fuses the sensors' cell vectors and evaluates the cost sums. With
 /// `fields`, also returns the fused per-cell fields.
 ///
@@ -83,6 +131,7 @@ pub fn fuse_and_cost(
     p_obstacle: &[f64],
     p_robot: &[f64],
     objective: &Objective,
+    quadrature: Quadrature,
     fields: bool,
 ) -> (CostTerms, Option<CellFields>) {
     let n_cells = p_obstacle.len();
@@ -113,6 +162,10 @@ pub fn fuse_and_cost(
             let p_so = p_ga * (1.0 - p_o);
             let p_uo = p_vda * p_o;
             let w = if p_r <= weight_limit { p_r } else { 0.0 };
+            let w = match quadrature {
+                Quadrature::Cells => w,
+                Quadrature::Volume { .. } => w * quadrature.weight(cell),
+            };
             partial[0] += w * p_so;
             partial[1] += w * p_uo;
             if unviewed < 1.0 {
@@ -159,7 +212,7 @@ pub fn fuse_and_cost(
         }
     }
     let scale = if objective.scale_by_n && n_cells > 0 {
-        1.0 / n_cells as f64
+        1.0 / quadrature.total(n_cells)
     } else {
         1.0
     };

@@ -14,7 +14,7 @@ use crate::lower::incidence::RangeAndSlices;
 use crate::lower::{Grid, Incidence, Priors, SensorPose};
 use crate::polytope::{Polytope, RowOrigin};
 use crate::prob::cells::{Aggregation, SensorCells, attenuations, complements, sensor_cells};
-use crate::prob::cost::{CellFields, Coverage, fuse_and_cost};
+use crate::prob::cost::{CellFields, Coverage, Quadrature, fuse_and_cost};
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -443,11 +443,18 @@ impl Evaluator {
         let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells).collect();
         let started = Instant::now();
         let objective = &self.scenario.objective;
+        let quadrature = match self.aggregation {
+            Aggregation::ChordMean => Quadrature::Volume {
+                dims: self.grid.dims,
+            },
+            _ => Quadrature::Cells,
+        };
         let (terms, fields) = fuse_and_cost(
             &views,
             &self.priors.p_obstacle,
             &self.priors.p_robot,
             objective,
+            quadrature,
             want_fields,
         );
         timings.fuse_s = started.elapsed().as_secs_f64();

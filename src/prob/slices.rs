@@ -41,7 +41,7 @@ const TAYLOR_LIMIT: f64 = 1.0 / 64.0;
 /// evaluation computes two of these per entry, tens of millions per pose.
 #[inline(always)]
 pub fn transmittance(x: f64) -> f64 {
-    if !(x > 0.0) {
+    if x.is_nan() || x <= 0.0 {
         1.0
     } else if x < TAYLOR_LIMIT {
         let y = -x;

@@ -149,6 +149,8 @@ impl SweepPoint {
 pub struct Sweep {
     pub axes: Vec<Axis>,
     pub points: Vec<SweepPoint>,
+    /// The model J was computed with.
+    pub model: crate::ir::ModelInfo,
 }
 
 impl Sweep {
@@ -236,19 +238,21 @@ pub fn run(evaluator: &Evaluator, base: &[f64], axes: &[Axis]) -> Result<Sweep, 
     Ok(Sweep {
         axes: axes.to_vec(),
         points,
+        model: evaluator.scenario().objective.model_info(),
     })
 }
 
 /// The sweep as CSV: one column per axis (display units), J, so, uo,
 /// penalty, error, after a first column naming the scenario (several
-/// share one file with `--compare`). Floats are printed shortest
-/// round-trip, so the file holds exactly the computed values.
+/// share one file with `--compare`) and a second naming the model
+/// (`consistent`, `paper (union)`, `paper (mean)`). Floats are printed
+/// shortest round-trip, so the file holds exactly the computed values.
 pub fn to_csv(sweeps: &[(String, &Sweep)]) -> String {
     let mut out = String::new();
     let Some((_, first)) = sweeps.first() else {
         return out;
     };
-    out.push_str("scenario");
+    out.push_str("scenario,model");
     for axis in &first.axes {
         out.push(',');
         out.push_str(&axis.name);
@@ -261,6 +265,8 @@ pub fn to_csv(sweeps: &[(String, &Sweep)]) -> String {
     for (label, sweep) in sweeps {
         for p in &sweep.points {
             out.push_str(&csv_field(label));
+            out.push(',');
+            out.push_str(&csv_field(sweep.model.label()));
             for axis in &sweep.axes {
                 let v = crate::units::from_si(p.s[axis.param_index], &axis.display_unit);
                 out.push_str(&format!(",{v}"));

@@ -141,7 +141,11 @@ fn bad_sweeps_are_refused_not_panicked() {
     assert!(sweep.points[1].outcome.is_ok() && sweep.points[2].outcome.is_ok());
     let csv = to_csv(&[("b".into(), &sweep)]);
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines[0], "scenario,s_d,J,so,uo,penalty,error");
+    assert_eq!(lines[0], "scenario,model,s_d,J,so,uo,penalty,error");
     assert_eq!(lines.len(), 4);
-    assert!(lines[1].starts_with("b,-0.5,,,,,"), "{}", lines[1]);
+    assert!(
+        lines[1].starts_with("b,consistent,-0.5,,,,,"),
+        "{}",
+        lines[1]
+    );
 }

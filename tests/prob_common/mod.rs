@@ -93,6 +93,8 @@ pub fn scenario(
 pub struct FakeLowering {
     pub priors: Priors,
     pub incidences: Vec<Vec<Incidence>>,
+    /// The view fractions per sensor and placement (`fake_view` when `None`).
+    pub views: Option<Vec<Vec<Vec<f32>>>>,
     pub lowerings: AtomicUsize,
 }
 
@@ -101,6 +103,7 @@ impl FakeLowering {
         FakeLowering {
             priors,
             incidences,
+            views: None,
             lowerings: AtomicUsize::new(0),
         }
     }
@@ -143,11 +146,14 @@ impl Lowering for FakeLowering {
         self.incidences[pose.position_m[0] as usize][pose.position_m[1].round() as usize].clone()
     }
     fn view_fractions(&self, grid: &Grid, _sensor: &Sensor, pose: &SensorPose) -> Vec<f32> {
-        fake_view(
+        let (sensor, placement) = (
             pose.position_m[0] as usize,
             pose.position_m[1].round() as usize,
-            grid.n_cells(),
-        )
+        );
+        match &self.views {
+            Some(views) => views[sensor][placement].clone(),
+            None => fake_view(sensor, placement, grid.n_cells()),
+        }
     }
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64 {
         penalty(positions_m, objective)
@@ -341,6 +347,7 @@ pub fn reference(
     priors: &Priors,
     objective: &Objective,
     positions_m: &[Vec3],
+    dims: [usize; 3],
 ) -> Reference {
     let n = priors.p_obstacle.len();
     let consistent = objective.model == Model::Consistent;
@@ -490,19 +497,49 @@ pub fn reference(
         } else {
             0.0
         };
+        let w = if consistent {
+            w * volume_weight(i, dims)
+        } else {
+            w
+        };
         sum_so += w * p_so;
         sum_uo += w * p_uo;
         (out.p_ga[i], out.p_vda[i], out.p_so[i], out.p_uo[i]) = (p_ga, p_vda, p_so, p_uo);
     }
-    let scale = if objective.scale_by_n {
-        1.0 / n as f64
-    } else {
-        1.0
+    let scale = match (objective.scale_by_n, consistent) {
+        (false, _) => 1.0,
+        (true, false) => 1.0 / n as f64,
+        (true, true) => 1.0 / volume_in_cells(dims),
     };
     out.so = scale * sum_so;
     out.uo = scale * objective.k * sum_uo;
     out.j = out.so + out.uo + out.penalty;
     out
+}
+
+/// The consistent model's quadrature weight of cell `index` of a grid of
+/// `dims`: 1/2 for each axis on which the cell lies on a face of the work
+/// cell (its cube is half outside).
+pub fn volume_weight(index: usize, dims: [usize; 3]) -> f64 {
+    let c = [
+        index % dims[0],
+        index / dims[0] % dims[1],
+        index / (dims[0] * dims[1]),
+    ];
+    (0..3)
+        .map(|a| {
+            if dims[a] > 1 && (c[a] == 0 || c[a] + 1 == dims[a]) {
+                0.5
+            } else {
+                1.0
+            }
+        })
+        .product()
+}
+
+/// The work cell's volume in cells, `prod (n_a - 1)`.
+pub fn volume_in_cells(dims: [usize; 3]) -> f64 {
+    dims.iter().map(|&n| n.max(2) as f64 - 1.0).product()
 }
 
 /// Relative closeness, with a floor of 1e-18 so that two values both
