@@ -6,8 +6,8 @@ use crate::cli::common::{ScenarioArgs, resolve_at};
 use crate::ir::Scenario;
 use crate::lower::{Grid, lower_sensor, priors, sensor_pose, separation_penalty};
 use crate::report::export::{
-    GridFile, ObjectiveFile, SensorFile, SensorsFile, write_incidence_mtx,
-    write_incidence_slices_npy, write_json, write_npy_f64,
+    GridFile, ObjectiveFile, SensorFile, SensorsFile, write_incidence_chords_npy,
+    write_incidence_mtx, write_incidence_slices_npy, write_json, write_npy_f64,
 };
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -68,13 +68,14 @@ pub fn lower_and_write(scenario: &Scenario, s: &[f64], out: &Path) -> Result<Str
     };
     let grid = Grid::from_workcell(&scenario.workcell);
     let mut summary = format!(
-        "{}: {} x {} x {} = {} cells of {} m\n",
+        "{}: {} x {} x {} = {} cells of {} m, {} model\n",
         scenario.name,
         grid.dims[0],
         grid.dims[1],
         grid.dims[2],
         grid.n_cells(),
-        grid.cell_m
+        grid.cell_m,
+        scenario.objective.model_label()
     );
     if grid.n_cells() > u32::MAX as usize {
         return Err(format!(
@@ -92,6 +93,13 @@ pub fn lower_and_write(scenario: &Scenario, s: &[f64], out: &Path) -> Result<Str
     write_npy_f64(&path, &priors.p_obstacle).map_err(io(&path))?;
     let path = out.join("p_robot.npy");
     write_npy_f64(&path, &priors.p_robot).map_err(io(&path))?;
+    let consistent = scenario.objective.model == crate::ir::Model::Consistent;
+    if consistent {
+        let path = out.join("mu_obstacle.npy");
+        write_npy_f64(&path, &priors.mu_obstacle).map_err(io(&path))?;
+        let path = out.join("mu_robot.npy");
+        write_npy_f64(&path, &priors.mu_robot).map_err(io(&path))?;
+    }
 
     let mut sensors = Vec::new();
     let mut positions_m = Vec::new();
@@ -105,6 +113,21 @@ pub fn lower_and_write(scenario: &Scenario, s: &[f64], out: &Path) -> Result<Str
         write_incidence_mtx(&path, &incidence, &sensor.name).map_err(io(&path))?;
         let path = out.join(&file.slices_file);
         write_incidence_slices_npy(&path, &incidence).map_err(io(&path))?;
+        if consistent {
+            let path = out.join(&file.chords_file);
+            write_incidence_chords_npy(&path, &incidence).map_err(io(&path))?;
+            let range = crate::lower::incidence::RangeAndSlices::of(sensor, &grid);
+            let view = crate::lower::view::view_fractions(
+                &grid,
+                sensor.width_px,
+                sensor.height_px,
+                &range,
+                &pose,
+            );
+            let view: Vec<f64> = view.into_iter().map(f64::from).collect();
+            let path = out.join(&file.view_file);
+            write_npy_f64(&path, &view).map_err(io(&path))?;
+        }
         let seen = incidence.seen().iter().filter(|&&v| v).count();
         summary += &format!(
             "sensor {}: {} x {} px, {} slices, {} entries, {} cells seen, lowered in {:.3} s\n",
@@ -123,7 +146,7 @@ pub fn lower_and_write(scenario: &Scenario, s: &[f64], out: &Path) -> Result<Str
     write_json(&path, &SensorsFile { sensors }).map_err(io(&path))?;
     let penalty = separation_penalty(&positions_m, &scenario.objective);
     let path = out.join("objective.json");
-    write_json(&path, &ObjectiveFile::new(scenario, s, penalty)).map_err(io(&path))?;
+    write_json(&path, &ObjectiveFile::new(scenario, &grid, s, penalty)).map_err(io(&path))?;
     summary += &format!("wrote {}\n", out.display());
     Ok(summary)
 }

@@ -21,7 +21,7 @@ use crate::ir::{Aggregate, Model, Objective, SensorKind};
 use crate::lower::Incidence;
 use crate::lower::incidence::{PixelBuffers, PixelEntries, PixelLowering};
 use crate::lower::packet::LANES;
-use crate::prob::slices::{DepthRay, presence_ray, select, transmittance};
+use crate::prob::slices::{DepthRay, presence_ray, select, transmittance_pair};
 use rayon::prelude::*;
 
 /// Number of pixel chunks of the scatter. A constant, so that results do not
@@ -201,10 +201,7 @@ impl Rule for ChordRule {
     }
     #[inline(always)]
     fn complement(mu: [f64; 2], chord_m: f64) -> [f64; 2] {
-        [
-            transmittance(chord_m * mu[0]),
-            transmittance(chord_m * mu[1]),
-        ]
+        transmittance_pair([chord_m * mu[0], chord_m * mu[1]])
     }
     #[inline(always)]
     fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, chord_m: f64) {

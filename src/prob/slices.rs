@@ -25,8 +25,11 @@ pub fn slice_complements(complements: &[[f64; 2]], cells: &[u32]) -> [f64; 2] {
     [clear_of_obstacle, clear_of_robot]
 }
 
-/// Below this optical depth `transmittance` uses its Taylor polynomial.
-const TAYLOR_LIMIT: f64 = 1.0 / 64.0;
+/// Below this optical depth `transmittance` uses the Taylor polynomial of
+/// degree 5 (first omitted term below 1e-17), below `TAYLOR_LIMIT` the one
+/// of degree 9 (below 1e-18), and beyond it the library's `exp`.
+const SHORT_LIMIT: f64 = 1.0 / 256.0;
+const TAYLOR_LIMIT: f64 = 1.0 / 16.0;
 
 /// The transmittance `exp(-x)` of a stretch of optical depth `x >= 0` (the
 /// consistent model's per-entry complement `1 - P`): exactly 1 for `x = 0`
@@ -36,24 +39,84 @@ const TAYLOR_LIMIT: f64 = 1.0 / 64.0;
 ///
 /// Almost every entry of a real scene has a tiny optical depth (a person's
 /// attenuation is a few hundredths per metre, a chord a few centimetres),
-/// and there the Taylor polynomial of degree 7, whose first omitted term
-/// is below 1e-19, is several times cheaper than the library's `exp`: the
-/// evaluation computes two of these per entry, tens of millions per pose.
+/// and there a Taylor polynomial is several times cheaper than the
+/// library's `exp`: the evaluation computes two of these per entry, tens
+/// of millions per pose. The polynomials are evaluated in Estrin's form,
+/// whose short dependency chains keep the hot loop from waiting on them.
 #[inline(always)]
 pub fn transmittance(x: f64) -> f64 {
     if x.is_nan() || x <= 0.0 {
         1.0
+    } else if x < SHORT_LIMIT {
+        taylor5(-x)
     } else if x < TAYLOR_LIMIT {
-        let y = -x;
-        1.0 + y
-            * (1.0
-                + y * (1.0 / 2.0
-                    + y * (1.0 / 6.0
-                        + y * (1.0 / 24.0
-                            + y * (1.0 / 120.0 + y * (1.0 / 720.0 + y * (1.0 / 5040.0)))))))
+        taylor9(-x)
     } else {
         (-x).exp()
     }
+}
+
+/// `exp(y)`, degree 5, Estrin: `(1 + y) + y^2 ((1/2 + y/6) + y^2 (1/24 + y/120))`.
+#[inline(always)]
+fn taylor5(y: f64) -> f64 {
+    let y2 = y * y;
+    (1.0 + y) + y2 * ((C[2] + C[3] * y) + y2 * (C[4] + C[5] * y))
+}
+
+/// `exp(y)`, degree 9, Estrin.
+#[inline(always)]
+fn taylor9(y: f64) -> f64 {
+    let y2 = y * y;
+    let y4 = y2 * y2;
+    let low = (1.0 + y) + y2 * (C[2] + C[3] * y);
+    let high = (C[4] + C[5] * y) + y2 * (C[6] + C[7] * y);
+    let top = C[8] + C[9] * y;
+    low + y4 * (high + y4 * top)
+}
+
+/// The Taylor coefficients of `exp`, `1 / k!`.
+const C: [f64; 10] = [
+    1.0,
+    1.0,
+    1.0 / 2.0,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5040.0,
+    1.0 / 40320.0,
+    1.0 / 362880.0,
+];
+
+/// `[transmittance(x[0]), transmittance(x[1])]`, the obstacle and robot
+/// channels of one entry at once: when both are below the short limit
+/// (nearly always) their polynomials are evaluated in the two lanes of
+/// one SSE2 vector, with the same operations in the same order as
+/// `taylor5`, so the bits are the scalar function's.
+#[inline(always)]
+pub fn transmittance_pair(x: [f64; 2]) -> [f64; 2] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if x[0] < SHORT_LIMIT && x[1] < SHORT_LIMIT && x[0] >= 0.0 && x[1] >= 0.0 {
+            use std::arch::x86_64::*;
+            // SAFETY: SSE2 is part of the x86_64 baseline; the loads and
+            // stores are of two f64s in local arrays.
+            unsafe {
+                let c = |k: usize| _mm_set1_pd(C[k]);
+                let y = _mm_sub_pd(_mm_setzero_pd(), _mm_loadu_pd(x.as_ptr()));
+                let y2 = _mm_mul_pd(y, y);
+                let inner = _mm_add_pd(
+                    _mm_add_pd(c(2), _mm_mul_pd(c(3), y)),
+                    _mm_mul_pd(y2, _mm_add_pd(c(4), _mm_mul_pd(c(5), y))),
+                );
+                let p = _mm_add_pd(_mm_add_pd(c(0), y), _mm_mul_pd(y2, inner));
+                let mut out = [0.0; 2];
+                _mm_storeu_pd(out.as_mut_ptr(), p);
+                return out;
+            }
+        }
+    }
+    [transmittance(x[0]), transmittance(x[1])]
 }
 
 /// Streaming state of the depth recurrences [15]-[18] along one ray. Feed
@@ -242,8 +305,25 @@ mod tests {
                 "x = {x}: {got} against {expected}"
             );
         }
-        let near = TAYLOR_LIMIT * (1.0 - 1e-15);
-        assert!((transmittance(near) - (-near).exp()).abs() < 4.0 * f64::EPSILON);
+        for limit in [SHORT_LIMIT, TAYLOR_LIMIT] {
+            let near = limit * (1.0 - 1e-15);
+            assert!((transmittance(near) - (-near).exp()).abs() < 4.0 * f64::EPSILON);
+        }
+    }
+
+    #[test]
+    fn the_pair_gives_the_scalar_bits() {
+        let mut values = vec![0.0, -0.0, 1e-300, 1e-9, 1e-3, TAYLOR_LIMIT, 0.5, 40.0];
+        values.extend([f64::INFINITY, f64::NAN, TAYLOR_LIMIT * (1.0 - 1e-16)]);
+        values.extend([SHORT_LIMIT, SHORT_LIMIT * (1.0 - 1e-16)]);
+        values.extend((0..200).map(|k| 1e-7 * 1.07f64.powi(k)));
+        for &a in &values {
+            for &b in &values {
+                let pair = transmittance_pair([a, b]);
+                assert_eq!(pair[0].to_bits(), transmittance(a).to_bits(), "{a}");
+                assert_eq!(pair[1].to_bits(), transmittance(b).to_bits(), "{b}");
+            }
+        }
     }
 
     #[test]

@@ -55,6 +55,11 @@ pub struct SensorFile {
     /// The file names of this sensor's incidence and row labels.
     pub incidence_file: String,
     pub slices_file: String,
+    /// The chord length of every entry of A, in the order of the Matrix
+    /// Market entries (float64, (nnz,)), and the volume fraction of each
+    /// cell in view (float64, (N,)); written under the consistent model.
+    pub chords_file: String,
+    pub view_file: String,
 }
 
 /// `sensors.json`.
@@ -63,21 +68,46 @@ pub struct SensorsFile {
     pub sensors: Vec<SensorFile>,
 }
 
-/// `objective.json`: the cost's constants and the separation penalty at the
-/// lowered s.
+/// `objective.json`: the model, the cost's constants and the separation
+/// penalty at the lowered s: everything J is recomputed from besides the
+/// arrays (docs/ir.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ObjectiveFile {
+    /// `"consistent"` or `"paper"`.
+    pub model: String,
+    /// `"union"` or `"mean"`: the paper's model's aggregation (the
+    /// consistent model always takes the chord-weighted mean).
+    pub aggregate: String,
     pub k: f64,
     pub eps: f64,
     pub scale_by_n: bool,
-    /// `"union"` or `"mean"`.
-    pub aggregate: String,
+    /// What the two sums of J are multiplied by: 1, or with `scale_by_n`
+    /// 1/N under the paper's model and `1 / prod(n_a - 1)` (the work
+    /// cell's volume in cells) under the consistent one.
+    pub scale: f64,
+    /// `"cells"` (every cell weighs 1) or `"trapezoid"` (a cell on a face
+    /// of the work cell weighs 1/2 per axis on which it is: the consistent
+    /// model).
+    pub quadrature: String,
+    /// The thickness of each occupancy source's body (consistent model),
+    /// in declaration order.
+    pub occupancy_thickness_m: Vec<NamedValue>,
+    /// The thickness of the robot's links (consistent model); `null`
+    /// without a robot.
+    pub robot_thickness_m: Option<f64>,
     pub separation_m: f64,
     pub separation_weight: f64,
     /// The parameter values the model was lowered at (SI units), in
     /// declaration order.
     pub s: Vec<ParamValue>,
     pub penalty: f64,
+}
+
+/// A named number of `objective.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NamedValue {
+    pub name: String,
+    pub value: f64,
 }
 
 /// One parameter value of `objective.json`.
@@ -129,21 +159,41 @@ impl SensorFile {
             subrays: range.subrays,
             incidence_file: format!("{stem}.incidence.mtx"),
             slices_file: format!("{stem}.slices.npy"),
+            chords_file: format!("{stem}.chords.npy"),
+            view_file: format!("{stem}.view.npy"),
         }
     }
 }
 
 impl ObjectiveFile {
-    pub fn new(scenario: &Scenario, s: &[f64], penalty: f64) -> Self {
+    pub fn new(scenario: &Scenario, grid: &Grid, s: &[f64], penalty: f64) -> Self {
         let objective: &Objective = &scenario.objective;
+        let consistent = objective.model == crate::ir::Model::Consistent;
+        let scale = match (objective.scale_by_n, consistent) {
+            (false, _) => 1.0,
+            (true, false) => 1.0 / grid.n_cells() as f64,
+            (true, true) => 1.0 / grid.dims.iter().map(|&n| n.max(2) - 1).product::<usize>() as f64,
+        };
         ObjectiveFile {
-            k: objective.k,
-            eps: objective.eps,
-            scale_by_n: objective.scale_by_n,
+            model: if consistent { "consistent" } else { "paper" }.into(),
             aggregate: match objective.aggregate {
                 crate::ir::Aggregate::Union => "union".into(),
                 crate::ir::Aggregate::Mean => "mean".into(),
             },
+            k: objective.k,
+            eps: objective.eps,
+            scale_by_n: objective.scale_by_n,
+            scale,
+            quadrature: if consistent { "trapezoid" } else { "cells" }.into(),
+            occupancy_thickness_m: scenario
+                .occupancy
+                .iter()
+                .map(|o| NamedValue {
+                    name: o.name.clone(),
+                    value: o.thickness_m,
+                })
+                .collect(),
+            robot_thickness_m: scenario.robot.as_ref().map(|r| r.thickness_m),
             separation_m: objective.separation_m,
             separation_weight: objective.separation_weight,
             s: scenario
@@ -169,6 +219,39 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> io::Result<()> {
 
 pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> io::Result<T> {
     serde_json::from_reader(BufReader::new(File::open(path)?)).map_err(io::Error::other)
+}
+
+/// `NAME.chords.npy`: float64 of shape (nnz,), the chord of every entry of
+/// A in the order `write_incidence_mtx` writes the entries (rows in order,
+/// columns increasing within a row).
+pub fn write_incidence_chords_npy(path: &Path, incidence: &Incidence) -> io::Result<()> {
+    use npyz::WriterBuilder;
+    let mut writer = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(&[incidence.n_entries() as u64])
+        .writer(BufWriter::with_capacity(1 << 20, File::create(path)?))
+        .begin_nd()?;
+    let mut row_entries: Vec<(u32, f64)> = Vec::new();
+    let mut result = Ok(());
+    incidence.for_each_row(|row| {
+        if result.is_err() {
+            return;
+        }
+        row_entries.clear();
+        row_entries.extend(
+            (row.start as usize..row.end as usize)
+                .map(|e| (incidence.cells[e], incidence.chords[e])),
+        );
+        row_entries.sort_unstable_by_key(|&(cell, _)| cell);
+        for &(_, chord) in &row_entries {
+            if let Err(e) = writer.push(&chord) {
+                result = Err(e);
+                return;
+            }
+        }
+    });
+    result?;
+    writer.finish()
 }
 
 /// A float64 array of shape (N,).
