@@ -513,6 +513,9 @@ pub struct Objective {
     pub model: Model,
     /// The aggregation of the paper's model (unused by the consistent one).
     pub aggregate: Aggregate,
+    /// Where `model` was written; `None` for the default or an override.
+    #[serde(skip)]
+    pub model_span: Option<Span>,
     #[serde(skip)]
     pub span: Option<Span>,
 }
@@ -563,6 +566,7 @@ impl Default for Objective {
             separation_weight: 1.0,
             model: Model::Consistent,
             aggregate: Aggregate::Union,
+            model_span: None,
             span: None,
         }
     }
@@ -630,6 +634,9 @@ impl Scenario {
     /// The same scenario under another model (`--model`): presence sensors
     /// whose slice width was not declared take that model's default.
     pub fn with_model(mut self, model: Model, aggregate: Aggregate) -> Self {
+        if (model, aggregate) != (self.objective.model, self.objective.aggregate) {
+            self.objective.model_span = None;
+        }
         self.objective.model = model;
         self.objective.aggregate = aggregate;
         for sensor in &mut self.sensors {

@@ -192,3 +192,42 @@ fn the_binary_evaluates_the_paper_example() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("s_d <= 1"));
 }
+
+/// The paper's union aggregation saturates when many rays cross every cell
+/// (a 640 x 480 image over 15 cm cells): `cellc eval` warns, with the
+/// code, the `model paper` line and the consistent model as the fix; at 32
+/// x 24 it does not, nor does the consistent model ever.
+#[test]
+fn the_paper_model_warns_where_it_saturates() {
+    let literal = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/paper/literal/a-depth.cell"
+    );
+    let run = |file: &str, image: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_cellc"))
+            .args(["eval", file, "--cell-size", "15cm", "--image-size", image])
+            .args(["--at", "s_d=0.25"])
+            .env("NO_COLOR", "1")
+            .output()
+            .unwrap()
+    };
+    let dense = run(literal, "640x480");
+    assert!(dense.status.success());
+    // The report wraps lines; compare with single spaces.
+    let stderr: String = String::from_utf8_lossy(&dense.stderr)
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(
+        stderr.contains("cell::eval::paper_model_saturates")
+            && stderr.contains("91 │ model paper")
+            && stderr.contains("use the consistent model"),
+        "{stderr}"
+    );
+    let sparse = run(literal, "32x24");
+    assert!(!String::from_utf8_lossy(&sparse.stderr).contains("saturates"));
+    let consistent = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper/a-depth.cell");
+    let out = run(consistent, "640x480");
+    assert!(out.status.success());
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("saturates"));
+}

@@ -34,6 +34,7 @@ fn random_case(seed: u64) -> (cellc::ir::Scenario, Arc<FakeLowering>) {
         separation_m: 2.0 * rng.unit(),
         separation_weight: rng.unit(),
         model: MODELS[rng.below(3)].0,
+        model_span: None,
         aggregate: if rng.below(2) == 0 {
             Aggregate::Union
         } else {

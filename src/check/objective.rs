@@ -73,6 +73,7 @@ impl Checker {
                 }
                 ast::ObjectiveStmt::Model { paper, span } => {
                     self.once(&mut seen[5], (), *span, "the model");
+                    out.model_span = Some(*span);
                     out.model = if *paper {
                         ir::Model::Paper
                     } else {

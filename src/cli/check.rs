@@ -100,7 +100,7 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
         Some(r) => format!("robot `{}` ({})", r.name, plural(r.joints.len(), "joint")),
         None => "no robot".to_string(),
     };
-    format!(
+    let mut text = format!(
         "{path}: ok{}\n  \"{}\": {} cells ({} x {} x {} of {} cm)\n  {}, {}, {}, {}, {}, {}\n",
         if warnings > 0 {
             format!(" with {}", plural(warnings, "warning"))
@@ -119,7 +119,60 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
         plural(s.sensors.len(), "sensor"),
         plural(s.params.len(), "parameter"),
         plural(s.constraints.len(), "constraint"),
-    )
+    );
+    text += &model_text(s);
+    text
+}
+
+/// The model in force and its constants, with where each comes from
+/// (written in the file, or a default).
+fn model_text(s: &crate::ir::Scenario) -> String {
+    use crate::ir::{Model, SensorKind};
+    let cm = |m: f64| format!("{} cm", crate::check::format_number(m * 100.0));
+    let origin = |written: bool, default: &str| {
+        if written {
+            String::new()
+        } else {
+            format!(" ({default})")
+        }
+    };
+    let objective = &s.objective;
+    let mut text = format!("  model: {}", objective.model_label());
+    if objective.model == Model::Paper {
+        text += "; the paper's model read literally: its J moves with the cell and image sizes";
+        text += "\n";
+        return text;
+    }
+    let mut parts = Vec::new();
+    for o in &s.occupancy {
+        parts.push(format!(
+            "`{}` {} thick{}",
+            o.name,
+            cm(o.thickness_m),
+            origin(o.thickness_span.is_some(), "default")
+        ));
+    }
+    if let Some(r) = &s.robot {
+        parts.push(format!(
+            "robot {} thick{}",
+            cm(r.thickness_m),
+            origin(r.thickness_span.is_some(), "mean of its links")
+        ));
+    }
+    for sensor in s.sensors.iter().filter(|x| x.kind == SensorKind::Presence) {
+        parts.push(format!(
+            "`{}` slices {}{}",
+            sensor.name,
+            cm(sensor.slice_m),
+            origin(sensor.slice_declared, "default")
+        ));
+    }
+    if !parts.is_empty() {
+        text += ": ";
+        text += &parts.join(", ");
+    }
+    text += "\n";
+    text
 }
 
 /// The JSON summary of one file (`type` "summary").
@@ -141,6 +194,22 @@ pub fn summary_json(path: &str, checked: &Checked) -> String {
         v["sensors"] = s.sensors.len().into();
         v["parameters"] = s.params.len().into();
         v["constraints"] = s.constraints.len().into();
+        v["model"] = serde_json::to_value(s.objective.model_info()).unwrap_or_default();
+        v["thickness_m"] = serde_json::json!({
+            "occupancy": s
+                .occupancy
+                .iter()
+                .map(|o| serde_json::json!({
+                    "name": o.name,
+                    "value": o.thickness_m,
+                    "default": o.thickness_span.is_none(),
+                }))
+                .collect::<Vec<_>>(),
+            "robot": s.robot.as_ref().map(|r| serde_json::json!({
+                "value": r.thickness_m,
+                "default": r.thickness_span.is_none(),
+            })),
+        });
     }
     v.to_string()
 }
@@ -168,6 +237,22 @@ mod tests {
         assert!(
             summary.contains("1,331 cells (11 x 11 x 11 of 10 cm)"),
             "{summary}"
+        );
+        assert!(summary.contains("  model: consistent\n"), "{summary}");
+        let with_robot = crate::check::check_file(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/paper/literal/b-two-sensors.cell"
+        )));
+        let text = summary_text("b.cell", &with_robot);
+        assert!(text.contains("model: paper (union); the paper's model"), "{text}");
+        let mut consistent = with_robot.clone();
+        if let Some(s) = consistent.scenario.take() {
+            consistent.scenario = Some(s.with_model(crate::ir::Model::Consistent, crate::ir::Aggregate::Union));
+        }
+        let text = summary_text("b.cell", &consistent);
+        assert!(
+            text.contains("model: consistent: `operator` 30 cm thick (default), robot 14 cm thick (mean of its links), `presence_cam` slices 2 cm (default)"),
+            "{text}"
         );
         let json: serde_json::Value =
             serde_json::from_str(&summary_json("w.cell", &checked)).unwrap();

@@ -147,6 +147,28 @@ pub fn load_scenario_file(
     }
 }
 
+/// Shows diagnostics that an evaluation raised about `file` (warnings such
+/// as `prob::advice`'s) on stderr, with the file's text around their spans:
+/// the file is read again for its text.
+pub fn show_diagnostics(file: &std::path::Path, diagnostics: &[crate::diag::Diagnostic]) {
+    use std::io::IsTerminal;
+    if diagnostics.is_empty() {
+        return;
+    }
+    let sources = crate::check::check_file(file).sources;
+    let style = crate::report::diagnostics::Style {
+        colour: std::io::stderr().is_terminal()
+            && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
+        width: 100,
+    };
+    for d in diagnostics {
+        eprint!(
+            "{}",
+            crate::report::diagnostics::render_human(d, &sources, style)
+        );
+    }
+}
+
 /// Applies `--model`, `--cell-size` and `--image-size`, in that order.
 pub fn apply_overrides(
     mut scenario: crate::ir::Scenario,

@@ -67,6 +67,10 @@ fn run_inner(args: &Args) -> Result<ExitCode, String> {
         write_exports(dir, &evaluator, fields)
             .map_err(|e| format!("writing to {}: {e}", dir.display()))?;
     }
+    crate::cli::common::show_diagnostics(
+        &args.scenario.file,
+        &crate::prob::advice::evaluation_warnings(&scenario, &evaluation),
+    );
     if args.json {
         println!("{}", evaluation_json(&scenario, &evaluation));
     } else {

@@ -143,6 +143,10 @@ fn run_inner(args: &Args) -> Result<ExitCode, String> {
     let evaluation = evaluator
         .evaluate(&result.best_point)
         .map_err(|e| format!("evaluating the best point: {e}"))?;
+    crate::cli::common::show_diagnostics(
+        &args.scenario.file,
+        &crate::prob::advice::evaluation_warnings(&scenario, &evaluation),
+    );
     let seconds = clock.elapsed().as_secs_f64();
     let document = result_json(&scenario, &problem, &result, &evaluation, seconds);
     if let Some(path) = &args.out {

@@ -6,6 +6,7 @@
 //! `cost` (all sensors: fusion, dark area, P_SO, P_UO, weights, J's sums),
 //! `engine` (the cached `Evaluator` that the solver and `cellc eval` call).
 
+pub mod advice;
 pub mod cells;
 pub mod cost;
 pub mod engine;
