@@ -102,13 +102,9 @@ def main(d):
         fused_ga *= g                                               # [20], [21]
         fused_keep_vda *= 1 - v
     nx, ny, nz = grid["dims"]
-    if objective["quadrature"] == "trapezoid":
-        def axis(k):
-            q = np.ones(k)
-            if k > 1:
-                q[0] = q[-1] = 0.5
-            return q
-        q = (axis(nz)[:, None, None] * axis(ny)[None, :, None] * axis(nx)[None, None, :]).ravel()
+    if objective["quadrature"] == "volume":
+        wx, wy, wz = (np.array(w) for w in objective["axis_weights"])
+        q = (wz[:, None, None] * wy[None, :, None] * wx[None, None, :]).ravel()
     else:
         q = np.ones(n)
     w = np.where(p_r <= 1 - objective["eps"], p_r, 0.0) * q       # [24]

@@ -164,12 +164,10 @@ fn recompute(dir: &Path) -> f64 {
     let (mut so, mut uo) = (0.0, 0.0);
     for c in 0..n {
         let (ix, iy, iz) = (c % nx, c / nx % ny, c / (nx * ny));
-        let on_face = |i: usize, n: usize| n > 1 && (i == 0 || i + 1 == n);
-        let q = if objective.quadrature == "trapezoid" {
-            [(ix, nx), (iy, ny), (iz, nz)]
-                .iter()
-                .map(|&(i, n)| if on_face(i, n) { 0.5 } else { 1.0 })
-                .product()
+        let q = if objective.quadrature == "volume" {
+            let w = &objective.axis_weights;
+            assert_eq!((w[0].len(), w[1].len(), w[2].len()), (nx, ny, nz));
+            w[0][ix] * w[1][iy] * w[2][iz]
         } else {
             1.0
         };

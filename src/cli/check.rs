@@ -244,10 +244,14 @@ mod tests {
             "/scenarios/paper/literal/b-two-sensors.cell"
         )));
         let text = summary_text("b.cell", &with_robot);
-        assert!(text.contains("model: paper (union); the paper's model"), "{text}");
+        assert!(
+            text.contains("model: paper (union); the paper's model"),
+            "{text}"
+        );
         let mut consistent = with_robot.clone();
         if let Some(s) = consistent.scenario.take() {
-            consistent.scenario = Some(s.with_model(crate::ir::Model::Consistent, crate::ir::Aggregate::Union));
+            consistent.scenario =
+                Some(s.with_model(crate::ir::Model::Consistent, crate::ir::Aggregate::Union));
         }
         let text = summary_text("b.cell", &consistent);
         assert!(

@@ -75,49 +75,67 @@ pub const SATURATED_P_GA: f64 = 0.99;
 type FieldSink<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [f64]);
 
 /// How the sums over cells stand for integrals over the work cell.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Quadrature {
     /// Every cell counts once and `scale 1/N` divides by the number of
     /// cells (the paper's [6]).
     Cells,
-    /// The consistent model's volume average: the node-centred cells on
-    /// the work cell's faces are half outside it, so a cell counts by the
-    /// share of its cube inside the work cell (1/2 per axis on which it
-    /// lies on a face: the trapezoidal rule), and `scale 1/N` divides by
-    /// the work cell's volume in cells, `prod (n_a - 1)`. Without this J
-    /// would carry a factor `(L / (L + h))^3` that moves with the cell
+    /// The consistent model's volume average: a cell counts by the share
+    /// of its cube inside the work cell (the node-centred cells on the
+    /// work cell's faces are half outside it: 1/2 per axis on which a cell
+    /// lies on a face, the trapezoidal rule), and `scale 1/N` divides by
+    /// the work cell's volume in cells, `V / h^3`. Without this J would
+    /// carry a factor of about `(L / (L + h))^3` that moves with the cell
     /// side h (7 % between 9 cm and 3 cm cells on the paper's cell).
-    Volume { dims: [usize; 3] },
+    Volume(VolumeWeights),
+}
+
+/// Per axis, the share of each slab of cells inside the work cell, and the
+/// work cell's volume in cells (the product of the per-axis sums).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VolumeWeights {
+    pub axes: [Vec<f64>; 3],
+    pub volume_cells: f64,
+}
+
+impl VolumeWeights {
+    /// The weights of the cells of `workcell`'s grid: along each axis, the
+    /// length of `[centre - h/2, centre + h/2]` inside `[min, max]`,
+    /// divided by h.
+    pub fn of(workcell: &crate::ir::Workcell) -> Self {
+        let dims = workcell.dims();
+        let h = workcell.cell_m;
+        let axes: [Vec<f64>; 3] = std::array::from_fn(|a| {
+            let (lo, hi) = (workcell.min_m[a], workcell.max_m[a]);
+            (0..dims[a])
+                .map(|i| {
+                    if dims[a] == 1 {
+                        return 1.0;
+                    }
+                    let centre = lo + i as f64 * h;
+                    let inside = (centre + 0.5 * h).min(hi) - (centre - 0.5 * h).max(lo);
+                    (inside / h).clamp(0.0, 1.0)
+                })
+                .collect()
+        });
+        let volume_cells = axes.iter().map(|w| w.iter().sum::<f64>()).product();
+        VolumeWeights { axes, volume_cells }
+    }
+
+    /// The weight of cell `index` (x fastest, then y, then z).
+    #[inline]
+    pub fn weight(&self, index: usize) -> f64 {
+        let (nx, ny) = (self.axes[0].len(), self.axes[1].len());
+        self.axes[0][index % nx] * self.axes[1][(index / nx) % ny] * self.axes[2][index / (nx * ny)]
+    }
 }
 
 impl Quadrature {
-    /// The weight of cell `index`, and the sum of all weights.
-    fn weight(&self, index: usize) -> f64 {
-        match *self {
-            Quadrature::Cells => 1.0,
-            Quadrature::Volume { dims } => {
-                let coords = [
-                    index % dims[0],
-                    (index / dims[0]) % dims[1],
-                    index / (dims[0] * dims[1]),
-                ];
-                let mut w = 1.0;
-                for a in 0..3 {
-                    if dims[a] > 1 && (coords[a] == 0 || coords[a] == dims[a] - 1) {
-                        w *= 0.5;
-                    }
-                }
-                w
-            }
-        }
-    }
-
+    /// What `scale 1/N` divides by.
     fn total(&self, n_cells: usize) -> f64 {
-        match *self {
+        match self {
             Quadrature::Cells => n_cells as f64,
-            Quadrature::Volume { dims } => {
-                dims.iter().map(|&n| n.max(2) - 1).product::<usize>() as f64
-            }
+            Quadrature::Volume(v) => v.volume_cells,
         }
     }
 }
@@ -131,7 +149,7 @@ pub fn fuse_and_cost(
     p_obstacle: &[f64],
     p_robot: &[f64],
     objective: &Objective,
-    quadrature: Quadrature,
+    quadrature: &Quadrature,
     fields: bool,
 ) -> (CostTerms, Option<CellFields>) {
     let n_cells = p_obstacle.len();
@@ -164,7 +182,7 @@ pub fn fuse_and_cost(
             let w = if p_r <= weight_limit { p_r } else { 0.0 };
             let w = match quadrature {
                 Quadrature::Cells => w,
-                Quadrature::Volume { .. } => w * quadrature.weight(cell),
+                Quadrature::Volume(v) => w * v.weight(cell),
             };
             partial[0] += w * p_so;
             partial[1] += w * p_uo;
@@ -231,4 +249,44 @@ pub fn fuse_and_cost(
         },
     };
     (terms, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn volume_weights_add_up_to_the_work_cell_whatever_the_fit() {
+        // 150 cm at 12 cm cells: the grid (14 nodes) overshoots; at 7 cm
+        // (22 nodes, 147 cm) it stops short; at 5 cm it fits.
+        for cell_m in [0.12, 0.07, 0.05, 0.3] {
+            let workcell = crate::ir::Workcell {
+                min_m: [0.0, -0.4, 1.0],
+                max_m: [1.5, 0.4, 2.2],
+                cell_m,
+                span: None,
+            };
+            let weights = VolumeWeights::of(&workcell);
+            let volume = 1.5 * 0.8 * 1.2;
+            let expected = volume / cell_m.powi(3);
+            assert!(
+                (weights.volume_cells - expected).abs() < 1e-9 * expected,
+                "{cell_m}: {} cells against {expected}",
+                weights.volume_cells
+            );
+            for axis in &weights.axes {
+                assert!(axis.iter().all(|w| (0.0..=1.0).contains(w)));
+            }
+        }
+        let fits = crate::ir::Workcell {
+            min_m: [0.0; 3],
+            max_m: [1.0; 3],
+            cell_m: 0.25,
+            span: None,
+        };
+        let weights = VolumeWeights::of(&fits);
+        assert_eq!(weights.axes[0], vec![0.5, 1.0, 1.0, 1.0, 0.5]);
+        assert_eq!(weights.weight(0), 0.125);
+        assert_eq!(weights.weight(1 + 5 * (1 + 5)), 1.0);
+    }
 }

@@ -14,7 +14,7 @@ use crate::lower::incidence::RangeAndSlices;
 use crate::lower::{Grid, Incidence, Priors, SensorPose};
 use crate::polytope::{Polytope, RowOrigin};
 use crate::prob::cells::{Aggregation, SensorCells, attenuations, complements, sensor_cells};
-use crate::prob::cost::{CellFields, Coverage, Quadrature, fuse_and_cost};
+use crate::prob::cost::{CellFields, Coverage, Quadrature, VolumeWeights, fuse_and_cost};
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -204,6 +204,7 @@ pub struct Evaluator {
     /// under the paper's model, `[mu_O(C), mu_R(C)]` under the consistent one.
     values: Vec<[f64; 2]>,
     aggregation: Aggregation,
+    quadrature: Quadrature,
     polytope: Polytope,
     lowering: Arc<dyn Lowering>,
     /// Per sensor: the indices of the parameters its pose depends on.
@@ -273,6 +274,11 @@ impl Evaluator {
             priors,
             values,
             aggregation,
+            quadrature: if consistent {
+                Quadrature::Volume(VolumeWeights::of(&scenario.workcell))
+            } else {
+                Quadrature::Cells
+            },
             lowering,
             evaluations: AtomicUsize::new(0),
             lowerings: AtomicUsize::new(0),
@@ -443,18 +449,12 @@ impl Evaluator {
         let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells).collect();
         let started = Instant::now();
         let objective = &self.scenario.objective;
-        let quadrature = match self.aggregation {
-            Aggregation::ChordMean => Quadrature::Volume {
-                dims: self.grid.dims,
-            },
-            _ => Quadrature::Cells,
-        };
         let (terms, fields) = fuse_and_cost(
             &views,
             &self.priors.p_obstacle,
             &self.priors.p_robot,
             objective,
-            quadrature,
+            &self.quadrature,
             want_fields,
         );
         timings.fuse_s = started.elapsed().as_secs_f64();

@@ -85,10 +85,13 @@ pub struct ObjectiveFile {
     /// 1/N under the paper's model and `1 / prod(n_a - 1)` (the work
     /// cell's volume in cells) under the consistent one.
     pub scale: f64,
-    /// `"cells"` (every cell weighs 1) or `"trapezoid"` (a cell on a face
-    /// of the work cell weighs 1/2 per axis on which it is: the consistent
-    /// model).
+    /// `"cells"` (every cell weighs 1) or `"volume"` (the consistent
+    /// model: a cell weighs the share of its cube inside the work cell,
+    /// `axis_weights[0][ix] * axis_weights[1][iy] * axis_weights[2][iz]`).
     pub quadrature: String,
+    /// Per axis, the share of each slab of cells inside the work cell
+    /// (`"volume"` quadrature; empty lists for `"cells"`).
+    pub axis_weights: [Vec<f64>; 3],
     /// The thickness of each occupancy source's body (consistent model),
     /// in declaration order.
     pub occupancy_thickness_m: Vec<NamedValue>,
@@ -169,10 +172,11 @@ impl ObjectiveFile {
     pub fn new(scenario: &Scenario, grid: &Grid, s: &[f64], penalty: f64) -> Self {
         let objective: &Objective = &scenario.objective;
         let consistent = objective.model == crate::ir::Model::Consistent;
+        let weights = crate::prob::cost::VolumeWeights::of(&scenario.workcell);
         let scale = match (objective.scale_by_n, consistent) {
             (false, _) => 1.0,
             (true, false) => 1.0 / grid.n_cells() as f64,
-            (true, true) => 1.0 / grid.dims.iter().map(|&n| n.max(2) - 1).product::<usize>() as f64,
+            (true, true) => 1.0 / weights.volume_cells,
         };
         ObjectiveFile {
             model: if consistent { "consistent" } else { "paper" }.into(),
@@ -184,7 +188,12 @@ impl ObjectiveFile {
             eps: objective.eps,
             scale_by_n: objective.scale_by_n,
             scale,
-            quadrature: if consistent { "trapezoid" } else { "cells" }.into(),
+            quadrature: if consistent { "volume" } else { "cells" }.into(),
+            axis_weights: if consistent {
+                weights.axes
+            } else {
+                Default::default()
+            },
             occupancy_thickness_m: scenario
                 .occupancy
                 .iter()

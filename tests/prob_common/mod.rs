@@ -518,8 +518,9 @@ pub fn reference(
 }
 
 /// The consistent model's quadrature weight of cell `index` of a grid of
-/// `dims`: 1/2 for each axis on which the cell lies on a face of the work
-/// cell (its cube is half outside).
+/// `dims` that fits its work cell exactly (the tests' grids): 1/2 for each
+/// axis on which the cell lies on a face of the work cell (its cube is
+/// half outside).
 pub fn volume_weight(index: usize, dims: [usize; 3]) -> f64 {
     let c = [
         index % dims[0],
