@@ -107,7 +107,10 @@ def main(d):
         q = (wz[:, None, None] * wy[None, :, None] * wx[None, None, :]).ravel()
     else:
         q = np.ones(n)
-    w = np.where(p_r <= 1 - objective["eps"], p_r, 0.0) * q       # [24]
+    if consistent:
+        w = np.load(f"{d}/robot_weight.npy") * q                   # [24], point by point
+    else:
+        w = np.where(p_r <= 1 - objective["eps"], p_r, 0.0) * q   # [24]
     p_so = fused_ga * (1 - p_o)                                     # [22]
     p_uo = (1 - fused_keep_vda) * p_o                               # [23]
     scale = objective["scale"]

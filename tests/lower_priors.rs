@@ -4,7 +4,8 @@
 
 use cellc::ir::{Distribution, IDENTITY, Obstacle, Occupancy, Sampling, Shape};
 use cellc::lower::robot::{
-    bodies_in_world, forward_kinematics, radical_inverse, robot_prior, sample_configurations,
+    bodies_in_world, forward_kinematics, radical_inverse, robot_prior, robot_prior_volume,
+    sample_configurations,
 };
 use cellc::lower::shape::contains;
 use cellc::lower::{Grid, priors, testing};
@@ -129,6 +130,95 @@ fn robot_prior_equals_a_brute_force_count() {
     };
     assert_eq!(run(1), p_robot);
     assert_eq!(run(3), p_robot);
+}
+
+/// The consistent model's P_R: per cell the share of its 27 lattice points
+/// inside the robot, averaged over the samples, against a brute force that
+/// tests every lattice point of every cell against every body with
+/// `contains`; a robot with every kind of body (a cylinder, two capsules,
+/// an attached box and sphere), padded.
+#[test]
+fn robot_volume_prior_equals_a_brute_force_lattice_count() {
+    let mut robot = testing::arm_3r([0.05, 0.0, 0.0], 0.5, 0.4, 0.3, 0.07, [3, 2, 3]);
+    robot.padding_m = 0.01;
+    robot.bodies.push(cellc::ir::Body::Attached {
+        frame: 4,
+        shape: Shape::Box {
+            centre_m: [0.05, 0.0, 0.0],
+            half_extent_m: [0.06, 0.03, 0.08],
+            rotation: [[0.8, -0.6, 0.0], [0.6, 0.8, 0.0], [0.0, 0.0, 1.0]],
+        },
+    });
+    robot.bodies.push(cellc::ir::Body::Attached {
+        frame: 2,
+        shape: Shape::Sphere {
+            centre_m: [0.0; 3],
+            radius_m: 0.11,
+        },
+    });
+    let grid = Grid {
+        origin_m: [-0.8, -0.8, 0.0],
+        cell_m: 0.1,
+        dims: [17, 17, 12],
+    };
+    let eps = 0.2;
+    let volume = robot_prior_volume(&robot, &grid, eps, &|| {});
+    let samples = sample_configurations(&robot);
+    let step = grid.cell_m / 3.0;
+    let mut partial = 0;
+    let mut weight_differs = 0;
+    for cell in 0..grid.n_cells() {
+        let c = grid.centre(cell);
+        let (mut inside, mut weight) = (0usize, 0.0);
+        for n in 0..27 {
+            let o = |i: usize| (i as f64 - 1.0) * step;
+            let p = [c[0] + o(n % 3), c[1] + o(n / 3 % 3), c[2] + o(n / 9)];
+            let hits = samples
+                .iter()
+                .filter(|q| bodies_in_world(&robot, q).iter().any(|b| contains(b, p)))
+                .count();
+            inside += hits;
+            let p_point = hits as f64 / samples.len() as f64;
+            if p_point <= 1.0 - eps {
+                weight += p_point;
+            }
+        }
+        let expected = inside as f64 / (27.0 * samples.len() as f64);
+        assert!(
+            (volume.p_robot[cell] - expected).abs() < 1e-15,
+            "cell {cell}: {} against {expected}",
+            volume.p_robot[cell]
+        );
+        let weight = weight / 27.0;
+        assert!(
+            (volume.weight[cell] - weight).abs() < 1e-15,
+            "weight of cell {cell}"
+        );
+        partial += (expected > 0.0 && expected < 1.0) as usize;
+        weight_differs += (weight < expected - 1e-9) as usize;
+    }
+    assert!(partial > 50, "only {partial} partly covered cells");
+    assert!(
+        weight_differs > 10,
+        "the pointwise rule must matter somewhere"
+    );
+    // A cell wholly inside in every sample is exactly 1, and weighs 0.
+    let column = robot_prior_volume(
+        &testing::arm_3r([0.0; 3], 0.5, 0.4, 0.3, 0.12, [3, 2, 3]),
+        &grid,
+        eps,
+        &|| {},
+    );
+    assert_eq!(column.p_robot[grid.index(8, 8, 2)], 1.0);
+    assert_eq!(column.weight[grid.index(8, 8, 2)], 0.0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    assert_eq!(
+        pool.install(|| robot_prior_volume(&robot, &grid, eps, &|| {})),
+        volume
+    );
 }
 
 fn occupancy(peak: f64, distribution: Distribution) -> Occupancy {

@@ -70,13 +70,14 @@ fn recompute(dir: &Path) -> f64 {
     let p_r = read_npy_f64(&dir.join("p_robot.npy")).unwrap();
     let n = p_o.len();
     let consistent = objective.model == "consistent";
-    let (mu_o, mu_r) = if consistent {
+    let (mu_o, mu_r, robot_weight) = if consistent {
         (
             read_npy_f64(&dir.join("mu_obstacle.npy")).unwrap(),
             read_npy_f64(&dir.join("mu_robot.npy")).unwrap(),
+            read_npy_f64(&dir.join("robot_weight.npy")).unwrap(),
         )
     } else {
-        (Vec::new(), Vec::new())
+        (Vec::new(), Vec::new(), Vec::new())
     };
     let mut fused_ga = vec![1.0; n];
     let mut fused_keep_vda = vec![1.0; n];
@@ -171,7 +172,9 @@ fn recompute(dir: &Path) -> f64 {
         } else {
             1.0
         };
-        let w = if p_r[c] <= 1.0 - objective.eps {
+        let w = if consistent {
+            robot_weight[c]
+        } else if p_r[c] <= 1.0 - objective.eps {
             p_r[c]
         } else {
             0.0

@@ -7,17 +7,19 @@
 //! log(1 - P_O), log(1 - P_R) and times the two indicator columns of
 //! P = 1, and checks that both agree on every slice of a real sensor.
 
+use cellc::ir::{Aggregate, Model};
 use cellc::lower::testing::paper_example_a;
 use cellc::lower::{Grid, lower_sensor, priors, sensor_pose};
 use cellc::prob::cells::complements;
-use cellc::prob::slices::slice_complements;
+use cellc::prob::slices::{slice_complements, transmittance_pair};
 use faer::Mat;
 
 #[test]
 fn the_log_domain_sparse_product_gives_the_engines_slice_priors() {
     let scenario = paper_example_a()
         .with_cell_size(0.09)
-        .with_image_size(40, 30);
+        .with_image_size(40, 30)
+        .with_model(Model::Paper, Aggregate::Union);
     let grid = Grid::from_workcell(&scenario.workcell);
     let priors = priors(&scenario, &grid, false);
     let complements = complements(&priors.p_obstacle, &priors.p_robot);
@@ -68,5 +70,79 @@ fn the_log_domain_sparse_product_gives_the_engines_slice_priors() {
     assert!(
         robot_slices > 100,
         "the robot is on some rays: {robot_slices}"
+    );
+}
+
+/// The consistent model's slice priors as one sparse product: the optical
+/// depth of every slice is `L mu`, L the chord matrix
+/// (`Incidence::to_faer_chords`), and `P(S) = 1 - exp(-L mu)`; the engine
+/// multiplies per-entry transmittances instead (`slices::transmittance_pair`,
+/// a Taylor polynomial for short optical depths). Both agree on every
+/// slice of a real sensor, walls and the never-moving robot exactly 1.
+#[test]
+fn the_optical_depth_product_gives_the_engines_slice_priors() {
+    let mut scenario = paper_example_a()
+        .with_cell_size(0.09)
+        .with_image_size(40, 30);
+    scenario.occupancy.push(cellc::ir::Occupancy {
+        name: "operator".into(),
+        peak: 0.05,
+        distribution: cellc::ir::Distribution::Uniform,
+        height_m: Some((0.0, 1.9)),
+        thickness_m: 0.3,
+        thickness_span: None,
+        span: None,
+    });
+    let grid = Grid::from_workcell(&scenario.workcell);
+    let priors = priors(&scenario, &grid, false);
+    let n = grid.n_cells();
+    let columns = [&priors.mu_obstacle, &priors.mu_robot];
+    let finite = Mat::<f64>::from_fn(n, 2, |i, j| {
+        let mu = columns[j][i];
+        if mu.is_finite() { mu } else { 0.0 }
+    });
+    let infinite = Mat::<f64>::from_fn(n, 2, |i, j| columns[j][i].is_infinite() as u8 as f64);
+    let (mut blocked, mut attenuated) = (0, 0);
+    for s in [0.0, 0.5] {
+        let pose = sensor_pose(&scenario, 0, &[s]).unwrap();
+        let incidence = lower_sensor(&grid, &scenario.sensors[0], &pose);
+        let l = incidence.to_faer_chords();
+        let depths: Mat<f64> = l.as_ref() * finite.as_ref();
+        let walls: Mat<f64> = incidence.to_faer().as_ref() * infinite.as_ref();
+        let mut r = 0;
+        incidence.for_each_row(|row| {
+            let mut q = [1.0, 1.0];
+            for e in row.start as usize..row.end as usize {
+                let mu = priors.mu_obstacle[incidence.cells[e] as usize];
+                let mu_r = priors.mu_robot[incidence.cells[e] as usize];
+                let t = transmittance_pair([incidence.chords[e] * mu, incidence.chords[e] * mu_r]);
+                q[0] *= t[0];
+                q[1] *= t[1];
+            }
+            for j in 0..2 {
+                let engine = 1.0 - q[j];
+                if walls[(r, j)] > 0.0 {
+                    assert_eq!(engine, 1.0, "row {r}");
+                    blocked += 1;
+                } else {
+                    let product = -(-depths[(r, j)]).exp_m1();
+                    // 1 - prod(T) loses up to a few ulps of 1 to cancellation.
+                    assert!(
+                        (engine - product).abs() <= 1e-12 * product.abs() + 4.0 * f64::EPSILON,
+                        "row {r}, column {j}: engine {engine}, L mu {product}"
+                    );
+                    attenuated += (product > 0.0) as usize;
+                }
+            }
+            r += 1;
+        });
+    }
+    assert!(
+        blocked > 20,
+        "the robot's fixed column blocks some rays: {blocked}"
+    );
+    assert!(
+        attenuated > 1000,
+        "the operator and the arm attenuate: {attenuated}"
     );
 }

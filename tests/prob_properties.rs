@@ -150,7 +150,12 @@ proptest! {
             prop_assert!((fields.p_ga[c] - dark).abs() <= 1e-12, "cell {}: {} vs {}", c, fields.p_ga[c], dark);
             let p_r = priors.p_robot[c];
             let (volume, _) = quadrature(c, objective.model);
-            unseen_weight += volume * dark * if p_r <= 1.0 - objective.eps { p_r } else { 0.0 };
+            let w = match objective.model {
+                Model::Consistent => priors.robot_weight[c],
+                Model::Paper if p_r <= 1.0 - objective.eps => p_r,
+                Model::Paper => 0.0,
+            };
+            unseen_weight += volume * dark * w;
         }
         prop_assert_eq!(evaluation.uo, 0.0);
         let (_, total) = quadrature(0, objective.model);

@@ -99,6 +99,8 @@ pub fn lower_and_write(scenario: &Scenario, s: &[f64], out: &Path) -> Result<Str
         write_npy_f64(&path, &priors.mu_obstacle).map_err(io(&path))?;
         let path = out.join("mu_robot.npy");
         write_npy_f64(&path, &priors.mu_robot).map_err(io(&path))?;
+        let path = out.join("robot_weight.npy");
+        write_npy_f64(&path, &priors.robot_weight).map_err(io(&path))?;
     }
 
     let mut sensors = Vec::new();

@@ -37,7 +37,8 @@
 pub mod cache;
 pub mod images;
 pub mod maps;
-pub mod raycast;
+/// The ray-shape intervals live in the lowering, which shares them.
+pub use crate::lower::raycast;
 pub mod render;
 pub mod report;
 pub mod request;

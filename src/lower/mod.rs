@@ -5,7 +5,6 @@
 //! engine reads a `Grid`, a `Priors` and, per sensor, an `Incidence`.
 
 use crate::ir::{Mat3, Vec3};
-use rayon::prelude::*;
 use serde::Serialize;
 
 /// The cell grid: node-centred cubic cells, x fastest, then y, then z:
@@ -66,6 +65,10 @@ pub struct Priors {
     /// mu_R, 1/m (consistent model; empty under the paper's):
     /// `-ln(1 - P_R) / thickness` of the robot.
     pub mu_robot: Vec<f64>,
+    /// The weight [24] of each cell (consistent model; empty under the
+    /// paper's, whose weight is `P_R` where `P_R <= 1 - eps`): the rule
+    /// taken point by point over the cell's lattice (`robot::RobotVolume`).
+    pub robot_weight: Vec<f64>,
 }
 
 /// A sensor's pose and intrinsics at one value of s.
@@ -125,6 +128,7 @@ pub mod obstacle;
 pub mod overlap;
 pub mod packet;
 pub mod pose;
+pub mod raycast;
 pub mod robot;
 pub mod shape;
 pub mod testing;
@@ -150,22 +154,34 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
     };
     let (p_obstacle, mu_obstacle) =
         obstacle::obstacle_prior(scenario, grid, rasterisation, consistent);
-    let p_robot = match &scenario.robot {
-        None => vec![0.0; grid.n_cells()],
+    let consistent_cells = if consistent { grid.n_cells() } else { 0 };
+    let (p_robot, robot_weight, mu_robot) = match &scenario.robot {
+        None => (
+            vec![0.0; grid.n_cells()],
+            vec![0.0; consistent_cells],
+            vec![0.0; consistent_cells],
+        ),
         Some(robot) => {
-            let n_samples = robot::sample_configurations(robot).len() as u64;
+            let steps = if consistent {
+                grid.dims[2]
+            } else {
+                robot::sample_configurations(robot).len()
+            } as u64;
             let bar = indicatif::ProgressBar::with_draw_target(
-                Some(n_samples),
+                Some(steps),
                 indicatif::ProgressDrawTarget::hidden(),
             );
+            let template = if consistent {
+                "rasterising the robot {bar:40} {pos}/{len} layers ({eta})"
+            } else {
+                "sampling the robot {bar:40} {pos}/{len} configurations ({eta})"
+            };
             bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "sampling the robot {bar:40} {pos}/{len} configurations ({eta})",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                indicatif::ProgressStyle::with_template(template)
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
             let shown = std::sync::atomic::AtomicBool::new(false);
-            let on_sample = || {
+            let on_step = || {
                 bar.inc(1);
                 if progress
                     && bar.elapsed() > std::time::Duration::from_millis(500)
@@ -174,23 +190,26 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
                     bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
                 }
             };
-            let p_robot = robot::robot_prior(robot, grid, &on_sample);
+            let out = if consistent {
+                let volume =
+                    robot::robot_prior_volume(robot, grid, scenario.objective.eps, &on_step);
+                (volume.p_robot, volume.weight, volume.mu_robot)
+            } else {
+                (
+                    robot::robot_prior(robot, grid, &on_step),
+                    Vec::new(),
+                    Vec::new(),
+                )
+            };
             bar.finish_and_clear();
-            p_robot
+            out
         }
-    };
-    let mu_robot = match (&scenario.robot, consistent) {
-        (Some(robot), true) => p_robot
-            .par_iter()
-            .map(|&p| obstacle::attenuation(p, robot.thickness_m))
-            .collect(),
-        (None, true) => vec![0.0; grid.n_cells()],
-        (_, false) => Vec::new(),
     };
     Priors {
         p_obstacle,
         p_robot,
         mu_obstacle,
         mu_robot,
+        robot_weight,
     }
 }

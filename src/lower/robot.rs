@@ -315,3 +315,218 @@ pub fn robot_prior(robot: &Robot, grid: &Grid, on_sample: &(dyn Fn() + Sync)) ->
     let n = samples.len() as f64;
     counts.into_iter().map(|c| c as f64 / n).collect()
 }
+
+/// Lattice points per cell along each axis for the consistent model's
+/// P_R: the centres of the cell's 3 x 3 x 3 sub-cubes.
+const LATTICE: usize = 3;
+
+/// The consistent model's robot prior: per cell its volume share inside
+/// the robot, and the cost weight [24] taken point by point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotVolume {
+    /// P_R as a volume share: the mean, over the sampled configurations and
+    /// the cell's 27 lattice points (the centres of its 3 x 3 x 3
+    /// sub-cubes), of "the point is inside some padded body". A cell the
+    /// robot fills in every configuration is exactly 1.
+    pub p_robot: Vec<f64>,
+    /// The weight [24] of the cell: the mean over its lattice points of the
+    /// point's P_R where that is at most `1 - eps`, else 0. Taking the rule
+    /// point by point keeps the always-occupied core of a link out of the
+    /// weight even in the cells it only partly fills.
+    pub weight: Vec<f64>,
+    /// The robot's attenuation mu_R of the cell, 1/m: the mean over its
+    /// lattice points of the point's `-ln(1 - P_R) / thickness`, infinite
+    /// when some point is inside the robot in every configuration (a part
+    /// that never moves blocks like a wall, whatever share of the cell it
+    /// fills).
+    pub mu_robot: Vec<f64>,
+}
+
+/// P_R per cell as a volume share, and its weight [24] (see
+/// `RobotVolume`). The centre test of `robot_prior` makes a link thinner
+/// than two cells either vanish or fill whole cells, depending on where
+/// the grid's nodes fall; the lattice measures the share.
+///
+/// The count is exact for the lattice and cheap: every body is convex, so
+/// each lattice row (a line along x) meets it in one interval
+/// (`raycast::ray_interval`); the rows of one configuration are merged over
+/// its bodies (a point inside two bodies counts once). Layers of cells are
+/// counted in parallel, each over every sample, so no reduction crosses
+/// threads: the same bits for any thread count. `on_layer` is called once
+/// per finished layer of cells (z).
+pub fn robot_prior_volume(
+    robot: &Robot,
+    grid: &Grid,
+    eps: f64,
+    on_layer: &(dyn Fn() + Sync),
+) -> RobotVolume {
+    let samples = sample_configurations(robot);
+    let n_cells = grid.n_cells();
+    let mut volume = RobotVolume {
+        p_robot: vec![0.0; n_cells],
+        weight: vec![0.0; n_cells],
+        mu_robot: vec![0.0; n_cells],
+    };
+    let plane = grid.dims[0] * grid.dims[1];
+    if samples.is_empty() || n_cells == 0 || plane == 0 {
+        return volume;
+    }
+    let bodies: Vec<Vec<Shape>> = samples.iter().map(|q| bodies_in_world(robot, q)).collect();
+    let boxes: Vec<Vec<(Vec3, Vec3)>> = bodies
+        .iter()
+        .map(|shapes| shapes.iter().map(bounding_box).collect())
+        .collect();
+    let n = samples.len() as f64;
+    let weight_limit = 1.0 - eps;
+    let points = LATTICE * LATTICE * LATTICE;
+    let thickness_m = robot.thickness_m;
+    volume
+        .p_robot
+        .par_chunks_mut(plane)
+        .zip(volume.weight.par_chunks_mut(plane))
+        .zip(volume.mu_robot.par_chunks_mut(plane))
+        .enumerate()
+        .for_each(|(iz, ((p_layer, w_layer), mu_layer))| {
+            // counts[offset * 27 + point] over the samples.
+            let mut counts = vec![0u32; plane * points];
+            let mut intervals = Vec::new();
+            for (shapes, shape_boxes) in bodies.iter().zip(&boxes) {
+                count_layer(grid, iz, shapes, shape_boxes, &mut intervals, &mut counts);
+            }
+            for (offset, ((p, w), mu)) in p_layer
+                .iter_mut()
+                .zip(w_layer.iter_mut())
+                .zip(mu_layer.iter_mut())
+                .enumerate()
+            {
+                let cell = &counts[offset * points..(offset + 1) * points];
+                let total: u32 = cell.iter().sum();
+                *p = if total as usize == points * samples.len() {
+                    1.0
+                } else {
+                    f64::from(total) / (points as f64 * n)
+                };
+                let mut weight = 0.0;
+                let mut attenuation = 0.0;
+                for &c in cell {
+                    let p_point = f64::from(c) / n;
+                    if p_point <= weight_limit {
+                        weight += p_point;
+                    }
+                    attenuation += super::obstacle::attenuation(p_point, thickness_m);
+                }
+                *w = weight / points as f64;
+                *mu = attenuation / points as f64;
+            }
+            on_layer();
+        });
+    volume
+}
+
+/// Adds to `counts` (27 per cell of layer `iz`, lattice point
+/// `n = i + 3 j + 9 k` of its sub-cubes along x, y, z) one for every
+/// lattice point of the layer inside the union of `shapes` (one
+/// configuration). Each
+/// lattice row is handled by the first shape whose bounding box holds it,
+/// which gathers the row's intervals with that shape and every later one.
+fn count_layer(
+    grid: &Grid,
+    iz: usize,
+    shapes: &[Shape],
+    boxes: &[(Vec3, Vec3)],
+    intervals: &mut Vec<(f64, f64)>,
+    counts: &mut [u32],
+) {
+    let holds_row =
+        |b: &(Vec3, Vec3), y: f64, z: f64| b.0[1] <= y && y <= b.1[1] && b.0[2] <= z && z <= b.1[2];
+    let nx = grid.dims[0];
+    let n_lattice_x = nx * LATTICE;
+    let layer = (iz * LATTICE, iz * LATTICE + LATTICE - 1);
+    for (first, (lo, hi)) in boxes.iter().enumerate() {
+        let (Some((ky0, ky1)), Some((kz0, kz1))) = (
+            lattice_range(grid, 1, lo[1], hi[1]),
+            lattice_range(grid, 2, lo[2], hi[2]),
+        ) else {
+            continue;
+        };
+        let (kz0, kz1) = (kz0.max(layer.0), kz1.min(layer.1));
+        for kz in kz0..=kz1 {
+            let z = lattice_coordinate(grid, 2, kz);
+            for ky in ky0..=ky1 {
+                let y = lattice_coordinate(grid, 1, ky);
+                if !holds_row(&boxes[first], y, z)
+                    || boxes[..first].iter().any(|b| holds_row(b, y, z))
+                {
+                    continue;
+                }
+                intervals.clear();
+                for shape in &shapes[first..] {
+                    if let Some(i) =
+                        super::raycast::ray_interval(shape, [0.0, y, z], [1.0, 0.0, 0.0])
+                    {
+                        intervals.push((i.t_in, i.t_out));
+                    }
+                }
+                if intervals.is_empty() {
+                    continue;
+                }
+                intervals.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let row_cell = nx * (ky / LATTICE);
+                let sub = LATTICE * (ky % LATTICE) + LATTICE * LATTICE * (kz % LATTICE);
+                let mut next_k = 0usize;
+                let mut flush = |(a, b): (f64, f64), next_k: &mut usize| {
+                    let Some((k_lo, k_hi)) = lattice_range(grid, 0, a, b) else {
+                        return;
+                    };
+                    for k in k_lo.max(*next_k)..=k_hi.min(n_lattice_x - 1) {
+                        let x = lattice_coordinate(grid, 0, k);
+                        if a <= x && x <= b {
+                            let offset = row_cell + k / LATTICE;
+                            counts[offset * LATTICE * LATTICE * LATTICE + sub + k % LATTICE] += 1;
+                            *next_k = k + 1;
+                        }
+                    }
+                };
+                // Merge the intervals; each lattice point counts once.
+                let mut current: Option<(f64, f64)> = None;
+                for &(a, b) in intervals.iter() {
+                    current = match current {
+                        Some((ca, cb)) if a <= cb => Some((ca, cb.max(b))),
+                        Some(done) => {
+                            flush(done, &mut next_k);
+                            Some((a, b))
+                        }
+                        None => Some((a, b)),
+                    };
+                }
+                if let Some(done) = current {
+                    flush(done, &mut next_k);
+                }
+            }
+        }
+    }
+}
+
+/// The lattice coordinate `k` along axis `a`: the point `(k mod 3) - 1`
+/// thirds of a cell from the centre of cell `k / 3`.
+fn lattice_coordinate(grid: &Grid, a: usize, k: usize) -> f64 {
+    let step = grid.cell_m / LATTICE as f64;
+    grid.origin_m[a] + (k / LATTICE) as f64 * grid.cell_m + ((k % LATTICE) as f64 - 1.0) * step
+}
+
+/// The range of lattice indices along axis `a` whose coordinates may lie in
+/// `[lo, hi]` (one index of slack on each side; the exact test decides).
+fn lattice_range(grid: &Grid, a: usize, lo: f64, hi: f64) -> Option<(usize, usize)> {
+    let n = grid.dims[a] * LATTICE;
+    if n == 0 || lo.is_nan() || hi.is_nan() || lo > hi {
+        return None;
+    }
+    let step = grid.cell_m / LATTICE as f64;
+    let first = grid.origin_m[a] - step;
+    let k_lo = ((lo - first) / step).floor() - 1.0;
+    let k_hi = ((hi - first) / step).ceil() + 1.0;
+    if k_hi < 0.0 || k_lo > (n - 1) as f64 {
+        return None;
+    }
+    Some((k_lo.max(0.0) as usize, k_hi.min((n - 1) as f64) as usize))
+}

@@ -3,7 +3,7 @@
 //! errors of the file, but of what it asks cellc to compute).
 
 use crate::diag::Diagnostic;
-use crate::ir::{Aggregate, Model, Scenario, Span};
+use crate::ir::{Aggregate, Model, Scenario};
 use crate::prob::Evaluation;
 
 /// `cell::eval::paper_model_saturates`.
@@ -27,10 +27,7 @@ pub fn evaluation_warnings(scenario: &Scenario, evaluation: &Evaluation) -> Vec<
         && objective.aggregate == Aggregate::Union
         && saturated > SATURATION_SHARE
     {
-        let span = objective
-            .model_span
-            .or(objective.span)
-            .unwrap_or(Span::default());
+        let span = objective.model_span.or(objective.span).unwrap_or_default();
         out.push(
             Diagnostic::warning(
                 PAPER_MODEL_SATURATES,

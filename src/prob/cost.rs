@@ -141,13 +141,16 @@ impl Quadrature {
 }
 
 /// Fuses the sensors' cell vectors and evaluates the cost sums. With
-/// `fields`, also returns the fused per-cell fields.
+/// `fields`, also returns the fused per-cell fields. The weight [24] of a
+/// cell is `robot_weight` when given (the consistent model's, taken point
+/// by point), else `P_R` where `P_R <= 1 - eps`.
 ///
 /// Every `SensorCells` must have `p_obstacle.len()` cells.
 pub fn fuse_and_cost(
     sensors: &[&SensorCells],
     p_obstacle: &[f64],
     p_robot: &[f64],
+    robot_weight: Option<&[f64]>,
     objective: &Objective,
     quadrature: &Quadrature,
     fields: bool,
@@ -179,7 +182,11 @@ pub fn fuse_and_cost(
             let p_r = p_robot[cell];
             let p_so = p_ga * (1.0 - p_o);
             let p_uo = p_vda * p_o;
-            let w = if p_r <= weight_limit { p_r } else { 0.0 };
+            let w = match robot_weight {
+                Some(weight) => weight[cell],
+                None if p_r <= weight_limit => p_r,
+                None => 0.0,
+            };
             let w = match quadrature {
                 Quadrature::Cells => w,
                 Quadrature::Volume(v) => w * v.weight(cell),

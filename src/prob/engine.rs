@@ -250,7 +250,10 @@ impl Evaluator {
         let covers = |v: &Vec<f64>| v.len() == n_cells;
         if !covers(&priors.p_obstacle)
             || !covers(&priors.p_robot)
-            || (consistent && !(covers(&priors.mu_obstacle) && covers(&priors.mu_robot)))
+            || (consistent
+                && !(covers(&priors.mu_obstacle)
+                    && covers(&priors.mu_robot)
+                    && covers(&priors.robot_weight)))
         {
             return Err(EvalError::Scenario {
                 message: "the priors do not cover the grid".into(),
@@ -449,10 +452,13 @@ impl Evaluator {
         let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells).collect();
         let started = Instant::now();
         let objective = &self.scenario.objective;
+        let robot_weight = (self.aggregation == Aggregation::ChordMean)
+            .then_some(self.priors.robot_weight.as_slice());
         let (terms, fields) = fuse_and_cost(
             &views,
             &self.priors.p_obstacle,
             &self.priors.p_robot,
+            robot_weight,
             objective,
             &self.quadrature,
             want_fields,

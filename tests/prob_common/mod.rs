@@ -236,6 +236,16 @@ pub fn priors_with_attenuation(p_obstacle: Vec<f64>, p_robot: Vec<f64>) -> Prior
     Priors {
         mu_obstacle: p_obstacle.iter().map(|&p| attenuation(p, 0.3)).collect(),
         mu_robot: p_robot.iter().map(|&p| attenuation(p, 0.15)).collect(),
+        // The weight [24] of the consistent model, for eps = 0.01 (the
+        // tests' objectives), halved where P_R is 1/2 to tell it from P_R.
+        robot_weight: p_robot
+            .iter()
+            .map(|&p| match p {
+                0.5 => 0.25,
+                p if p <= 0.99 => p,
+                _ => 0.0,
+            })
+            .collect(),
         p_obstacle,
         p_robot,
     }
@@ -492,15 +502,12 @@ pub fn reference(
         };
         let p_so = p_ga * (1.0 - priors.p_obstacle[i]);
         let p_uo = p_vda * priors.p_obstacle[i];
-        let w = if priors.p_robot[i] <= 1.0 - objective.eps {
+        let w = if consistent {
+            priors.robot_weight[i] * volume_weight(i, dims)
+        } else if priors.p_robot[i] <= 1.0 - objective.eps {
             priors.p_robot[i]
         } else {
             0.0
-        };
-        let w = if consistent {
-            w * volume_weight(i, dims)
-        } else {
-            w
         };
         sum_so += w * p_so;
         sum_uo += w * p_uo;

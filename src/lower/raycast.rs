@@ -1,5 +1,8 @@
-//! On-line collision check (MODEL.md section 8): exact intersection of a ray
-//! with each `ir::Shape`, the interval of the ray parameter inside the solid.
+//! Stage 3 (lower), shared with the on-line collision check: the exact
+//! intersection of a line with each `ir::Shape`, the interval of the line's
+//! parameter inside the solid. The collision check casts the sensors' rays
+//! with it (MODEL.md section 8); the consistent model's robot prior
+//! measures each cell's share inside the robot along lattice rows with it.
 //!
 //! Every shape of the IR is convex, so a line meets it in one closed interval
 //! (possibly a single point) or not at all. The functions here return that
@@ -7,6 +10,9 @@
 //! it to `t >= 0` (the ray proper) and to the sensor range. With a unit `dir`,
 //! `t` is the Euclidean distance from the origin, which is the depth of
 //! MODEL.md section 3 when the origin is the focal centre.
+
+// `!(x >= 0.0)` is meant: it is true for NaN, which degenerate shapes give.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use crate::ir::{Mat3, Shape, Vec3};
 use crate::lower::geom::{dot, mat_t_vec, normalize, scale, sub};
