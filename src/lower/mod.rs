@@ -112,6 +112,7 @@ pub mod geom;
 pub mod incidence;
 pub mod matrix;
 pub mod obstacle;
+pub mod overlap;
 pub mod packet;
 pub mod pose;
 pub mod robot;
