@@ -277,6 +277,12 @@ pub struct Robot {
     /// Every body is inflated by this much.
     pub padding_m: f64,
     pub sampling: Sampling,
+    /// `mounted on`: the static obstacles (indices into
+    /// `Scenario::obstacles`) the robot stands on. A body that meets them in
+    /// every sampled configuration is fastened to them: that contact is not
+    /// a collision (see `lower::robot::sample_contacts`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub mounted_on: Vec<usize>,
     #[serde(skip)]
     pub span: Option<Span>,
 }

@@ -95,7 +95,7 @@ fn robot_prior_equals_a_brute_force_count() {
         cell_m: 0.1,
         dims: [17, 17, 12],
     };
-    let p_robot = robot_prior(&robot, &grid, &|| {});
+    let p_robot = robot_prior(&robot, &[], &grid, &|| {});
     let samples = sample_configurations(&robot);
     let mut counts = vec![0usize; grid.n_cells()];
     for q in &samples {
@@ -125,10 +125,161 @@ fn robot_prior_equals_a_brute_force_count() {
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| robot_prior(&robot, &grid, &|| {}))
+        pool.install(|| robot_prior(&robot, &[], &grid, &|| {}))
     };
     assert_eq!(run(1), p_robot);
     assert_eq!(run(3), p_robot);
+}
+
+/// A box obstacle between two corners.
+fn slab(name: &str, min_m: [f64; 3], max_m: [f64; 3]) -> Obstacle {
+    Obstacle {
+        name: name.into(),
+        shape: Shape::Box {
+            centre_m: std::array::from_fn(|a| 0.5 * (min_m[a] + max_m[a])),
+            half_extent_m: std::array::from_fn(|a| 0.5 * (max_m[a] - min_m[a])),
+            rotation: IDENTITY,
+        },
+        span: None,
+    }
+}
+
+/// The z extent of a body (every body of the test arm is a capsule).
+fn z_extent(body: &Shape) -> (f64, f64) {
+    match body {
+        Shape::Capsule { a_m, b_m, radius_m } => {
+            (a_m[2].min(b_m[2]) - radius_m, a_m[2].max(b_m[2]) + radius_m)
+        }
+        other => panic!("expected a capsule, got {other:?}"),
+    }
+}
+
+#[test]
+fn samples_that_run_into_an_obstacle_are_left_out_of_p_r() {
+    // The arm stands on a wide plate (z from -4 cm to 0) that its column
+    // reaches into in every configuration; the arm can also swing down
+    // into the plate.
+    let mut robot = testing::arm_3r([0.05, 0.0, 0.0], 0.5, 0.4, 0.3, 0.07, [6, 5, 5]);
+    robot.padding_m = 0.02;
+    robot.joints[1].range = (-0.6, 1.4);
+    let obstacles = vec![slab("plate", [-2.0, -2.0, -0.04], [2.0, 2.0, 0.0])];
+    let grid = Grid {
+        origin_m: [-0.8, -0.8, -0.2],
+        cell_m: 0.1,
+        dims: [17, 17, 14],
+    };
+    let samples = sample_configurations(&robot);
+    // The plate meets a capsule when their z ranges overlap (the plate is
+    // wider than the arm's reach).
+    let meets = |body: &Shape| {
+        let (lo, hi) = z_extent(body);
+        lo <= 0.0 && hi >= -0.04
+    };
+    // Not mounted: the column meets the plate in every sample, so every
+    // sample is a collision and P_R is 0.
+    let unmounted = robot_prior(&robot, &obstacles, &grid, &|| {});
+    assert!(unmounted.iter().all(|&p| p == 0.0));
+    // Mounted: the column is fastened; the samples whose arm dips into the
+    // plate are dropped.
+    robot.mounted_on = vec![0];
+    let p_robot = robot_prior(&robot, &obstacles, &grid, &|| {});
+    let free: Vec<&Vec<f64>> = samples
+        .iter()
+        .filter(|q| !bodies_in_world(&robot, q)[1..].iter().any(meets))
+        .collect();
+    assert!(
+        free.len() > samples.len() / 3 && free.len() < samples.len(),
+        "the test arm must dip into the plate in some samples: {} of {} free",
+        free.len(),
+        samples.len()
+    );
+    let contacts = cellc::lower::robot::sample_contacts(&robot, &obstacles);
+    assert_eq!(contacts.fastened, vec![true, false, false]);
+    assert_eq!(contacts.n_free(), free.len());
+    let mut counts = vec![0usize; grid.n_cells()];
+    for q in &free {
+        let bodies = bodies_in_world(&robot, q);
+        for (cell, count) in counts.iter_mut().enumerate() {
+            let centre = grid.centre(cell);
+            let in_plate = contains(&obstacles[0].shape, centre);
+            let column = contains(&bodies[0], centre) && !in_plate;
+            if column || bodies[1..].iter().any(|b| contains(b, centre)) {
+                *count += 1;
+            }
+        }
+    }
+    for cell in 0..grid.n_cells() {
+        assert_eq!(
+            p_robot[cell],
+            counts[cell] as f64 / free.len() as f64,
+            "cell {cell}"
+        );
+        if contains(&obstacles[0].shape, grid.centre(cell)) {
+            assert_eq!(p_robot[cell], 0.0, "robot probability inside the plate");
+        }
+    }
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| robot_prior(&robot, &obstacles, &grid, &|| {}))
+    };
+    assert_eq!(run(1), p_robot);
+    assert_eq!(run(3), p_robot);
+}
+
+#[test]
+fn the_table_scenario_puts_no_robot_probability_inside_the_table() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/table-two-operators.cell");
+    let checked = cellc::check::check_file(&path);
+    let scenario = checked
+        .scenario
+        .expect("the table scenario checks")
+        .with_cell_size(0.08);
+    let robot = scenario.robot.as_ref().unwrap();
+    let grid = Grid::from_workcell(&scenario.workcell);
+    let in_table = |cell: usize| {
+        scenario
+            .obstacles
+            .iter()
+            .any(|o| contains(&o.shape, grid.centre(cell)))
+    };
+    let count = |p: &[f64]| {
+        (0..grid.n_cells())
+            .filter(|&c| p[c] > 0.0 && in_table(c))
+            .count()
+    };
+    // For the record: cells whose cube (not only its centre) overlaps the
+    // table, the conservative wall cells of MODEL.md section 10.
+    let touches_table = |cell: usize| {
+        let centre = grid.centre(cell);
+        scenario.obstacles.iter().any(|o| {
+            let (lo, hi) = cellc::lower::shape::bounding_box(&o.shape);
+            (0..3).all(|a| {
+                centre[a] + 0.5 * grid.cell_m > lo[a] && centre[a] - 0.5 * grid.cell_m < hi[a]
+            })
+        })
+    };
+    let count_cubes = |p: &[f64]| {
+        (0..grid.n_cells())
+            .filter(|&c| p[c] > 0.0 && touches_table(c))
+            .count()
+    };
+    // Every sample counted, as before `mounted on` and the contact test.
+    let every_sample = robot_prior(robot, &[], &grid, &|| {});
+    let p_robot = robot_prior(robot, &scenario.obstacles, &grid, &|| {});
+    eprintln!(
+        "cells inside the table with P_R > 0 at 8 cm: centres {} counting every sample, {} now; \
+         cubes overlapping it {} and {}",
+        count(&every_sample),
+        count(&p_robot),
+        count_cubes(&every_sample),
+        count_cubes(&p_robot)
+    );
+    assert!(count(&every_sample) > 0);
+    assert_eq!(count(&p_robot), 0);
 }
 
 fn occupancy(peak: f64, distribution: Distribution) -> Occupancy {

@@ -33,6 +33,9 @@ pub const UNKNOWN_FRAME: &str = "cell::check::unknown_frame";
 pub const SAMPLE_MISMATCH: &str = "cell::check::sample_mismatch";
 pub const MOUNT_IN_OBSTACLE: &str = "cell::check::mount_in_obstacle";
 pub const GRID_TOO_LARGE: &str = "cell::check::grid_too_large";
+pub const SAMPLES_IN_OBSTACLE: &str = "cell::check::samples_in_obstacle";
+pub const NO_FREE_SAMPLE: &str = "cell::check::no_free_sample";
+pub const MOUNTING_NOT_TOUCHED: &str = "cell::check::mounting_not_touched";
 
 /// Every code with its summary, in the order of docs/diagnostics.md.
 pub const ALL: &[(&str, &str)] = &[
@@ -105,6 +108,18 @@ pub const ALL: &[(&str, &str)] = &[
     (
         MOUNT_IN_OBSTACLE,
         "a mount that can put the sensor inside a static obstacle (warning)",
+    ),
+    (
+        SAMPLES_IN_OBSTACLE,
+        "some sampled robot configurations run into a static obstacle (warning)",
+    ),
+    (
+        NO_FREE_SAMPLE,
+        "every sampled robot configuration runs into a static obstacle",
+    ),
+    (
+        MOUNTING_NOT_TOUCHED,
+        "no link touches an obstacle the robot is `mounted on` (warning)",
     ),
     (GRID_TOO_LARGE, "the lowering would not fit in memory"),
 ];

@@ -14,6 +14,7 @@ mod post;
 mod presets;
 mod robot;
 mod robot_links;
+mod samples;
 mod scene;
 mod sensor;
 mod values;
@@ -116,6 +117,8 @@ pub struct Checker {
     mount_spans: HashMap<String, Span>,
     /// A missing item may only have failed to parse: do not report it again.
     had_parse_errors: bool,
+    /// Where the robot's parts are written, for the checks of its samples.
+    robot_spans: samples::RobotSpans,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -269,7 +272,7 @@ impl Checker {
                 self.workcell(first)
             }
         };
-        let obstacles: Vec<ir::Obstacle> =
+        let ir_obstacles: Vec<ir::Obstacle> =
             obstacles.iter().flat_map(|o| self.obstacle(o)).collect();
         let occupancy: Vec<ir::Occupancy> = occupancies
             .iter()
@@ -290,7 +293,12 @@ impl Checker {
                         .with_help("a scenario has at most one robot"),
                     );
                 }
-                self.robot(first)
+                let scene = robot::SceneNames {
+                    obstacle_items: &obstacles,
+                    occupancy_items: &occupancies,
+                    obstacles: &ir_obstacles,
+                };
+                self.robot(first, &scene)
             }
         };
         let cell_m = workcell.as_ref().map_or(0.03, |w: &ir::Workcell| w.cell_m);
@@ -320,7 +328,7 @@ impl Checker {
             name,
             files: sources.files.iter().map(|f| f.path.clone()).collect(),
             workcell,
-            obstacles,
+            obstacles: ir_obstacles,
             occupancy,
             robot,
             sensors,

@@ -22,6 +22,7 @@ impl Checker {
             self.check_start(scenario);
         }
         self.check_mounts(scenario);
+        self.check_robot_samples(scenario);
         self.check_memory(scenario);
     }
 

@@ -15,14 +15,24 @@ fn ir_axis(a: ast::Axis) -> Axis {
     [Axis::X, Axis::Y, Axis::Z][axis_index(a)]
 }
 
+/// What the robot may name in `mounted on`: the obstacle items (as
+/// written, so that an obstacle with an error is still a known name), the
+/// occupancy items (for a clearer message) and the checked obstacles.
+pub(super) struct SceneNames<'a> {
+    pub obstacle_items: &'a [&'a ast::Obstacle],
+    pub occupancy_items: &'a [&'a ast::Occupancy],
+    pub obstacles: &'a [ir::Obstacle],
+}
+
 impl Checker {
-    pub(super) fn robot(&mut self, r: &ast::Robot) -> Option<ir::Robot> {
+    pub(super) fn robot(&mut self, r: &ast::Robot, scene: &SceneNames) -> Option<ir::Robot> {
         let mut base: Option<(Option<(ir::Vec3, ir::Mat3)>, Span)> = None;
         let mut chain: Option<(&RobotStmt, Span)> = None;
         let mut links: Option<(&Vec<ast::Link>, Span)> = None;
         let mut joints: Option<(&Vec<ast::JointDecl>, Span)> = None;
         let mut padding: Option<(Option<f64>, Span)> = None;
         let mut sample: Option<(&Sample, Span)> = None;
+        let mut mounted: Option<(Option<Vec<usize>>, Span)> = None;
         for stmt in &r.stmts {
             match stmt {
                 RobotStmt::Base {
@@ -49,6 +59,13 @@ impl Checker {
                     self.once(&mut padding, v, *span, "the padding");
                 }
                 RobotStmt::Sample(s, span) => self.once(&mut sample, s, *span, "the sampling"),
+                RobotStmt::Mounted { names, span } => {
+                    let m = self.mounted_on(names, scene);
+                    if mounted.is_none() {
+                        self.robot_spans.mounted = names.iter().map(|n| n.span).collect();
+                    }
+                    self.once(&mut mounted, m, *span, "`mounted on`");
+                }
             }
         }
         let Some((joint_decls, _)) = joints else {
@@ -70,7 +87,11 @@ impl Checker {
         };
         let frames = self.frames(chain, &decls)?;
         let bodies = match links {
-            Some((l, _)) => self.links(l, frames.len())?,
+            Some((l, _)) => {
+                let bodies = self.links(l, frames.len())?;
+                self.robot_spans.links = l.iter().map(|link| link.span).collect();
+                bodies
+            }
             None => {
                 self.missing(
                     r.span,
@@ -81,7 +102,10 @@ impl Checker {
             }
         };
         let sampling = match sample {
-            Some((s, span)) => self.sampling(s, span, &decls)?,
+            Some((s, span)) => {
+                self.robot_spans.sample = Some(span);
+                self.sampling(s, span, &decls)?
+            }
             None => {
                 self.missing(
                     r.span,
@@ -99,6 +123,10 @@ impl Checker {
             Some((p, _)) => p?,
             None => 0.0,
         };
+        let mounted_on = match mounted {
+            Some((m, _)) => m?,
+            None => Vec::new(),
+        };
         Some(ir::Robot {
             name: r.name.value.clone(),
             base_position_m,
@@ -108,8 +136,77 @@ impl Checker {
             bodies,
             padding_m,
             sampling,
+            mounted_on,
             span: Some(r.span),
         })
+    }
+
+    /// The obstacles of `mounted on NAME, ...`: every shape of each named
+    /// obstacle, as indices into the scenario's obstacles, in order.
+    fn mounted_on(
+        &mut self,
+        names: &[ast::Spanned<String>],
+        scene: &SceneNames,
+    ) -> Option<Vec<usize>> {
+        let mut indices = Vec::new();
+        let mut ok = true;
+        for name in names {
+            if scene
+                .obstacle_items
+                .iter()
+                .any(|o| o.name.value == name.value)
+            {
+                indices.extend(
+                    scene
+                        .obstacles
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, o)| o.name == name.value && !indices.contains(i))
+                        .map(|(i, _)| i)
+                        .collect::<Vec<_>>(),
+                );
+                continue;
+            }
+            ok = false;
+            let occupancy = scene
+                .occupancy_items
+                .iter()
+                .find(|o| o.name.value == name.value);
+            let known = scene.obstacle_items.iter().map(|o| o.name.value.as_str());
+            let help = match (occupancy, super::closest(&name.value, known)) {
+                (Some(_), _) => format!(
+                    "`{}` is an occupancy source, which says where the human may be; a robot stands on a static `obstacle` or `wall`",
+                    name.value
+                ),
+                (None, Some(c)) => format!("did you mean `{c}`?"),
+                (None, None) if scene.obstacle_items.is_empty() => {
+                    "declare the table or plate the robot stands on as an `obstacle`, or remove `mounted on`".to_string()
+                }
+                (None, None) => {
+                    let all: Vec<&str> = scene
+                        .obstacle_items
+                        .iter()
+                        .map(|o| o.name.value.as_str())
+                        .collect();
+                    format!("the obstacles are: {}", all.join(", "))
+                }
+            };
+            let mut d = Diagnostic::error(
+                codes::UNKNOWN_NAME,
+                format!(
+                    "the robot is mounted on `{}`, which is not an obstacle",
+                    name.value
+                ),
+                name.span,
+                "not a static obstacle",
+            )
+            .with_help(help);
+            if let Some(o) = occupancy {
+                d = d.with_secondary(o.name.span, "an occupancy source");
+            }
+            self.push(d);
+        }
+        ok.then_some(indices)
     }
 
     fn joints(&mut self, decls: &[ast::JointDecl]) -> Option<Vec<JointInfo>> {

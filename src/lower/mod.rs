@@ -155,7 +155,7 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
                     bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
                 }
             };
-            let p_robot = robot::robot_prior(robot, grid, &on_sample);
+            let p_robot = robot::robot_prior(robot, &scenario.obstacles, grid, &on_sample);
             bar.finish_and_clear();
             p_robot
         }

@@ -272,13 +272,162 @@ pub fn for_each_cell_inside(grid: &Grid, shape: &Shape, mut visit: impl FnMut(us
     }
 }
 
-/// P_R per cell: the fraction of the sampled configurations in which the
-/// cell centre lies inside some padded body. The samples are split in fixed
+/// How the sampled configurations meet the static obstacles.
+///
+/// A body *fastened* to the obstacles the robot is `mounted on` is one that
+/// meets one of them in every sampled configuration (normally link 1, whose
+/// capsule end and padding reach into the table top under the base): its
+/// contact with them is by construction and is never a collision. Any other
+/// contact of a body with a static obstacle is a collision: the sample is
+/// left out of P_R, and the on-line check flags such a configuration.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SampleContacts {
+    /// The sampled configurations, in sampling order.
+    pub configs: Vec<Vec<f64>>,
+    /// Per body: fastened to a mounting obstacle.
+    pub fastened: Vec<bool>,
+    /// Per sample: its first collision (body, obstacle) in body order, or
+    /// `None` when the sample is free and counts in P_R.
+    pub collisions: Vec<Option<(usize, usize)>>,
+    /// Per body and obstacle (`body * n_obstacles + obstacle`): the samples
+    /// in which they meet.
+    pub meets: Vec<u32>,
+    pub n_obstacles: usize,
+}
+
+impl SampleContacts {
+    /// The samples that count in P_R.
+    pub fn n_free(&self) -> usize {
+        self.collisions.iter().filter(|c| c.is_none()).count()
+    }
+
+    /// The (body, obstacle) pairs that meet in every sample, the obstacle
+    /// not a mounting one (each makes every sample a collision).
+    pub fn always_meeting(&self, robot: &Robot) -> Vec<(usize, usize)> {
+        let n = self.configs.len() as u32;
+        if n == 0 || self.n_obstacles == 0 {
+            return Vec::new();
+        }
+        self.meets
+            .iter()
+            .enumerate()
+            .filter(|&(i, &count)| {
+                count == n && !robot.mounted_on.contains(&(i % self.n_obstacles))
+            })
+            .map(|(i, _)| (i / self.n_obstacles, i % self.n_obstacles))
+            .collect()
+    }
+}
+
+/// The contacts of the robot's sampled configurations with `obstacles`
+/// (exact shape against shape, `overlap::shapes_meet`). Parallel over the
+/// samples; the result does not depend on the thread count.
+pub fn sample_contacts(robot: &Robot, obstacles: &[crate::ir::Obstacle]) -> SampleContacts {
+    let configs = sample_configurations(robot);
+    let n_obstacles = obstacles.len();
+    let n_bodies = robot.bodies.len();
+    // Per sample, per body: the obstacles it meets, in order.
+    let per_sample: Vec<Vec<Vec<usize>>> = configs
+        .par_iter()
+        .map(|q| {
+            let mut bodies = bodies_of_configuration(robot, q);
+            bodies.resize(n_bodies, None);
+            bodies
+                .iter()
+                .map(|body| {
+                    let Some(body) = body else { return Vec::new() };
+                    obstacles
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, o)| super::overlap::shapes_meet(body, &o.shape))
+                        .map(|(i, _)| i)
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    let mounted = |o: &usize| robot.mounted_on.contains(o);
+    let fastened: Vec<bool> = (0..n_bodies)
+        .map(|b| !configs.is_empty() && per_sample.iter().all(|s| s[b].iter().any(mounted)))
+        .collect();
+    let mut meets = vec![0u32; n_bodies * n_obstacles];
+    let collisions = per_sample
+        .iter()
+        .map(|sample| {
+            let mut first = None;
+            for (b, hits) in sample.iter().enumerate() {
+                for &o in hits {
+                    meets[b * n_obstacles + o] += 1;
+                    if first.is_none() && !(fastened[b] && mounted(&o)) {
+                        first = Some((b, o));
+                    }
+                }
+            }
+            first
+        })
+        .collect();
+    SampleContacts {
+        configs,
+        fastened,
+        collisions,
+        meets,
+        n_obstacles,
+    }
+}
+
+/// The bodies of `bodies_in_world`, one entry per `robot.bodies` entry
+/// (`None` for a body that names a frame the chain does not have).
+pub fn bodies_of_configuration(robot: &Robot, q: &[f64]) -> Vec<Option<Shape>> {
+    let n_frames = robot.frames.len() + 1;
+    let exists = |f: usize| f < n_frames;
+    let mut shapes = bodies_in_world(robot, q).into_iter();
+    robot
+        .bodies
+        .iter()
+        .map(|body| {
+            let present = match body {
+                Body::Segment {
+                    from_frame,
+                    to_frame,
+                    ..
+                } => exists(*from_frame) && exists(*to_frame),
+                Body::Attached { frame, .. } => exists(*frame),
+            };
+            if present { shapes.next() } else { None }
+        })
+        .collect()
+}
+
+/// P_R per cell: the fraction of the collision-free sampled configurations
+/// (see `SampleContacts`; pass the scenario's static obstacles) in which the
+/// cell centre lies inside some padded body (a fastened body's part inside
+/// its mounting obstacle does not count: the cell is the obstacle's). The samples are split in fixed
 /// chunks whose integer counts are summed, so the result has the same bits
 /// for any number of threads. `on_sample` is called once per finished sample
-/// (for a progress bar). No samples give P_R = 0 everywhere.
-pub fn robot_prior(robot: &Robot, grid: &Grid, on_sample: &(dyn Fn() + Sync)) -> Vec<f64> {
-    let samples = sample_configurations(robot);
+/// (for a progress bar). No free samples give P_R = 0 everywhere.
+pub fn robot_prior(
+    robot: &Robot,
+    obstacles: &[crate::ir::Obstacle],
+    grid: &Grid,
+    on_sample: &(dyn Fn() + Sync),
+) -> Vec<f64> {
+    let contacts = sample_contacts(robot, obstacles);
+    let mounts: Vec<&Shape> = robot
+        .mounted_on
+        .iter()
+        .filter_map(|&o| obstacles.get(o).map(|o| &o.shape))
+        .collect();
+    let samples: Vec<&Vec<f64>> = contacts
+        .configs
+        .iter()
+        .zip(&contacts.collisions)
+        .filter(|(_, collision)| collision.is_none())
+        .map(|(q, _)| q)
+        .collect();
+    // The dropped samples are done too, as far as a progress bar goes.
+    for _ in samples.len()..contacts.collisions.len() {
+        on_sample();
+    }
     let n_cells = grid.n_cells();
     if samples.is_empty() || n_cells == 0 {
         return vec![0.0; n_cells];
@@ -295,8 +444,15 @@ pub fn robot_prior(robot: &Robot, grid: &Grid, on_sample: &(dyn Fn() + Sync)) ->
             // bodies of one configuration counts once.
             let mut stamp = vec![u32::MAX; n_cells];
             for (k, q) in configs.iter().enumerate() {
-                for shape in bodies_in_world(robot, q) {
-                    for_each_cell_inside(grid, &shape, |cell| {
+                let bodies = bodies_of_configuration(robot, q);
+                for (shape, fastened) in bodies.iter().zip(&contacts.fastened) {
+                    let Some(shape) = shape else { continue };
+                    for_each_cell_inside(grid, shape, |cell| {
+                        // A fastened body inside its mounting obstacle is
+                        // the obstacle there, not robot.
+                        if *fastened && mounts.iter().any(|m| contains(m, grid.centre(cell))) {
+                            return;
+                        }
                         if stamp[cell] != k as u32 {
                             stamp[cell] = k as u32;
                             counts[cell] += 1;

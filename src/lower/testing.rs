@@ -141,6 +141,7 @@ pub fn arm_3r(base_m: Vec3, h0: f64, l1: f64, l2: f64, radius_m: f64, counts: [u
             },
         ],
         padding_m: 0.0,
+        mounted_on: Vec::new(),
         sampling: Sampling::Grid {
             counts: counts.to_vec(),
         },

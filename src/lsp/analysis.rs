@@ -268,6 +268,8 @@ pub const STATEMENT_KEYWORDS: &[&str] = &[
     "joints",
     "padding",
     "sample",
+    "mounted",
+    "on",
     "grid",
     "halton",
     "list",

@@ -343,6 +343,11 @@ pub enum RobotStmt {
     },
     Padding(Quantity, Span),
     Sample(Sample, Span),
+    /// `mounted on NAME, ...`: the static obstacles the robot stands on.
+    Mounted {
+        names: Vec<Spanned<String>>,
+        span: Span,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -66,6 +66,10 @@ impl Builder {
                 span,
             },
             Rule::padding => RobotStmt::Padding(self.quantity(next(&mut parts)), span),
+            Rule::mounted => RobotStmt::Mounted {
+                names: parts.map(|name| self.text(&name)).collect(),
+                span,
+            },
             _ => {
                 let kind = next(&mut parts);
                 let kind_rule = kind.as_rule();

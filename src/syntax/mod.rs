@@ -198,6 +198,7 @@ fn trim_end(bytes: &[u8], start: usize, end: usize) -> usize {
 fn rule_words(rule: Rule) -> Option<&'static str> {
     Some(match rule {
         Rule::ident => "a name",
+        Rule::mounted_name => "the name of an obstacle",
         Rule::quantity | Rule::uquantity | Rule::number | Rule::unsigned => "a number",
         Rule::integer => "a whole number",
         Rule::string => "a quoted string",
