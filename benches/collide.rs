@@ -150,7 +150,7 @@ fn main() {
         counts: vec![10, 10, 10],
     };
     let configs = cellc::lower::robot::sample_configurations(&grid_robot);
-    let (build_s, set) = time(|| MapSet::build(&robot, &prepared.views, configs.clone()));
+    let (build_s, set) = time(|| MapSet::build(&prepared.model, &prepared.views, configs.clone()));
     let pixels: usize = set.runs.iter().map(|r| r.len as usize).sum();
     println!(
         "precompute 1,000 configurations: {:.2} s; maps {:.1} MB in memory ({} runs, {} robot pixels, {} delta bytes; {:.1} kB per configuration)",

@@ -2,12 +2,14 @@
 //! compact manipulator maps, fusion [5]) against a brute-force 3-D check on
 //! small random scenes. Along every kept pixel's central ray, points are
 //! sampled every 0.5 mm and tested with the lowering's point membership:
-//! a robot point in the sensor's pseudo obstacle (PO_P = O_PM set on the
-//! pixel, PO_D = O_DM <= depth < rho_max) must make the sensor flag the
-//! configuration, and a flag must come with such a point once the robot is
-//! inflated by 4 mm (sampling cannot see a contact of zero length). A robot
-//! point inside the human that a sensor sees must be flagged by that
-//! sensor, and by the fusion when every sensor sees one. The volume
+//! a robot point in the sensor's pseudo obstacle (the whole ray where a
+//! presence sensor sees the human, else from the nearest surface's depth
+//! to rho_max, walls included for presence sensors too) must make the
+//! sensor flag the configuration, and a flag must come with such a point
+//! once the robot is inflated by 4 mm (sampling cannot see a contact of
+//! zero length). A robot point inside the human on a kept ray, whether the
+//! sensor sees the human there or a wall hides them, must be flagged by
+//! that sensor, and by the fusion when every sensor has one. The volume
 //! classification of the sampled points agrees with the same definitions.
 
 use cellc::collide::maps::{compact_map, flags};
@@ -156,16 +158,33 @@ fn image_plane_check_agrees_with_a_brute_force_3d_check() {
             for (s, (view, obstacle)) in p.views.iter().zip(&p.obstacles).enumerate() {
                 let flagged = flags(obstacle, compact_map(view, &bodies).as_ref());
                 let (mut strict_hit, mut inflated_hit, mut sees_contact) = (false, false, false);
+                // PO on a kept ray: from the code of its nearest surface on
+                // (the whole ray where a presence sensor sees the human).
                 let in_po = |pixel: usize, t: f64| {
                     view.in_window(t)
-                        && match view.kind {
-                            SensorKind::Presence => obstacle.codes[pixel] == 0,
-                            SensorKind::Depth => {
-                                obstacle.codes[pixel] != NEVER
-                                    && view.depth_code(t) >= obstacle.codes[pixel]
-                            }
-                        }
+                        && obstacle.codes[pixel] != NEVER
+                        && view.depth_code(t) >= obstacle.codes[pixel]
                 };
+                // Every surface hides what is behind it, from every sensor:
+                // only empty rays and omitted pixels have no pseudo obstacle.
+                for (pixel, seen) in obstacle.seen.iter().enumerate() {
+                    let expected = match (seen, view.kind) {
+                        (Seen::Nothing | Seen::Robot, _) => NEVER,
+                        (Seen::Human, SensorKind::Presence) => 0,
+                        _ => view.depth_code(obstacle.surface_m[pixel] as f64).max(1),
+                    };
+                    // (surface_m is stored as f32: at a bin edge its code
+                    // may differ by one.)
+                    assert!(
+                        obstacle.codes[pixel] == expected
+                            || (expected != NEVER
+                                && expected != 0
+                                && obstacle.codes[pixel].abs_diff(expected) <= 1),
+                        "scene {scene}, sensor {s}, pixel {pixel}: {:?} code {} for {expected}",
+                        seen,
+                        obstacle.codes[pixel]
+                    );
+                }
                 for v in 0..view.height_px {
                     for u in 0..view.width_px {
                         let pixel = (v * view.width_px + u) as usize;
@@ -187,10 +206,9 @@ fn image_plane_check_agrees_with_a_brute_force_3d_check() {
                                 po,
                                 "scene {scene}, sensor {s}: the volume disagrees at t = {t}"
                             );
-                            let visible = view.kind == SensorKind::Depth
-                                || obstacle.seen[pixel] == Seen::Human;
-                            if view.in_window(t) && visible && human.iter().any(|h| contains(h, x))
-                            {
+                            // A robot point inside the human on a kept ray,
+                            // seen or hidden behind a wall.
+                            if view.in_window(t) && human.iter().any(|h| contains(h, x)) {
                                 sees_contact = true;
                             }
                         }
@@ -211,7 +229,7 @@ fn image_plane_check_agrees_with_a_brute_force_3d_check() {
                 );
                 assert!(
                     !sees_contact || flagged,
-                    "scene {scene}, sensor {s}: a seen contact, not flagged"
+                    "scene {scene}, sensor {s}: a contact on a kept ray, not flagged"
                 );
                 every_sensor_sees_a_contact &= sees_contact;
                 tally.real_contacts += sees_contact as usize;
@@ -222,7 +240,7 @@ fn image_plane_check_agrees_with_a_brute_force_3d_check() {
                     tally.clear += 1;
                 }
             }
-            let verdict = p.check_q(&robot, &q, false);
+            let verdict = p.check_q(&q, false);
             assert_eq!(verdict.flagged_by, flagged_by);
             assert_eq!(verdict.free, flagged_by.len() < p.views.len());
             if every_sensor_sees_a_contact {

@@ -103,10 +103,10 @@ fn a_precomputed_set_checks_like_maps_computed_on_the_spot_for_any_thread_count(
     let robot = scenario.robot.as_ref().unwrap();
     let configs = cellc::lower::robot::sample_configurations(robot);
     assert_eq!(configs.len(), 72);
-    let set = MapSet::build(robot, &p.views, configs.clone());
+    let set = MapSet::build(&p.model, &p.views, configs.clone());
     let mut flagged = 0;
     for (c, q) in configs.iter().enumerate() {
-        let direct = p.check_q(robot, q, true);
+        let direct = p.check_q(q, true);
         assert_eq!(set.check(c, &p.obstacles, true), direct);
         for s in 0..p.views.len() {
             let on_the_spot = compact_map(&p.views[s], &bodies_in_world(robot, q));
@@ -127,7 +127,7 @@ fn a_precomputed_set_checks_like_maps_computed_on_the_spot_for_any_thread_count(
         .build()
         .unwrap();
     let (set_one, verdicts_one) = one.install(|| {
-        let set = MapSet::build(robot, &p.views, configs.clone());
+        let set = MapSet::build(&p.model, &p.views, configs.clone());
         let verdicts = set.check_all(&p.obstacles, true);
         (set, verdicts)
     });
@@ -152,22 +152,22 @@ fn the_cache_round_trips_and_rejects_foreign_or_corrupt_files() {
         .collect();
     let dir = tempfile::tempdir().unwrap();
     let (built, origin, warning) =
-        load_or_build(robot, &p.views, configs.clone(), Some(dir.path()));
+        load_or_build(&p.model, &p.views, configs.clone(), Some(dir.path()));
     assert_eq!((origin, warning), (Origin::Computed, None));
-    let (loaded, origin, _) = load_or_build(robot, &p.views, configs.clone(), Some(dir.path()));
+    let (loaded, origin, _) = load_or_build(&p.model, &p.views, configs.clone(), Some(dir.path()));
     assert_eq!(origin, Origin::Cache);
     assert_eq!(loaded, built);
     // Another placement is another key, hence another file.
     let mut moved = p.views.clone();
     moved[0].pose.position_m[0] += 0.01;
-    let key = cache_key(robot, &p.views, &configs);
+    let key = cache_key(&p.model, &p.views, &configs);
     assert_ne!(
         cache_path(dir.path(), &key),
-        cache_path(dir.path(), &cache_key(robot, &moved, &configs))
+        cache_path(dir.path(), &cache_key(&p.model, &moved, &configs))
     );
     // A file whose stored key differs is not read, even under the right name.
     let path = cache_path(dir.path(), &key);
-    write(&path, &cache_key(robot, &moved, &configs), &built).unwrap();
+    write(&path, &cache_key(&p.model, &moved, &configs), &built).unwrap();
     assert!(read(&path, &key, configs.clone(), &p.views).is_none());
     // Truncated or flipped bytes are rejected without a panic.
     write(&path, &key, &built).unwrap();
@@ -182,6 +182,6 @@ fn the_cache_round_trips_and_rejects_foreign_or_corrupt_files() {
     std::fs::write(&path, &flipped).unwrap();
     assert!(read(&path, &key, configs.clone(), &p.views).is_none());
     // And a recomputation replaces it.
-    let (again, origin, _) = load_or_build(robot, &p.views, configs, Some(dir.path()));
+    let (again, origin, _) = load_or_build(&p.model, &p.views, configs, Some(dir.path()));
     assert_eq!((origin, again), (Origin::Computed, built));
 }

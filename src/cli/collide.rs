@@ -12,7 +12,7 @@ use crate::collide::report::{Checked, Report};
 use crate::collide::request::{around, grid_configs, parse_q};
 use crate::collide::snapshot::Snapshot;
 use crate::collide::{Prepared, images, render, volume};
-use crate::ir::{Robot, Scenario};
+use crate::ir::Scenario;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -152,7 +152,7 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
     let mut checked: Vec<Checked> = explicit
         .into_iter()
         .map(|(label, q)| {
-            let verdict = prepared.check_q(robot, &q, early_exit);
+            let verdict = prepared.check_q(&q, early_exit);
             Checked { label, q, verdict }
         })
         .collect();
@@ -161,7 +161,7 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
         let configs = grid_configs(robot, args.grid.as_deref())?;
         let dir = (!args.no_cache).then_some(args.cache.as_path());
         let cached = dir.is_some_and(|d| {
-            let key = crate::collide::cache::cache_key(robot, &prepared.views, &configs);
+            let key = crate::collide::cache::cache_key(&prepared.model, &prepared.views, &configs);
             crate::collide::cache::cache_path(d, &key).exists()
         });
         if !cached && configs.len() > 100 {
@@ -177,7 +177,7 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
             );
         }
         let built = std::time::Instant::now();
-        let (set, origin, warning) = load_or_build(robot, &prepared.views, configs, dir);
+        let (set, origin, warning) = load_or_build(&prepared.model, &prepared.views, configs, dir);
         let build_s = built.elapsed().as_secs_f64();
         if let Some(w) = warning {
             eprintln!("warning: {w}");
@@ -199,7 +199,7 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
     }
     let elapsed_s = started.elapsed().as_secs_f64();
     if let Some(dir) = &args.images {
-        write_images(dir, robot, &prepared, &checked)?;
+        write_images(dir, &prepared, &checked)?;
     }
     if let Some(path) = &args.vtk {
         let grid = crate::lower::Grid::from_workcell(&scenario.workcell);
@@ -241,12 +241,7 @@ fn maps_summary(set: &MapSet, origin: Origin, build_s: f64, check_s: f64) -> ser
     })
 }
 
-fn write_images(
-    dir: &Path,
-    robot: &Robot,
-    prepared: &Prepared,
-    checked: &[Checked],
-) -> Result<(), Vec<String>> {
+fn write_images(dir: &Path, prepared: &Prepared, checked: &[Checked]) -> Result<(), Vec<String>> {
     std::fs::create_dir_all(dir).map_err(|e| one(format!("{}: {e}", dir.display())))?;
     let file_name = |name: &str| -> String {
         name.chars()
@@ -281,11 +276,12 @@ fn write_images(
             .collect()
     };
     for (index, c) in chosen {
-        let shapes = crate::lower::robot::bodies_in_world(robot, &c.q);
-        let compact = compact_maps_at(robot, &prepared.views, &c.q);
+        let (shapes, fastened) = prepared.model.bodies_at(&c.q);
+        let compact = compact_maps_at(&prepared.model, &prepared.views, &c.q);
         for (s, (view, obstacle)) in prepared.views.iter().zip(&prepared.obstacles).enumerate() {
             let stem = format!("{}-q{index}", file_name(&view.name));
-            let m = render::manipulator_map(view, &shapes);
+            let bodies = render::BodyRays::new(view, &shapes, &fastened, &prepared.model.mounts);
+            let m = render::manipulator_map_of(view, &bodies);
             images::write_rgb(
                 &dir.join(format!("{stem}-manipulator.png")),
                 view.width_px,

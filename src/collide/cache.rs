@@ -1,22 +1,23 @@
 //! On-line collision check: manipulator map sets cached on disk.
 //!
 //! The key is the JSON text (serde_json) of everything the maps depend on:
-//! a format version, the robot section, every sensor's view (pose,
-//! intrinsics, image, depth window, resolution) and the configurations. Its
+//! a format version, the robot model (its section, the fastened bodies and
+//! the mounting obstacles' shapes), every sensor's view (pose, intrinsics,
+//! image, depth window, resolution) and the configurations. Its
 //! 64-bit FNV-1a hash names the file; the whole key is stored in the file
 //! and compared on load, so a hash collision can only cost a recomputation,
 //! never a wrong map. A file that cannot be read, is truncated, or fails the
 //! run checks is ignored (and rewritten), never trusted.
 
-use super::SensorView;
 use super::maps::{MapEntry, MapSet, Run, runs_are_valid};
 use super::render::PixelBox;
-use crate::ir::Robot;
+use super::{RobotModel, SensorView};
 use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"CELLCMM\x01";
-/// Bump when the map layout or the rendering rules change.
-const FORMAT_VERSION: u32 = 1;
+/// Bump when the map layout or the rendering rules change (2: presence
+/// maps hold depth codes, fastened bodies are cut at their mounting).
+const FORMAT_VERSION: u32 = 2;
 
 /// The 64-bit FNV-1a hash: tiny, stable across platforms and releases.
 pub fn fnv1a_64(bytes: &[u8]) -> u64 {
@@ -29,17 +30,17 @@ pub fn fnv1a_64(bytes: &[u8]) -> u64 {
 }
 
 /// The key bytes of a map set.
-pub fn cache_key(robot: &Robot, views: &[SensorView], configs: &[Vec<f64>]) -> Vec<u8> {
+pub fn cache_key(model: &RobotModel, views: &[SensorView], configs: &[Vec<f64>]) -> Vec<u8> {
     #[derive(serde::Serialize)]
     struct Key<'a> {
         format: u32,
-        robot: &'a Robot,
+        robot: &'a RobotModel,
         sensors: &'a [SensorView],
         configs: &'a [Vec<f64>],
     }
     serde_json::to_vec(&Key {
         format: FORMAT_VERSION,
-        robot,
+        robot: model,
         sensors: views,
         configs,
     })
@@ -63,24 +64,24 @@ pub enum Origin {
 /// is there, else computed (and written there when `dir` is given; a write
 /// failure is returned as a warning, the maps are still good).
 pub fn load_or_build(
-    robot: &Robot,
+    model: &RobotModel,
     views: &[SensorView],
     configs: Vec<Vec<f64>>,
     dir: Option<&Path>,
 ) -> (MapSet, Origin, Option<String>) {
-    let key = cache_key(robot, views, &configs);
+    let key = cache_key(model, views, &configs);
     if let Some(dir) = dir {
         let path = cache_path(dir, &key);
         if let Some(set) = read(&path, &key, configs.clone(), views) {
             return (set, Origin::Cache, None);
         }
-        let set = MapSet::build(robot, views, configs);
+        let set = MapSet::build(model, views, configs);
         let warning = write(&path, &key, &set)
             .err()
             .map(|e| format!("could not write the map cache {}: {e}", path.display()));
         return (set, Origin::Computed, warning);
     }
-    (MapSet::build(robot, views, configs), Origin::Computed, None)
+    (MapSet::build(model, views, configs), Origin::Computed, None)
 }
 
 /// Writes a map set (atomically: a temporary file, then a rename).

@@ -39,8 +39,10 @@ fn grey(view: &SensorView, depth_m: f64, far_m: f64) -> u8 {
     (235.0 - 200.0 * x) as u8
 }
 
-/// The obstacle map as an image: O_DM in grey (black where empty), O_PM in
-/// white on black; omitted pixels dark blue.
+/// The obstacle map as an image: where the pseudo obstacle starts in grey
+/// (O_DM; for a presence sensor the static obstacles that hide the rest of
+/// the ray), black where empty, O_PM (the human seen by a presence sensor)
+/// white; omitted pixels dark blue.
 pub fn obstacle_rgb(view: &SensorView, obstacle: &ObstacleMap) -> Vec<u8> {
     let far = obstacle
         .surface_m
@@ -52,14 +54,8 @@ pub fn obstacle_rgb(view: &SensorView, obstacle: &ObstacleMap) -> Vec<u8> {
         let c = match (seen, view.kind) {
             (Seen::Robot, _) => [20, 20, 110],
             (Seen::Nothing, _) => [0, 0, 0],
-            (_, SensorKind::Presence) => {
-                if obstacle.codes[pixel] == 0 {
-                    [255, 255, 255]
-                } else {
-                    [40, 40, 40]
-                }
-            }
-            (_, SensorKind::Depth) => {
+            (_, SensorKind::Presence) if obstacle.codes[pixel] == 0 => [255, 255, 255],
+            _ => {
                 let g = grey(view, view.code_depth_m(obstacle.codes[pixel]), far);
                 [g, g, g]
             }

@@ -11,9 +11,9 @@
 //! its runs against the obstacle map's codes: a pixel is flagged when the
 //! manipulator code reaches the obstacle code (see `collide` for the codes).
 
-use super::render::{ObstacleMap, PixelBox, boxes_of, robot_depth, row_shapes};
-use super::{NEVER, SensorView};
-use crate::ir::{Robot, Shape};
+use super::render::{BodyRays, ObstacleMap, PixelBox};
+use super::{NEVER, RobotModel, SensorView};
+use crate::ir::Shape;
 use rayon::prelude::*;
 
 /// Marks a run whose every pixel has the code `base`.
@@ -102,28 +102,27 @@ fn push_row_runs(v: u32, codes: &[(u32, u16)], map: &mut CompactMap) {
 }
 
 /// The compact manipulator map of the robot bodies `shapes` (world
-/// coordinates, one configuration) for one sensor. Pixels whose ray meets
-/// the body only nearer than `rho_min` (code 0 of a depth sensor) can never
-/// be flagged and are left out.
+/// coordinates, one configuration, none fastened) for one sensor.
 pub fn compact_map(view: &SensorView, shapes: &[Shape]) -> CompactMap {
-    let boxes = boxes_of(view, shapes);
-    let shapes: Vec<super::raycast::Castable> =
-        shapes.iter().map(super::raycast::Castable::new).collect();
-    let reach = boxes
-        .iter()
-        .fold(PixelBox::default(), |acc, b| acc.union(*b));
+    compact_map_of(view, &BodyRays::new(view, shapes, &[], &[]))
+}
+
+/// The compact manipulator map of prepared bodies for one sensor. Pixels
+/// whose ray meets the body only nearer than `rho_min` (code 0) can never
+/// be flagged and are left out.
+pub fn compact_map_of(view: &SensorView, bodies: &BodyRays) -> CompactMap {
+    let reach = bodies.reach();
     let mut map = CompactMap::default();
     let mut on_row = Vec::new();
     let mut row_codes = Vec::new();
-    let depth_sensor = view.kind == crate::ir::SensorKind::Depth;
     for v in reach.v0..reach.v1 {
-        row_shapes(&boxes, v, &mut on_row);
+        bodies.on_row(v, &mut on_row);
         row_codes.clear();
         let rays = view.row_rays(v);
         for u in reach.u0..reach.u1 {
-            if let Some(depth) = robot_depth(view, &shapes, &boxes, &on_row, &rays, u, v) {
+            if let Some(depth) = bodies.depth(view, &on_row, &rays, u, v) {
                 let code = view.depth_code(depth);
-                if depth_sensor && code == 0 {
+                if code == 0 {
                     continue;
                 }
                 row_codes.push((u, code));
@@ -143,11 +142,16 @@ pub fn compact_map(view: &SensorView, shapes: &[Shape]) -> CompactMap {
 }
 
 /// The compact maps of one configuration for every sensor.
-pub fn compact_maps_at(robot: &Robot, views: &[SensorView], q: &[f64]) -> Vec<CompactMap> {
-    let shapes = crate::lower::robot::bodies_in_world(robot, q);
+pub fn compact_maps_at(model: &RobotModel, views: &[SensorView], q: &[f64]) -> Vec<CompactMap> {
+    let (shapes, fastened) = model.bodies_at(q);
     views
         .iter()
-        .map(|view| compact_map(view, &shapes))
+        .map(|view| {
+            compact_map_of(
+                view,
+                &BodyRays::new(view, &shapes, &fastened, &model.mounts),
+            )
+        })
         .collect()
 }
 
@@ -296,7 +300,7 @@ pub struct MapEntry {
 impl MapSet {
     /// Computes the maps of `configs` for every view, in parallel over
     /// configurations; the result does not depend on the thread count.
-    pub fn build(robot: &Robot, views: &[SensorView], configs: Vec<Vec<f64>>) -> MapSet {
+    pub fn build(model: &RobotModel, views: &[SensorView], configs: Vec<Vec<f64>>) -> MapSet {
         let mut set = MapSet {
             n_sensors: views.len(),
             ..MapSet::default()
@@ -306,7 +310,7 @@ impl MapSet {
         for block in configs.chunks(256) {
             let per_config: Vec<Vec<CompactMap>> = block
                 .par_iter()
-                .map(|q| compact_maps_at(robot, views, q))
+                .map(|q| compact_maps_at(model, views, q))
                 .collect();
             for maps in per_config {
                 for map in maps {

@@ -26,10 +26,12 @@
 //! of its nearest surface (so O_DM is that depth rounded down to the
 //! resolution, a conservative quantisation), a manipulator pixel's code is
 //! the code of M_DM. Test [4], `M_DM >= O_DM`, is then `code(M) >= code(O)`
-//! exactly. Presence sensors use code 0 for every robot pixel and for every
-//! obstacle pixel that is set, `NEVER` elsewhere, so [3] is the same
-//! comparison. Empty rays, omitted pixels and (for presence sensors) static
-//! background hold `NEVER`, which no manipulator code reaches.
+//! exactly. Presence sensors use the same codes in bins of `PRESENCE_BIN_M`:
+//! an obstacle pixel that shows the human holds 0 (the sensor cannot tell
+//! where on the ray it is, so the whole ray is pseudo obstacle: test [3]),
+//! one that shows a static obstacle holds the code of its depth (what is
+//! behind the wall is unknown to the sensor). Empty rays and omitted pixels
+//! hold `NEVER`, which no manipulator code reaches.
 
 // `!(x > 0.0)` is deliberate throughout: a NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -45,13 +47,87 @@ pub mod snapshot;
 pub mod testing;
 pub mod volume;
 
-use crate::ir::{Scenario, SensorKind, Vec3};
+use crate::ir::{Obstacle, Robot, Scenario, SensorKind, Shape, Vec3};
 use crate::lower::SensorPose;
 use crate::lower::geom::{mat_t_vec, sub};
 
 /// The code that no manipulator pixel reaches: empty rays, omitted pixels,
-/// background.
+/// a presence sensor's empty background.
 pub const NEVER: u16 = u16::MAX;
+
+/// The depth bins of a presence sensor's codes. A presence sensor measures
+/// no depth, but where a static obstacle hides the rest of a ray is known
+/// from the scenario, so its pseudo obstacle starts at that depth, rounded
+/// down to this bin.
+pub const PRESENCE_BIN_M: f64 = 0.01;
+
+/// The robot as the check renders it: its bodies, which of them are
+/// fastened to the obstacles it is `mounted on` (see
+/// `lower::robot::SampleContacts`), and those obstacles' shapes. A fastened
+/// body is cut where a sensor ray enters a mounting obstacle, so that its
+/// contact with the table it stands on (and the capsule end poking through
+/// a thin table top) is never a collision.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RobotModel {
+    pub robot: Robot,
+    /// Per entry of `robot.bodies`.
+    pub fastened: Vec<bool>,
+    pub mounts: Vec<Shape>,
+}
+
+impl RobotModel {
+    /// The model of `robot` among the scenario's `obstacles`: the fastened
+    /// bodies are found over the robot's own sampled configurations.
+    pub fn new(robot: &Robot, obstacles: &[Obstacle]) -> RobotModel {
+        let mounts: Vec<Shape> = robot
+            .mounted_on
+            .iter()
+            .filter_map(|&o| obstacles.get(o).map(|o| o.shape.clone()))
+            .collect();
+        if mounts.is_empty() {
+            return RobotModel::unmounted(robot);
+        }
+        let mounting: Vec<Obstacle> = robot
+            .mounted_on
+            .iter()
+            .filter_map(|&o| obstacles.get(o).cloned())
+            .collect();
+        let mut only_mounts = robot.clone();
+        only_mounts.mounted_on = (0..mounting.len()).collect();
+        let fastened = crate::lower::robot::sample_contacts(&only_mounts, &mounting).fastened;
+        RobotModel {
+            robot: robot.clone(),
+            fastened,
+            mounts,
+        }
+    }
+
+    /// A robot that stands on nothing.
+    pub fn unmounted(robot: &Robot) -> RobotModel {
+        RobotModel {
+            robot: robot.clone(),
+            fastened: vec![false; robot.bodies.len()],
+            mounts: Vec::new(),
+        }
+    }
+
+    /// The bodies at configuration `q` (world coordinates, padded) and
+    /// whether each is fastened.
+    pub fn bodies_at(&self, q: &[f64]) -> (Vec<Shape>, Vec<bool>) {
+        let mut shapes = Vec::with_capacity(self.robot.bodies.len());
+        let mut fastened = Vec::with_capacity(self.robot.bodies.len());
+        for (i, body) in crate::lower::robot::bodies_of_configuration(&self.robot, q)
+            .into_iter()
+            .enumerate()
+        {
+            if let Some(shape) = body {
+                shapes.push(shape);
+                fastened.push(self.fastened.get(i).copied().unwrap_or(false));
+            }
+        }
+        (shapes, fastened)
+    }
+}
 
 /// One sensor as the collision check sees it: its pose at the placement, its
 /// image and its depth window.
@@ -67,7 +143,7 @@ pub struct SensorView {
     pub range_min_m: f64,
     pub range_max_m: f64,
     /// The depth resolution of the codes (depth sensors: the declared
-    /// resolution, else the slice width; presence sensors: unused, 1 m).
+    /// resolution, else the slice width; presence sensors: `PRESENCE_BIN_M`).
     pub resolution_m: f64,
 }
 
@@ -98,7 +174,7 @@ impl SensorView {
         }
         let resolution_m = match sensor.kind {
             SensorKind::Depth => sensor.resolution_m.unwrap_or(sensor.slice_m),
-            SensorKind::Presence => 1.0,
+            SensorKind::Presence => PRESENCE_BIN_M,
         };
         if !(resolution_m > 0.0 && resolution_m.is_finite()) {
             return Err(format!(
@@ -180,21 +256,16 @@ impl SensorView {
     /// The comparison code of a depth (see the module documentation).
     #[inline]
     pub fn depth_code(&self, depth_m: f64) -> u16 {
-        match self.kind {
-            SensorKind::Presence => 0,
-            SensorKind::Depth => {
-                if !(depth_m >= self.range_min_m) {
-                    return 0;
-                }
-                // Non-negative here, so truncation is the floor (and avoids
-                // a libm call on baseline x86-64).
-                let bin = (depth_m - self.range_min_m) / self.resolution_m;
-                if bin >= (NEVER - 2) as f64 {
-                    NEVER - 1
-                } else {
-                    1 + bin as u16
-                }
-            }
+        if !(depth_m >= self.range_min_m) {
+            return 0;
+        }
+        // Non-negative here, so truncation is the floor (and avoids a libm
+        // call on baseline x86-64).
+        let bin = (depth_m - self.range_min_m) / self.resolution_m;
+        if bin >= (NEVER - 2) as f64 {
+            NEVER - 1
+        } else {
+            1 + bin as u16
         }
     }
 
@@ -231,6 +302,7 @@ impl RowRays {
 /// the scene's shapes and every sensor's obstacle map.
 #[derive(Debug, Clone)]
 pub struct Prepared {
+    pub model: RobotModel,
     pub views: Vec<SensorView>,
     pub scene: render::Scene,
     /// Per sensor, the static walls as it sees them (fixed for a placement).
@@ -256,12 +328,15 @@ impl Prepared {
         let views = SensorView::all(scenario, &snapshot.s)?;
         let scene = render::Scene {
             static_shapes: scenario.obstacles.iter().map(|o| o.shape.clone()).collect(),
+            mounting: (0..scenario.obstacles.len())
+                .map(|o| robot.mounted_on.contains(&o))
+                .collect(),
             human: snapshot.human.clone(),
             robot_now: crate::lower::robot::bodies_in_world(robot, &snapshot.q_now),
         };
         let layers: Vec<render::StaticLayer> = views
             .iter()
-            .map(|view| render::static_layer(view, &scene.static_shapes))
+            .map(|view| render::static_layer(view, &scene))
             .collect();
         let obstacles = views
             .iter()
@@ -269,6 +344,7 @@ impl Prepared {
             .map(|(view, layer)| render::obstacle_map_over(view, &scene, layer))
             .collect();
         Ok(Prepared {
+            model: RobotModel::new(robot, &scenario.obstacles),
             views,
             scene,
             layers,
@@ -278,8 +354,8 @@ impl Prepared {
     }
 
     /// The fused verdict of one configuration, its maps computed on the spot.
-    pub fn check_q(&self, robot: &crate::ir::Robot, q: &[f64], early_exit: bool) -> maps::Verdict {
-        let compact = maps::compact_maps_at(robot, &self.views, q);
+    pub fn check_q(&self, q: &[f64], early_exit: bool) -> maps::Verdict {
+        let compact = maps::compact_maps_at(&self.model, &self.views, q);
         maps::fuse(self.views.len(), early_exit, |s| {
             maps::flags(&self.obstacles[s], compact[s].as_ref())
         })

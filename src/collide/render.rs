@@ -143,6 +143,9 @@ pub enum Seen {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Scene {
     pub static_shapes: Vec<Shape>,
+    /// Per static shape: an obstacle the robot is `mounted on` (missing
+    /// entries: not one).
+    pub mounting: Vec<bool>,
     pub human: Vec<Shape>,
     /// The robot's bodies at q_now (padding included).
     pub robot_now: Vec<Shape>,
@@ -159,8 +162,8 @@ pub struct ObstacleMap {
     /// The depth of the nearest surface, `f32::INFINITY` when there is none
     /// before the far end of the window.
     pub surface_m: Vec<f32>,
-    /// The comparison codes, the omission applied (`NEVER` on omitted,
-    /// empty and background pixels).
+    /// The comparison codes: where the pixel's pseudo obstacle starts along
+    /// the ray (0: the whole ray; `NEVER` on omitted and empty pixels).
     pub codes: Vec<u16>,
     /// The box of the pixels whose code is not `NEVER` (empty if none): a
     /// manipulator map outside it cannot be flagged.
@@ -170,6 +173,8 @@ pub struct ObstacleMap {
 impl ObstacleMap {
     /// O_PM: the pixel shows the human (presence sensors), or any surface
     /// nearer than the far end of the range (depth sensors), before omission.
+    /// (A presence pixel that shows a wall is not set, but the ray behind
+    /// the wall is still pseudo obstacle: see `codes`.)
     pub fn presence(&self, pixel: usize) -> bool {
         match self.kind {
             SensorKind::Presence => self.seen[pixel] == Seen::Human,
@@ -203,46 +208,63 @@ fn shapes_on_row(boxes: &[PixelBox], v: u32, out: &mut Vec<usize>) {
 
 /// The obstacle map of `scene` for one sensor. The nearest surface along
 /// each central ray decides the pixel; on a tie the human wins over a wall,
-/// and both over the robot, so that an exact contact is never hidden.
+/// and both over the robot, so that an exact contact is never hidden. The
+/// code of a pixel is where its pseudo obstacle starts along the ray: the
+/// part of the ray that the sensor cannot vouch for is free of obstacles.
 ///
-/// - Presence sensors (background subtraction): O_PM is set where the human
-///   is the nearest surface before the far end of the range; walls are
-///   background (code `NEVER`), a human behind a wall is not seen.
-/// - Depth sensors: O_DM is the depth of the nearest surface (walls
-///   included: a depth camera measures them), rounded down to the
-///   resolution; a surface nearer than `rho_min` gives `rho_min` (the
-///   sensor is blind behind it, so the whole window counts as occluded);
-///   an empty ray gives `rho_max`.
+/// - The human, nearest: a depth sensor measures its depth (rounded down to
+///   the resolution); a presence sensor only knows that something is on the
+///   ray, so the whole ray is pseudo obstacle (code 0).
+/// - A static obstacle, nearest: the sensor cannot see behind it, so the
+///   pseudo obstacle starts at its depth, for a presence sensor as for a
+///   depth sensor (background subtraction removes the wall from O_PM, not
+///   the unknown space behind it). For an obstacle the robot is `mounted
+///   on` it starts one bin deeper, so that the robot resting on its surface
+///   is not flagged (a fastened body is cut at the surface, see
+///   `BodyRays::depth`); a link more than one bin inside it still is.
+/// - A surface nearer than `rho_min` gives `rho_min` (the sensor is blind
+///   behind it, so the whole window counts as occluded); an empty ray
+///   (nothing before `rho_max`) never flags.
 /// - Pixels whose nearest surface is the robot at q_now are omitted.
 pub fn obstacle_map(view: &SensorView, scene: &Scene) -> ObstacleMap {
-    obstacle_map_over(view, scene, &static_layer(view, &scene.static_shapes))
+    obstacle_map_over(view, scene, &static_layer(view, scene))
 }
 
 /// The nearest static surface on every pixel's central ray (infinity where
-/// there is none before the window's far end). Walls do not move and the
-/// sensors are fixed, so an on-line loop computes this once per placement
-/// and renders each snapshot over it with `obstacle_map_over`.
+/// there is none before the window's far end), and whether it belongs to an
+/// obstacle the robot is mounted on. Walls do not move and the sensors are
+/// fixed, so an on-line loop computes this once per placement and renders
+/// each snapshot over it with `obstacle_map_over`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StaticLayer {
     pub depth_m: Vec<f64>,
+    /// The nearest static surface is a mounting obstacle's (on an exact tie
+    /// with another obstacle, the other wins).
+    pub mounting: Vec<bool>,
 }
 
-pub fn static_layer(view: &SensorView, static_shapes: &[Shape]) -> StaticLayer {
+/// The static layer of `scene.static_shapes` (the rest of the scene is
+/// ignored).
+pub fn static_layer(view: &SensorView, scene: &Scene) -> StaticLayer {
+    let static_shapes = &scene.static_shapes;
+    let is_mounting = |i: usize| scene.mounting.get(i).copied().unwrap_or(false);
     let castables: Vec<Castable> = static_shapes.iter().map(Castable::new).collect();
     let boxes = boxes_of(view, static_shapes);
     let width = view.width_px as usize;
-    let mut depth_m = vec![f64::INFINITY; view.n_pixels()];
+    let n = view.n_pixels();
+    let (mut depth_m, mut mounting) = (vec![f64::INFINITY; n], vec![false; n]);
     depth_m
         .par_chunks_mut(width)
+        .zip(mounting.par_chunks_mut(width))
         .enumerate()
-        .for_each_init(Vec::new, |on_row, (v, row)| {
+        .for_each_init(Vec::new, |on_row, (v, (row, mounting_row))| {
             let v = v as u32;
             shapes_on_row(&boxes, v, on_row);
             if on_row.is_empty() {
                 return;
             }
             let rays = view.row_rays(v);
-            for (u, depth) in row.iter_mut().enumerate() {
+            for (u, (depth, mount)) in row.iter_mut().zip(mounting_row.iter_mut()).enumerate() {
                 let u = u as u32;
                 if !on_row.iter().any(|&i| boxes[i].contains(u, v)) {
                     continue;
@@ -254,13 +276,15 @@ pub fn static_layer(view: &SensorView, static_shapes: &[Shape]) -> StaticLayer {
                             .interval(view.pose.position_m, dir)
                             .and_then(|h| h.forward())
                         && hit.t_in < view.range_max_m
+                        && (hit.t_in < *depth || (hit.t_in == *depth && !is_mounting(i)))
                     {
-                        *depth = depth.min(hit.t_in);
+                        *depth = hit.t_in;
+                        *mount = is_mounting(i);
                     }
                 }
             }
         });
-    StaticLayer { depth_m }
+    StaticLayer { depth_m, mounting }
 }
 
 /// Which of two surfaces at the same depth a pixel shows: the human over a
@@ -307,10 +331,11 @@ pub fn obstacle_map_over(view: &SensorView, scene: &Scene, layer: &StaticLayer) 
         .zip(surface_m.par_chunks_mut(width))
         .zip(codes.par_chunks_mut(width))
         .zip(layer.depth_m.par_chunks(width))
+        .zip(layer.mounting.par_chunks(width))
         .enumerate()
         .map_init(
             Vec::new,
-            |on_row, (v, (((seen_row, surface_row), code_row), static_row))| {
+            |on_row, (v, ((((seen_row, surface_row), code_row), static_row), mounting_row))| {
                 let v = v as u32;
                 shapes_on_row(&boxes, v, on_row);
                 let rays = view.row_rays(v);
@@ -352,10 +377,16 @@ pub fn obstacle_map_over(view: &SensorView, scene: &Scene, layer: &StaticLayer) 
                     }
                     let code = match (view.kind, class) {
                         (_, Seen::Nothing | Seen::Robot) => NEVER,
-                        (SensorKind::Presence, Seen::Static) => NEVER,
                         (SensorKind::Presence, Seen::Human) => 0,
+                        // Behind a mounting surface, one bin deeper (the
+                        // robot resting on it is not a collision).
+                        (_, Seen::Static) if mounting_row.get(u).copied().unwrap_or(false) => view
+                            .depth_code(depth)
+                            .max(1)
+                            .saturating_add(1)
+                            .min(NEVER - 1),
                         // A surface before rho_min is reported at rho_min: code 1.
-                        (SensorKind::Depth, _) => view.depth_code(depth).max(1),
+                        _ => view.depth_code(depth).max(1),
                     };
                     seen_row[u] = class;
                     surface_row[u] = depth as f32;
@@ -384,42 +415,103 @@ pub fn obstacle_map_over(view: &SensorView, scene: &Scene, layer: &StaticLayer) 
     }
 }
 
-/// M_DM of one pixel: the largest depth of the robot body on the ray within
-/// the depth window, `None` when the ray does not meet the body there
-/// (M_PM false). A body that crosses the window's far end counts up to it.
-/// `on_row` lists the shapes to test, `boxes` their pixel boxes.
-#[inline]
-pub fn robot_depth(
-    view: &SensorView,
-    shapes: &[Castable],
-    boxes: &[PixelBox],
-    on_row: &[usize],
-    rays: &super::RowRays,
-    u: u32,
-    v: u32,
-) -> Option<f64> {
-    if !on_row.iter().any(|&i| boxes[i].contains(u, v)) {
-        return None;
-    }
-    let dir = rays.at(u)?;
-    let mut deepest: Option<f64> = None;
-    for &i in on_row {
-        if !boxes[i].contains(u, v) {
-            continue;
+/// The robot's bodies at one configuration, ready to cast the rays of one
+/// sensor: each body with its pixel box and whether it is fastened to a
+/// mounting obstacle, and the mounting obstacles (see `RobotModel`).
+pub struct BodyRays {
+    shapes: Vec<Castable>,
+    boxes: Vec<PixelBox>,
+    fastened: Vec<bool>,
+    mounts: Vec<Castable>,
+    mount_boxes: Vec<PixelBox>,
+}
+
+impl BodyRays {
+    /// `fastened[i]` says whether `shapes[i]` is fastened (missing entries:
+    /// not fastened); `mounts` are the mounting obstacles' shapes.
+    pub fn new(view: &SensorView, shapes: &[Shape], fastened: &[bool], mounts: &[Shape]) -> Self {
+        let fastened: Vec<bool> = (0..shapes.len())
+            .map(|i| fastened.get(i).copied().unwrap_or(false))
+            .collect();
+        let any_fastened = fastened.iter().any(|&f| f);
+        let mounts: &[Shape] = if any_fastened { mounts } else { &[] };
+        BodyRays {
+            boxes: boxes_of(view, shapes),
+            shapes: shapes.iter().map(Castable::new).collect(),
+            fastened,
+            mount_boxes: boxes_of(view, mounts),
+            mounts: mounts.iter().map(Castable::new).collect(),
         }
-        let Some(hit) = shapes[i]
-            .interval(view.pose.position_m, dir)
-            .and_then(|h| h.forward())
-        else {
-            continue;
-        };
-        if hit.t_out < view.range_min_m || hit.t_in >= view.range_max_m {
-            continue;
-        }
-        let depth = hit.t_out.min(view.range_max_m);
-        deepest = Some(deepest.map_or(depth, |d: f64| d.max(depth)));
     }
-    deepest
+
+    /// The pixels any body may cover.
+    pub fn reach(&self) -> PixelBox {
+        self.boxes
+            .iter()
+            .fold(PixelBox::default(), |acc, b| acc.union(*b))
+    }
+
+    /// The bodies whose pixel boxes hold row `v`.
+    pub fn on_row(&self, v: u32, out: &mut Vec<usize>) {
+        shapes_on_row(&self.boxes, v, out)
+    }
+
+    /// M_DM of one pixel: the largest depth of the robot body on the ray
+    /// within the depth window, `None` when the ray does not meet the body
+    /// there (M_PM false). A body that crosses the window's far end counts
+    /// up to it. A fastened body is cut where the ray enters a mounting
+    /// obstacle that the body meets on this ray: its part inside and beyond
+    /// is the mounting, not robot. `on_row` is from `on_row(v)`.
+    #[inline]
+    pub fn depth(
+        &self,
+        view: &SensorView,
+        on_row: &[usize],
+        rays: &super::RowRays,
+        u: u32,
+        v: u32,
+    ) -> Option<f64> {
+        if !on_row.iter().any(|&i| self.boxes[i].contains(u, v)) {
+            return None;
+        }
+        let dir = rays.at(u)?;
+        let origin = view.pose.position_m;
+        let mut deepest: Option<f64> = None;
+        for &i in on_row {
+            if !self.boxes[i].contains(u, v) {
+                continue;
+            }
+            let Some(hit) = self.shapes[i]
+                .interval(origin, dir)
+                .and_then(|h| h.forward())
+            else {
+                continue;
+            };
+            let mut t_out = hit.t_out;
+            if self.fastened[i] {
+                for (m, mount) in self.mounts.iter().enumerate() {
+                    if !self.mount_boxes[m].contains(u, v) {
+                        continue;
+                    }
+                    if let Some(inside) = mount.interval(origin, dir).and_then(|h| h.forward())
+                        && inside.t_in <= t_out
+                        && inside.t_out >= hit.t_in
+                    {
+                        t_out = t_out.min(inside.t_in);
+                    }
+                }
+                if !(t_out > hit.t_in) {
+                    continue;
+                }
+            }
+            if t_out < view.range_min_m || hit.t_in >= view.range_max_m {
+                continue;
+            }
+            let depth = t_out.min(view.range_max_m);
+            deepest = Some(deepest.map_or(depth, |d: f64| d.max(depth)));
+        }
+        deepest
+    }
 }
 
 /// The full-image manipulator maps of one configuration (M_PM is
@@ -439,22 +531,23 @@ impl ManipulatorMap {
 }
 
 /// M_PM / M_DM of the robot bodies `shapes` (world coordinates, one
-/// configuration) for one sensor.
+/// configuration, none fastened) for one sensor.
 pub fn manipulator_map(view: &SensorView, shapes: &[Shape]) -> ManipulatorMap {
-    let boxes: Vec<PixelBox> = shapes.iter().map(|s| pixel_box(view, s)).collect();
-    let shapes: Vec<Castable> = shapes.iter().map(Castable::new).collect();
+    manipulator_map_of(view, &BodyRays::new(view, shapes, &[], &[]))
+}
+
+/// M_PM / M_DM of prepared bodies (fastened ones cut at their mounting).
+pub fn manipulator_map_of(view: &SensorView, bodies: &BodyRays) -> ManipulatorMap {
     let width = view.width_px as usize;
     let mut depth_m = vec![0.0f32; view.n_pixels()];
     depth_m
         .par_chunks_mut(width)
         .enumerate()
         .for_each_init(Vec::new, |on_row, (v, row)| {
-            shapes_on_row(&boxes, v as u32, on_row);
+            bodies.on_row(v as u32, on_row);
             let rays = view.row_rays(v as u32);
             for (u, d) in row.iter_mut().enumerate() {
-                if let Some(depth) =
-                    robot_depth(view, &shapes, &boxes, on_row, &rays, u as u32, v as u32)
-                {
+                if let Some(depth) = bodies.depth(view, on_row, &rays, u as u32, v as u32) {
                     // A hit at depth 0 (the focal centre inside the body)
                     // still has to read as a hit.
                     *d = (depth as f32).max(f32::MIN_POSITIVE);
@@ -468,12 +561,7 @@ pub fn manipulator_map(view: &SensorView, shapes: &[Shape]) -> ManipulatorMap {
     }
 }
 
-/// The pixel boxes of a set of shapes and the per-row shape lists helper,
-/// shared with `maps`.
+/// The pixel boxes of a set of shapes.
 pub(crate) fn boxes_of(view: &SensorView, shapes: &[Shape]) -> Vec<PixelBox> {
     shapes.iter().map(|s| pixel_box(view, s)).collect()
-}
-
-pub(crate) fn row_shapes(boxes: &[PixelBox], v: u32, out: &mut Vec<usize>) {
-    shapes_on_row(boxes, v, out)
 }

@@ -3,7 +3,8 @@
 //! VTK legacy structured-points file.
 //!
 //! A cell centre X is classified per sensor from the sensor's obstacle map at
-//! the pixel X projects to (the paper's PO_P = {X : O_PM(P X)} and PO_D =
+//! the pixel X projects to (the paper's PO_P = {X : O_PM(P X)}, widened by
+//! what a static obstacle hides from the presence sensor, and PO_D =
 //! {X : O_DM(P X) <= depth(X) < rho_max}), with the same depth codes as the
 //! image-plane check: free, pseudo obstacle, or not seen (outside the image
 //! or the depth window: the fixed dark area; an omitted robot pixel: the
@@ -14,7 +15,6 @@
 
 use super::render::{ObstacleMap, Seen};
 use super::{NEVER, SensorView};
-use crate::ir::SensorKind;
 use crate::lower::Grid;
 use rayon::prelude::*;
 use std::io::Write;
@@ -46,12 +46,15 @@ pub fn classify_point(view: &SensorView, obstacle: &ObstacleMap, point_m: crate:
     if obstacle.seen[pixel] == Seen::Robot {
         return VARIABLE_DARK;
     }
+    // The same codes for both kinds of sensor: the pseudo obstacle is the
+    // ray from the pixel's code on (all of it where a presence sensor sees
+    // the human, code 0).
     let code = obstacle.codes[pixel];
-    let in_po = match view.kind {
-        SensorKind::Presence => code == 0,
-        SensorKind::Depth => code != NEVER && view.depth_code(depth_m) >= code,
-    };
-    if in_po { PSEUDO_OBSTACLE } else { FREE }
+    if code != NEVER && view.depth_code(depth_m) >= code {
+        PSEUDO_OBSTACLE
+    } else {
+        FREE
+    }
 }
 
 /// The per-sensor classes of every cell (sensor-major, cells in grid order)
