@@ -235,6 +235,70 @@ fn bad_requests_are_errors_that_say_why() {
 }
 
 #[test]
+fn a_snapshot_is_refused_with_every_problem_and_its_json_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let (scenario, _) = scene(dir.path());
+    let path = dir.path().join("bad.json");
+    // No `human` key, a shape without a radius, an unknown key, q_now out of
+    // its range, and a placement outside its bounds: all reported at once.
+    std::fs::write(
+        &path,
+        r#"{"q_now": {"q1": "150deg", "q2": "120deg", "q3": "30deg"},
+            "placement": {"unused": 2}, "colour": "red"}"#,
+    )
+    .unwrap();
+    let problems = run_on(
+        &args(&["--snapshot", path.to_str().unwrap()]),
+        scenario.clone(),
+    )
+    .unwrap_err();
+    let text = problems.join("\n");
+    for expected in [
+        "human: missing",
+        "colour: unknown key",
+        "q_now.q2: 120.0000deg is outside the joint's range -90.0000deg .. 90.0000deg",
+    ] {
+        assert!(text.contains(expected), "missing {expected:?} in\n{text}");
+    }
+    // With the text fixed, the placement outside its bounds is refused, as
+    // `cellc eval` refuses it; and so is one that `--at` moves outside.
+    std::fs::write(
+        &path,
+        r#"{"human": [], "q_now": {"q1": "150deg", "q2": "20deg", "q3": "30deg"},
+            "placement": {"unused": 2}}"#,
+    )
+    .unwrap();
+    let problems = run_on(
+        &args(&["--snapshot", path.to_str().unwrap()]),
+        scenario.clone(),
+    )
+    .unwrap_err();
+    assert!(
+        problems[0].contains("placement: `unused` = 2 violates its bound unused <= 1"),
+        "{problems:?}"
+    );
+    std::fs::write(
+        &path,
+        r#"{"human": [], "q_now": {"q1": "150deg", "q2": "20deg", "q3": "30deg"},
+            "placement": {"unused": 0.5}}"#,
+    )
+    .unwrap();
+    assert!(
+        run_on(
+            &args(&["--snapshot", path.to_str().unwrap()]),
+            scenario.clone()
+        )
+        .is_ok()
+    );
+    let problems = run_on(
+        &args(&["--snapshot", path.to_str().unwrap(), "--at", "unused=-1"]),
+        scenario,
+    )
+    .unwrap_err();
+    assert!(problems[0].contains("with --at"), "{problems:?}");
+}
+
+#[test]
 fn the_shipped_example_snapshot_checks_against_the_paper_scenario_b() {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper/b-two-sensors.cell");
     let snap =

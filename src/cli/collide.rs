@@ -106,7 +106,7 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
     // overrode is unchanged here; tests pass a scenario built in code.
     let scenario = crate::cli::common::apply_overrides(scenario, &args.scenario)
         .map_err(|e| one(e.to_string()))?;
-    let snapshot = Snapshot::load(&args.snapshot)?;
+    let (snapshot, mut problems) = Snapshot::load(&args.snapshot)?;
     if let Some(named) = snapshot.scenario_path(&args.snapshot)
         && !same_file(&named, &args.scenario.file)
     {
@@ -117,7 +117,15 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
         )));
     }
     let base_dir = args.snapshot.parent().unwrap_or(Path::new(""));
-    let mut resolved = snapshot.resolve(&scenario, base_dir)?;
+    // The problems of the text and of its resolution, reported together.
+    let mut resolved = match snapshot.resolve(&scenario, base_dir) {
+        Ok(resolved) if problems.is_empty() => resolved,
+        Ok(_) => return Err(problems),
+        Err(more) => {
+            problems.extend(more);
+            return Err(problems);
+        }
+    };
     if !args.scenario.at.is_empty() {
         // `--at` overrides the snapshot's placement, parameter by parameter.
         let mut from_snapshot = scenario.clone();
@@ -125,6 +133,13 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
             param.start = *value;
         }
         resolved.s = resolve_at(&from_snapshot, &args.scenario.at).map_err(one)?;
+        let violations = crate::collide::snapshot::placement_violations(&scenario, &resolved.s);
+        if !violations.is_empty() {
+            return Err(violations
+                .into_iter()
+                .map(|v| format!("the placement with --at: {v}"))
+                .collect());
+        }
     }
     let robot = scenario
         .robot

@@ -44,6 +44,7 @@ pub mod render;
 pub mod report;
 pub mod request;
 pub mod snapshot;
+pub mod snapshot_json;
 pub mod testing;
 pub mod volume;
 

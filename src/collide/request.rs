@@ -38,15 +38,8 @@ pub fn parse_q(robot: &Robot, q_now: &[f64], text: &str) -> Result<Vec<f64>, Vec
             &Value::Text(value.trim().to_string()),
         )
         .map_err(|e| one(format!("--q `{item}`: {e}")))?;
-        let (lo, hi) = robot.joints[index].range;
-        if !(lo - 1e-12 <= q[index] && q[index] <= hi + 1e-12) {
-            let (lo, hi, unit) = match robot.joints[index].kind {
-                JointKind::Revolute => (lo.to_degrees(), hi.to_degrees(), "deg"),
-                JointKind::Prismatic => (lo * 100.0, hi * 100.0, "cm"),
-            };
-            return Err(one(format!(
-                "--q `{item}`: outside the joint's range {lo:.4}{unit} .. {hi:.4}{unit}"
-            )));
+        if let Some(e) = super::snapshot::range_problem(&robot.joints[index], q[index]) {
+            return Err(one(format!("--q `{item}`: {e}")));
         }
     }
     Ok(q)

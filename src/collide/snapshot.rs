@@ -9,39 +9,10 @@
 //! always carries its unit (`"30deg"`, `"-40cm"`). Every problem found is
 //! reported, not only the first.
 
-use crate::ir::{IDENTITY, JointKind, Mat3, Scenario, Shape, Vec3};
+use crate::ir::{JointKind, Mat3, Scenario, Shape};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-/// A shape as written in a snapshot (SI units in the key names).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ShapeSpec {
-    /// A box; `rotation` (row-major, columns are the box axes) defaults to
-    /// the identity.
-    Box {
-        centre_m: Vec3,
-        half_extent_m: Vec3,
-        #[serde(default)]
-        rotation: Option<Mat3>,
-    },
-    Cylinder {
-        base_m: Vec3,
-        axis: Vec3,
-        length_m: f64,
-        radius_m: f64,
-    },
-    Sphere {
-        centre_m: Vec3,
-        radius_m: f64,
-    },
-    Capsule {
-        a_m: Vec3,
-        b_m: Vec3,
-        radius_m: f64,
-    },
-}
 
 /// A number, or a string with a unit.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -51,21 +22,21 @@ pub enum Value {
     Text(String),
 }
 
-/// The snapshot file as written.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// The snapshot file as written (see `snapshot_json::read`), the values
+/// not yet resolved against a scenario.
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Snapshot {
     /// The scenario file, relative to the snapshot's directory.
-    #[serde(default)]
     pub scenario: Option<String>,
     /// The human's body at this instant, world frame.
-    #[serde(default)]
-    pub human: Vec<ShapeSpec>,
+    pub human: Vec<Shape>,
     /// The robot's current configuration, by joint name.
     pub q_now: BTreeMap<String, Value>,
     /// Parameter values by name, or `{"from_result": "result.json"}`.
-    #[serde(default)]
     pub placement: BTreeMap<String, Value>,
+    /// JSON paths of entries of `q_now` and `placement` that were present
+    /// but unreadable (already reported, not to be reported as missing).
+    pub unreadable: Vec<String>,
 }
 
 /// A snapshot resolved against a scenario, SI throughout.
@@ -82,19 +53,25 @@ pub struct Resolved {
 }
 
 impl Snapshot {
+    /// The snapshot in `text`, or every problem found in it.
     pub fn parse(text: &str) -> Result<Snapshot, Vec<String>> {
-        serde_json::from_str(text).map_err(|e| vec![format!("the snapshot is not valid: {e}")])
+        match super::snapshot_json::read(text) {
+            Ok((snapshot, problems)) if problems.is_empty() => Ok(snapshot),
+            Ok((_, problems)) => Err(problems),
+            Err(e) => Err(vec![e]),
+        }
     }
 
-    pub fn load(path: &Path) -> Result<Snapshot, Vec<String>> {
+    /// The snapshot of a file and the problems found in it (each prefixed
+    /// with the path); `Err` when it cannot be read or is not JSON. The
+    /// caller reports the problems together with those of `resolve`.
+    pub fn load(path: &Path) -> Result<(Snapshot, Vec<String>), Vec<String>> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| vec![format!("cannot read the snapshot {}: {e}", path.display())])?;
-        Self::parse(&text).map_err(|problems| {
-            problems
-                .into_iter()
-                .map(|p| format!("{}: {p}", path.display()))
-                .collect()
-        })
+        let prefix = |p: String| format!("{}: {p}", path.display());
+        let (snapshot, problems) =
+            super::snapshot_json::read(&text).map_err(|e| vec![prefix(e)])?;
+        Ok((snapshot, problems.into_iter().map(prefix).collect()))
     }
 
     /// The scenario path the snapshot names, relative to its own directory.
@@ -105,28 +82,26 @@ impl Snapshot {
 
     /// Resolves names, units and shapes against `scenario`. `base_dir` is
     /// the snapshot's directory (for `from_result`).
+    /// Every joint must be given and within its range, and the placement
+    /// within the parameters' bounds and constraints (as `--q` and `cellc
+    /// eval` require); every problem is reported, with its JSON path.
     pub fn resolve(&self, scenario: &Scenario, base_dir: &Path) -> Result<Resolved, Vec<String>> {
         let mut problems = Vec::new();
         let mut warnings = Vec::new();
-        let human: Vec<Shape> = self
-            .human
-            .iter()
-            .enumerate()
-            .filter_map(|(i, spec)| match spec.to_shape() {
-                Ok(shape) => Some(shape),
-                Err(e) => {
-                    problems.push(format!("human shape {}: {e}", i + 1));
-                    None
-                }
-            })
-            .collect();
-        let q_now = resolve_q(scenario, &self.q_now, &mut problems);
+        let q_now = self.resolve_q(scenario, &mut problems);
         let s = self.resolve_placement(scenario, base_dir, &mut problems, &mut warnings);
+        if problems.is_empty() {
+            problems.extend(
+                placement_violations(scenario, &s)
+                    .into_iter()
+                    .map(|v| format!("placement: {v}")),
+            );
+        }
         if problems.is_empty() {
             Ok(Resolved {
                 s,
                 q_now,
-                human,
+                human: self.human.clone(),
                 warnings,
             })
         } else {
@@ -154,7 +129,8 @@ impl Snapshot {
             }
             Some(_) => {
                 problems.push(
-                    "placement: `from_result` must be the only key and name a file".to_string(),
+                    "placement.from_result: must be the only key of `placement` and name a file"
+                        .to_string(),
                 );
                 return s;
             }
@@ -165,7 +141,7 @@ impl Snapshot {
             let Some(index) = scenario.param_index(name) else {
                 let known: Vec<&str> = scenario.params.iter().map(|p| p.name.as_str()).collect();
                 problems.push(format!(
-                    "placement: no parameter `{name}`; the scenario declares: {}",
+                    "placement.{name}: no parameter `{name}`; the scenario declares: {}",
                     known.join(", ")
                 ));
                 continue;
@@ -183,11 +159,14 @@ impl Snapshot {
                     s[index] = x;
                     given[index] = true;
                 }
-                Err(e) => problems.push(format!("placement `{name}`: {e}")),
+                Err(e) => problems.push(format!("placement.{name}: {e}")),
             }
         }
         for (param, given) in scenario.params.iter().zip(&given) {
-            if !given {
+            let unreadable = self
+                .unreadable
+                .contains(&format!("placement.{}", param.name));
+            if !given && !unreadable {
                 warnings.push(format!(
                     "placement: `{}` is not given; its start value is used",
                     param.name
@@ -198,39 +177,97 @@ impl Snapshot {
     }
 }
 
-fn resolve_q(
-    scenario: &Scenario,
-    q_now: &BTreeMap<String, Value>,
-    problems: &mut Vec<String>,
-) -> Vec<f64> {
-    let Some(robot) = &scenario.robot else {
-        problems.push("the scenario declares no robot, so there is nothing to check".to_string());
-        return Vec::new();
-    };
-    let mut q = vec![f64::NAN; robot.joints.len()];
-    for (name, value) in q_now {
-        let Some(index) = robot.joints.iter().position(|j| &j.name == name) else {
-            let known: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
-            problems.push(format!(
-                "q_now: no joint `{name}`; the robot has: {}",
-                known.join(", ")
-            ));
-            continue;
+impl Snapshot {
+    fn resolve_q(&self, scenario: &Scenario, problems: &mut Vec<String>) -> Vec<f64> {
+        let Some(robot) = &scenario.robot else {
+            problems
+                .push("the scenario declares no robot, so there is nothing to check".to_string());
+            return Vec::new();
         };
-        match joint_value(robot.joints[index].kind, value) {
-            Ok(x) => q[index] = x,
-            Err(e) => problems.push(format!("q_now `{name}`: {e}")),
+        let mut q = vec![f64::NAN; robot.joints.len()];
+        for (name, value) in &self.q_now {
+            let Some(index) = robot.joints.iter().position(|j| &j.name == name) else {
+                let known: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
+                problems.push(format!(
+                    "q_now.{name}: no joint `{name}`; the robot has: {}",
+                    known.join(", ")
+                ));
+                continue;
+            };
+            let joint = &robot.joints[index];
+            match joint_value(joint.kind, value) {
+                Ok(x) => match range_problem(joint, x) {
+                    None => q[index] = x,
+                    Some(e) => problems.push(format!("q_now.{name}: {e}")),
+                },
+                Err(e) => problems.push(format!("q_now.{name}: {e}")),
+            }
         }
+        for (joint, value) in robot.joints.iter().zip(&q) {
+            let present = self.q_now.contains_key(&joint.name)
+                || self.unreadable.contains(&format!("q_now.{}", joint.name));
+            if value.is_nan() && !present {
+                problems.push(format!("q_now.{}: missing; give every joint", joint.name));
+            }
+        }
+        q
     }
-    for (joint, value) in robot.joints.iter().zip(&q) {
-        if value.is_nan() && q_now.contains_key(&joint.name) {
-            continue;
-        }
-        if value.is_nan() {
-            problems.push(format!("q_now: joint `{}` is not given", joint.name));
-        }
+}
+
+/// Why a joint value is outside the joint's range, in the joint's units.
+pub fn range_problem(joint: &crate::ir::Joint, value: f64) -> Option<String> {
+    let (lo, hi) = joint.range;
+    if lo - 1e-12 <= value && value <= hi + 1e-12 {
+        return None;
     }
-    q
+    let (scale, unit) = match joint.kind {
+        JointKind::Revolute => (180.0 / std::f64::consts::PI, "deg"),
+        JointKind::Prismatic => (100.0, "cm"),
+    };
+    Some(format!(
+        "{:.4}{unit} is outside the joint's range {:.4}{unit} .. {:.4}{unit}",
+        value * scale,
+        lo * scale,
+        hi * scale
+    ))
+}
+
+/// The bounds and constraints a placement violates, as text (`cellc eval`
+/// refuses the same placements).
+pub fn placement_violations(scenario: &Scenario, s: &[f64]) -> Vec<String> {
+    if let Some(i) = s.iter().position(|x| !x.is_finite()) {
+        return vec![format!(
+            "`{}` is not a finite number",
+            scenario.params[i].name
+        )];
+    }
+    let polytope = crate::polytope::Polytope::from_scenario(scenario);
+    polytope
+        .violations(s, crate::prob::engine::FEASIBILITY_TOLERANCE)
+        .iter()
+        .map(|v| {
+            let bound = |i: usize, op: &str, value: f64| {
+                let p = &scenario.params[i];
+                let shown = crate::units::from_si(value, &p.display_unit);
+                format!(
+                    "`{}` = {}{} violates its bound {} {op} {shown}{}",
+                    p.name,
+                    crate::units::from_si(s[i], &p.display_unit),
+                    p.display_unit,
+                    p.name,
+                    p.display_unit
+                )
+            };
+            match v.origin {
+                crate::polytope::RowOrigin::Constraint(i) => format!(
+                    "violates the constraint `{}` (by {:.3e} in SI units)",
+                    scenario.constraints[i].text, v.amount
+                ),
+                crate::polytope::RowOrigin::Lower(i) => bound(i, ">=", scenario.params[i].lower),
+                crate::polytope::RowOrigin::Upper(i) => bound(i, "<=", scenario.params[i].upper),
+            }
+        })
+        .collect()
 }
 
 /// A joint value: SI for a bare number, else a quantity of the joint's
@@ -268,83 +305,8 @@ fn finite(values: &[f64]) -> bool {
     values.iter().all(|x| x.is_finite())
 }
 
-impl ShapeSpec {
-    /// The IR shape, or why it is not a valid solid.
-    pub fn to_shape(&self) -> Result<Shape, String> {
-        let positive = |x: f64, what: &str| {
-            if x.is_finite() && x > 0.0 {
-                Ok(())
-            } else {
-                Err(format!("{what} must be a positive finite number"))
-            }
-        };
-        let finite_point = |p: &Vec3, what: &str| {
-            if finite(p) {
-                Ok(())
-            } else {
-                Err(format!("{what} must be finite"))
-            }
-        };
-        match self {
-            ShapeSpec::Box {
-                centre_m,
-                half_extent_m,
-                rotation,
-            } => {
-                finite_point(centre_m, "centre_m")?;
-                for h in half_extent_m {
-                    positive(*h, "every half_extent_m")?;
-                }
-                let rotation = rotation.unwrap_or(IDENTITY);
-                check_rotation(&rotation)?;
-                Ok(Shape::Box {
-                    centre_m: *centre_m,
-                    half_extent_m: *half_extent_m,
-                    rotation,
-                })
-            }
-            ShapeSpec::Cylinder {
-                base_m,
-                axis,
-                length_m,
-                radius_m,
-            } => {
-                finite_point(base_m, "base_m")?;
-                let axis = crate::lower::geom::normalize(*axis)
-                    .ok_or("axis must be a non-zero finite vector")?;
-                positive(*length_m, "length_m")?;
-                positive(*radius_m, "radius_m")?;
-                Ok(Shape::Cylinder {
-                    base_m: *base_m,
-                    axis,
-                    length_m: *length_m,
-                    radius_m: *radius_m,
-                })
-            }
-            ShapeSpec::Sphere { centre_m, radius_m } => {
-                finite_point(centre_m, "centre_m")?;
-                positive(*radius_m, "radius_m")?;
-                Ok(Shape::Sphere {
-                    centre_m: *centre_m,
-                    radius_m: *radius_m,
-                })
-            }
-            ShapeSpec::Capsule { a_m, b_m, radius_m } => {
-                finite_point(a_m, "a_m")?;
-                finite_point(b_m, "b_m")?;
-                positive(*radius_m, "radius_m")?;
-                Ok(Shape::Capsule {
-                    a_m: *a_m,
-                    b_m: *b_m,
-                    radius_m: *radius_m,
-                })
-            }
-        }
-    }
-}
-
 /// A rotation must be orthonormal with determinant +1 (to 1e-6).
-fn check_rotation(r: &Mat3) -> Result<(), String> {
+pub(super) fn check_rotation(r: &Mat3) -> Result<(), String> {
     if !r.iter().all(|row| finite(row)) {
         return Err("rotation must be finite".to_string());
     }
@@ -409,28 +371,85 @@ mod tests {
         assert!(resolved.warnings.is_empty());
     }
 
+    /// Every problem of the text and of its resolution, as `cellc collide`
+    /// reports them.
+    fn problems(text: &str, scenario: &Scenario) -> String {
+        let (snapshot, mut problems) = crate::collide::snapshot_json::read(text).unwrap();
+        if let Err(more) = snapshot.resolve(scenario, Path::new(".")) {
+            problems.extend(more);
+        }
+        problems.join("\n")
+    }
+
     #[test]
-    fn every_problem_is_reported() {
-        let snapshot = Snapshot::parse(
+    fn every_problem_is_reported_with_its_json_path() {
+        let text = problems(
             r#"{"human": [{"type": "sphere", "centre_m": [1, 1, 1], "radius_m": -1},
                           {"type": "box", "centre_m": [0, 0, 0], "half_extent_m": [1, 1, 1],
-                           "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}],
-                "q_now": {"q1": "90cm", "elbow": 1},
+                           "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]},
+                          {"type": "cone"},
+                          {"type": "capsule", "a_m": [0, 0], "b_m": [0, 0, 1], "radius_m": 0.1,
+                           "colour": "red"}],
+                "humans": [],
+                "q_now": {"q1": "90cm", "elbow": 1, "q3": "400deg"},
                 "placement": {"nope": 1}}"#,
-        )
-        .unwrap();
-        let problems = snapshot.resolve(&scenario(), Path::new(".")).unwrap_err();
-        let text = problems.join("\n");
+            &scenario(),
+        );
         for expected in [
-            "human shape 1",
-            "reflection",
-            "q_now `q1`",
-            "no joint `elbow`",
-            "joint `q2` is not given",
-            "no parameter `nope`",
+            "human[0].radius_m: must be positive",
+            "human[1].rotation: rotation must be a proper rotation",
+            "human[2].type: `cone` is not a shape",
+            "human[3].a_m: must be [x, y, z]",
+            "human[3].colour: unknown key",
+            "humans: unknown key; did you mean `human`?",
+            "q_now.q1: ",
+            "q_now.elbow: no joint `elbow`",
+            "q_now.q2: missing",
+            "q_now.q3: 400.0000deg is outside the joint's range",
+            "placement.nope: no parameter `nope`",
         ] {
             assert!(text.contains(expected), "missing {expected:?} in\n{text}");
         }
+        // A joint given badly is not reported as missing too.
+        assert!(!text.contains("q_now.q1: missing"), "{text}");
+    }
+
+    #[test]
+    fn a_missing_human_is_not_an_empty_scene() {
+        let text = problems(r#"{"q_now": {"q1": 0, "q2": 0, "q3": 0}}"#, &scenario());
+        assert!(text.starts_with("human: missing"), "{text}");
+        let empty = Snapshot::parse(r#"{"human": [], "q_now": {"q1": 0, "q2": 0, "q3": 0}}"#)
+            .unwrap()
+            .resolve(&scenario(), Path::new("."))
+            .unwrap();
+        assert!(empty.human.is_empty());
+    }
+
+    #[test]
+    fn a_placement_outside_the_bounds_or_the_constraints_is_refused() {
+        let mut scenario = scenario();
+        scenario.constraints.push(crate::ir::Constraint {
+            coeffs: vec![1.0, 1.0],
+            rhs: 0.5,
+            kind: crate::ir::ConstraintKind::LessEq,
+            text: "x + s <= 0.5".into(),
+            span: None,
+        });
+        let q = r#""human": [], "q_now": {"q1": 0, "q2": 0, "q3": 0}"#;
+        let text = problems(
+            &format!(r#"{{{q}, "placement": {{"x": 300, "s": 0.5}}}}"#),
+            &scenario,
+        );
+        assert!(
+            text.contains("placement: `x` = 300cm violates its bound x <= 100cm"),
+            "{text}"
+        );
+        assert!(
+            text.contains("violates the constraint `x + s <= 0.5`"),
+            "{text}"
+        );
+        let fine = format!(r#"{{{q}, "placement": {{"x": 10, "s": 0.2}}}}"#);
+        assert_eq!(problems(&fine, &scenario), "");
     }
 
     #[test]
@@ -442,23 +461,25 @@ mod tests {
         )
         .unwrap();
         let snapshot = Snapshot::parse(
-            r#"{"q_now": {"q1": 0, "q2": 0, "q3": 0}, "placement": {"from_result": "result.json"}}"#,
+            r#"{"human": [], "q_now": {"q1": 0, "q2": 0, "q3": 0}, "placement": {"from_result": "result.json"}}"#,
         )
         .unwrap();
         let resolved = snapshot.resolve(&scenario(), dir.path()).unwrap();
         assert!((resolved.s[0] - 0.1).abs() < 1e-12);
         assert_eq!(resolved.s[1], 0.9688);
         let missing = Snapshot::parse(
-            r#"{"q_now": {"q1": 0, "q2": 0, "q3": 0}, "placement": {"from_result": "none.json"}}"#,
+            r#"{"human": [], "q_now": {"q1": 0, "q2": 0, "q3": 0}, "placement": {"from_result": "none.json"}}"#,
         )
         .unwrap();
         assert!(missing.resolve(&scenario(), dir.path()).is_err());
     }
 
     #[test]
-    fn unknown_keys_and_bad_json_are_errors_not_panics() {
-        assert!(Snapshot::parse(r#"{"q_now": {}, "humans": []}"#).is_err());
-        assert!(Snapshot::parse(r#"{"q_now": {}, "human": [{"type": "cone"}]}"#).is_err());
+    fn bad_json_is_an_error_not_a_panic() {
+        assert!(Snapshot::parse(r#"{"human": [], "q_now": {}, "humans": []}"#).is_err());
+        assert!(Snapshot::parse(r#"{"human": [{"type": "cone"}], "q_now": {}}"#).is_err());
         assert!(Snapshot::parse("not json").is_err());
+        assert!(Snapshot::parse("[1, 2]").is_err());
+        assert!(Snapshot::parse(r#"{"human": 3, "q_now": []}"#).is_err());
     }
 }
