@@ -97,9 +97,10 @@ fn example_a_wall_sweep_shape_and_presence_optimum() {
 
 #[test]
 fn example_a_mean_aggregation_puts_depth_below_presence() {
-    // With the mean aggregation (MODEL.md section 6) depth is below
-    // presence everywhere but next to s = 0.5 (within 1.1 %), and the
-    // wall position is the strict maximum.
+    // With the mean aggregation (MODEL.md section 6) depth is never above
+    // presence: strictly below wherever a sensor sees some of the cell, and
+    // equal on the wall plateau, where the wall hides the whole cell from
+    // either kind of sensor. The wall position is the strict maximum.
     let mut depth = coarse("a-depth");
     let mut presence = coarse("a-presence");
     depth.objective.aggregate = Aggregate::Mean;
@@ -110,7 +111,7 @@ fn example_a_mean_aggregation_puts_depth_below_presence() {
     assert_eq!(jd[0], max_d);
     for i in 0..=40 {
         assert!(
-            jd[i] <= jp[i] * 1.011,
+            jd[i] < jp[i] || (jd[i] == jp[i] && jd[i] == jd[0]),
             "s = {}: {} vs {}",
             i as f64 / 40.0,
             jd[i],
@@ -118,7 +119,7 @@ fn example_a_mean_aggregation_puts_depth_below_presence() {
         );
     }
     let below = (0..=40).filter(|&i| jd[i] < jp[i]).count();
-    assert!(below >= 37, "depth below presence at {below} of 41 points");
+    assert!(below >= 33, "depth below presence at {below} of 41 points");
 }
 
 #[test]

@@ -10,8 +10,13 @@ fn load(name: &str) -> cellc::ir::Scenario {
         .join("scenarios")
         .join(name);
     let checked = check_file(&path);
+    // The reconstruction's wall stands within the arm's reach: the sampled
+    // configurations that run into it are left out of P_R, with a warning.
     assert!(
-        checked.diagnostics.is_empty(),
+        checked
+            .diagnostics
+            .iter()
+            .all(|d| d.code == "cell::check::samples_in_obstacle" && !d.is_error()),
         "{name}: {:#?}",
         checked.diagnostics
     );

@@ -6,8 +6,8 @@
 //! pixel box of the robot's image plus run-length rows: each `Run` is a
 //! stretch of consecutive robot pixels of one image row with their depth
 //! codes, kept as a 16-bit base and one byte per pixel above it (a run is
-//! split where its codes would span more than 255). Presence maps and runs
-//! of equal codes store no bytes at all. The check of a configuration walks
+//! split where its codes would span more than 255). Runs of equal codes
+//! store no bytes at all. The check of a configuration walks
 //! its runs against the obstacle map's codes: a pixel is flagged when the
 //! manipulator code reaches the obstacle code (see `collide` for the codes).
 
