@@ -122,7 +122,8 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
         Ok(resolved) if problems.is_empty() => resolved,
         Ok(_) => return Err(problems),
         Err(more) => {
-            problems.extend(more);
+            let file = args.snapshot.display();
+            problems.extend(more.into_iter().map(|p| format!("{file}: {p}")));
             return Err(problems);
         }
     };
