@@ -12,6 +12,9 @@
 //! subtracted at the end. Solids are closed: two shapes that only touch
 //! (distance 0, a robot base standing on a table top) meet.
 
+// `!(x > 0.0)` is deliberate: a NaN must take the rejecting branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::geom::{add, cross, dot, normalize, scale, sub};
 use super::shape::bounding_box;
 use crate::ir::{Shape, Vec3};
@@ -300,12 +303,8 @@ fn closest_on_tetrahedron(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> Option<(Vec3, V
     let mut best: Option<(Vec3, Vec<Vec3>)> = None;
     let mut any_outside = false;
     for (p, q, r, opposite) in faces {
-        let is_outside = match outside(p, q, r, opposite) {
-            Some(o) => o,
-            // Flat: treat every face as a candidate.
-            None => true,
-        };
-        if !is_outside {
+        // A flat tetrahedron (`None`): every face is a candidate.
+        if !outside(p, q, r, opposite).unwrap_or(true) {
             continue;
         }
         any_outside = true;
