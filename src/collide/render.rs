@@ -489,18 +489,22 @@ impl BodyRays {
             };
             let mut t_out = hit.t_out;
             if self.fastened[i] {
+                let mut cut = false;
                 for (m, mount) in self.mounts.iter().enumerate() {
                     if !self.mount_boxes[m].contains(u, v) {
                         continue;
                     }
                     if let Some(inside) = mount.interval(origin, dir).and_then(|h| h.forward())
-                        && inside.t_in <= t_out
+                        && inside.t_in <= hit.t_out
                         && inside.t_out >= hit.t_in
                     {
                         t_out = t_out.min(inside.t_in);
+                        cut = true;
                     }
                 }
-                if !(t_out > hit.t_in) {
+                // Entering the mounting where it enters the body (or
+                // before): nothing of the body is in front of it.
+                if cut && !(t_out > hit.t_in) {
                     continue;
                 }
             }
