@@ -21,6 +21,11 @@ const CASES: &[(&str, &str)] = &[
         "# head\n\nrobot r { # trailing\n    # own line\n    padding 1 cm # why\n}\n# tail\n",
     ),
     (
+        // The comma between names, and the comma between statements.
+        "robot r { mounted   on  table ,plate, padding 1 cm }\n",
+        "robot r {\n    mounted on table, plate\n    padding 1 cm\n}\n",
+    ),
+    (
         "constraint 2 * a+b-10 cm<=-a\nconstraint - a + 0.5 >= 0\n",
         "constraint 2*a + b - 10 cm <= -a\nconstraint -a + 0.5 >= 0\n",
     ),
