@@ -191,12 +191,17 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
                 }
             };
             let out = if consistent {
-                let volume =
-                    robot::robot_prior_volume(robot, grid, scenario.objective.eps, &on_step);
+                let volume = robot::robot_prior_volume(
+                    robot,
+                    &scenario.obstacles,
+                    grid,
+                    scenario.objective.eps,
+                    &on_step,
+                );
                 (volume.p_robot, volume.weight, volume.mu_robot)
             } else {
                 (
-                    robot::robot_prior(robot, grid, &on_step),
+                    robot::robot_prior(robot, &scenario.obstacles, grid, &on_step),
                     Vec::new(),
                     Vec::new(),
                 )

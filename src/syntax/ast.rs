@@ -347,6 +347,11 @@ pub enum RobotStmt {
     Sample(Sample, Span),
     /// `thickness 14 cm`: the links' thickness along a line of sight.
     Thickness(Quantity, Span),
+    /// `mounted on NAME, ...`: the static obstacles the robot stands on.
+    Mounted {
+        names: Vec<Spanned<String>>,
+        span: Span,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
