@@ -343,7 +343,7 @@ fn the_table_scenario_puts_no_robot_probability_inside_the_table() {
             .count()
     };
     // For the record: cells whose cube (not only its centre) overlaps the
-    // table, the conservative wall cells of MODEL.md section 10.
+    // table, the conservative wall cells of docs/model.md section 9.
     let touches_table = |cell: usize| {
         let centre = grid.centre(cell);
         scenario.obstacles.iter().any(|o| {

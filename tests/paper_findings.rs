@@ -1,4 +1,4 @@
-//! Tests of the paper's findings (MODEL.md section 9, issue 6) on the four
+//! Tests of the paper's findings (docs/results.md) on the four
 //! paper scenarios at a coarse resolution (6 cm cells, 160 x 120 images),
 //! through the library: sweeps with `cellc::sweep`, searches with
 //! `cellc::solve`. Where the reconstruction does not reproduce a finding,
@@ -100,7 +100,7 @@ fn example_a_wall_sweep_shape_and_presence_optimum() {
 
 #[test]
 fn example_a_mean_aggregation_puts_depth_below_presence() {
-    // With the mean aggregation (MODEL.md section 6) depth is never above
+    // With the mean aggregation (docs/model.md section 6) depth is never above
     // presence: strictly below wherever a sensor sees some of the cell, and
     // equal on the wall plateau, where the wall hides the whole cell from
     // either kind of sensor. The wall position is the strict maximum.

@@ -1,4 +1,4 @@
-//! MODEL.md section 5 states the slice priors in the log domain, as one
+//! docs/model.md section 5 states the slice priors in the log domain, as one
 //! sparse product: log(1 - P(S)) = A log(1 - P(C)), with factors equal to
 //! zero (walls, P = 1) counted apart. The engine computes the same numbers
 //! as plain products of the complements 1 - P(C), where a wall's factor is

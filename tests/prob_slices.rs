@@ -1,5 +1,5 @@
 //! Stage 4 tests: the per-ray recurrences against the independent oracle
-//! `tests/data/vectors/slices.json` (MODEL.md section 5), and against a
+//! `tests/data/vectors/slices.json` (docs/model.md section 5), and against a
 //! direct loop over the printed formulas on random rays.
 
 use cellc::prob::slices::{depth_ray, presence_ray_from_priors};

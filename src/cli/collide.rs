@@ -1,5 +1,5 @@
 //! The `cellc collide` command: the on-line collision check of a snapshot
-//! (MODEL.md section 8) for the configurations asked, with text or JSON
+//! (docs/collide.md) for the configurations asked, with text or JSON
 //! output, PNG images of the maps and the pseudo-obstacle volume as VTK.
 
 // `!(x > 0.0)` is deliberate throughout: a NaN must take the rejecting branch.

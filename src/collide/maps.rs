@@ -1,5 +1,5 @@
 //! On-line collision check: compact manipulator maps and the check itself,
-//! tests [3] and [4] per sensor and the fusion [5] over sensors (MODEL.md
+//! tests [3] and [4] per sensor and the fusion [5] over sensors (docs/model.md
 //! section 8).
 //!
 //! A manipulator map of one configuration for one sensor is stored as the

@@ -1,5 +1,5 @@
 //! Stage "collide": the on-line multi-sensor collision check of the paper's
-//! section III (MODEL.md section 8), computed in the sensors' image planes
+//! section III (docs/collide.md), computed in the sensors' image planes
 //! without any 3-D reconstruction.
 //!
 //! The data flow, one file per step:

@@ -2,7 +2,7 @@
 //! obstacle map of a snapshot (O_PM / O_DM, with the robot's own pixels
 //! omitted) and the manipulator maps M_PM(q) / M_DM(q) of one configuration.
 //!
-//! Only each pixel's central ray is cast (MODEL.md section 3: pixel centres
+//! Only each pixel's central ray is cast (docs/model.md section 3: pixel centres
 //! at `+0.5`), against only the shapes whose projected bounding box covers
 //! the pixel. Pixels are independent, so the maps have the same bits for any
 //! number of threads.

@@ -1,4 +1,4 @@
-//! Stage 3 (lower): one sensor at one pose -> its `Incidence` (MODEL.md
+//! Stage 3 (lower): one sensor at one pose -> its `Incidence` (docs/model.md
 //! section 4): per pixel the cells its ray or k x k sub-rays cross, clipped
 //! to the range, ordered by centre depth and binned into depth slices; and
 //! the reference forms derived from it (the faer matrix A, the row labels,
@@ -470,7 +470,7 @@ impl<'a> PixelLowering<'a> {
     }
 }
 
-/// Lowers one sensor at one pose (MODEL.md section 4).
+/// Lowers one sensor at one pose (docs/model.md section 4).
 ///
 /// Per pixel `p = v * width + u`: the cells crossed by its central ray (or
 /// the union over its k x k sub-rays; see `traverse` for which cells a ray

@@ -1,6 +1,6 @@
 //! Stage 3 (lower): the reference forms of an `Incidence`: its rows (depth
 //! slices), the faer sparse matrix A, the row labels and the seen vector E
-//! (MODEL.md section 4).
+//! (docs/model.md section 4).
 
 use super::Incidence;
 use faer::sparse::{SparseRowMat, SymbolicSparseRowMat};

@@ -1,5 +1,5 @@
 //! Stage 3: scenario IR -> cell grid, priors P_O and P_R, sensor poses and the
-//! per-sensor incidence of cells in depth slices (MODEL.md sections 1 to 4).
+//! per-sensor incidence of cells in depth slices (docs/model.md sections 1 to 4).
 //!
 //! The types in this file are the contract with `prob`: the probability
 //! engine reads a `Grid`, a `Priors` and, per sensor, an `Incidence`.
@@ -85,7 +85,7 @@ pub struct SensorPose {
 
 /// The incidence of cells in the depth slices of one sensor at one pose, in
 /// the compact form the hot path uses. Row r of the reference matrix A
-/// (MODEL.md section 4) is one slice: a maximal run of entries of one pixel
+/// (docs/model.md section 4) is one slice: a maximal run of entries of one pixel
 /// with the same depth bin. `to_faer` builds that reference matrix.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Incidence {

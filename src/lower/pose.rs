@@ -1,6 +1,6 @@
 //! Stage 3 (lower): a sensor's pose at a value of the placement parameters s
-//! (mount, orientation rule, intrinsics K; MODEL.md section 3) and the
-//! sensor-separation penalty of the cost (MODEL.md section 7).
+//! (mount, orientation rule, intrinsics K; docs/model.md section 3) and the
+//! sensor-separation penalty of the cost (docs/model.md section 7).
 
 use super::SensorPose;
 use super::geom::{add, cross, dot, from_columns, norm, normalize, scale, sub};

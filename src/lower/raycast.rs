@@ -1,7 +1,7 @@
 //! Stage 3 (lower), shared with the on-line collision check: the exact
 //! intersection of a line with each `ir::Shape`, the interval of the line's
 //! parameter inside the solid. The collision check casts the sensors' rays
-//! with it (MODEL.md section 8); the consistent model's robot prior
+//! with it (docs/collide.md); the consistent model's robot prior
 //! measures each cell's share inside the robot along lattice rows with it.
 //!
 //! Every shape of the IR is convex, so a line meets it in one closed interval
@@ -9,7 +9,7 @@
 //! interval on the whole line, `origin + t dir` for every real t; callers clip
 //! it to `t >= 0` (the ray proper) and to the sensor range. With a unit `dir`,
 //! `t` is the Euclidean distance from the origin, which is the depth of
-//! MODEL.md section 3 when the origin is the focal centre.
+//! docs/model.md section 3 when the origin is the focal centre.
 
 // `!(x >= 0.0)` is meant: it is true for NaN, which degenerate shapes give.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

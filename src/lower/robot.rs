@@ -1,4 +1,4 @@
-//! Stage 3 (lower): the robot prior P_R per cell (MODEL.md section 2, paper
+//! Stage 3 (lower): the robot prior P_R per cell (docs/model.md section 2, paper
 //! section III-C): forward kinematics, the padded link shapes in the world,
 //! configuration sampling, and the fraction of samples whose body holds each
 //! cell centre.

@@ -1,6 +1,6 @@
 //! Stage 4, per sensor: from one sensor's incidence and the cell priors to
 //! its per-cell gray-area and variable-dark-area probabilities [19] and its
-//! seen-cell indicator E (MODEL.md sections 4 to 6).
+//! seen-cell indicator E (docs/model.md sections 4 to 6).
 //!
 //! One pass per pixel does everything for that pixel: the slice priors, the
 //! recurrence along the ray, and the scatter of each slice's probabilities

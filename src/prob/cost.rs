@@ -1,6 +1,6 @@
 //! Stage 4, all sensors: fusion [20], the fixed dark area [21], the shadow
 //! and unobserved obstacles [22], [23], the weights [24] and the two sums
-//! of the cost J [6], with the coverage figures beside them (MODEL.md
+//! of the cost J [6], with the coverage figures beside them (docs/model.md
 //! sections 6 and 7).
 //!
 //! Sums over cells are taken in fixed blocks of `BLOCK` cells whose partial

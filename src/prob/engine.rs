@@ -1,5 +1,5 @@
 //! Stage 4 entry point: the cached `Evaluator` of J(s), the API that the
-//! solver and `cellc eval` call (MODEL.md sections 5 to 7).
+//! solver and `cellc eval` call (docs/model.md sections 5 to 7).
 //!
 //! An `Evaluator` lowers the grid and the priors once. Each evaluation
 //! checks s against the constraints, poses every sensor, takes each

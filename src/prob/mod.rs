@@ -1,6 +1,6 @@
 //! Stage 4: slice and cell probabilities, fusion over sensors, and the cost J(s).
 //!
-//! The pipeline per evaluation (MODEL.md sections 5 to 7):
+//! The pipeline per evaluation (docs/model.md sections 5 to 7):
 //! `slices` (per ray: slice priors and the depth or presence recurrences),
 //! `cells` (per sensor: back to cells [19] and the seen cells E),
 //! `cost` (all sensors: fusion, dark area, P_SO, P_UO, weights, J's sums),

@@ -1,6 +1,6 @@
 //! Stage 4, per ray: slice priors [8], [11] and the gray-area and
 //! variable-dark-area recurrences along one pixel's slices, depth [15]-[18]
-//! and presence [12]-[14] (MODEL.md section 5).
+//! and presence [12]-[14] (docs/model.md section 5).
 //!
 //! Everything here works in the linear domain on the complements
 //! `q = 1 - P`: a slice's `1 - P_O(S)` is the plain product of its cells'

@@ -2,7 +2,7 @@
 //! binary), which ParaView and VisIt open directly, for a look at where the
 //! shadows and dark areas are.
 //!
-//! The grid is node-centred (MODEL.md section 1): cell centres are the
+//! The grid is node-centred (docs/model.md section 1): cell centres are the
 //! points of a `STRUCTURED_POINTS` data set, so the fields are point data,
 //! x fastest, then y, then z, which is also cellc's cell order.
 

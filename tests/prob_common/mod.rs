@@ -306,7 +306,7 @@ pub struct Reference {
     pub p_uo: Vec<f64>,
 }
 
-/// The incidence matrix A of MODEL.md section 4, read from stage 3's
+/// The incidence matrix A of docs/model.md section 4, read from stage 3's
 /// reference sparse matrix (`Incidence::to_faer`): for each row (slice,
 /// pixel-major, then depth) the cells with A = 1 and the row's pixel.
 pub fn matrix_rows(incidence: &Incidence) -> (Vec<Vec<usize>>, Vec<usize>) {
