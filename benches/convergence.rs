@@ -4,8 +4,9 @@
 //! 320 x 240 and 640 x 480 images, under both models; then `cellc solve`'s
 //! s* of the consistent model at 6, 4.5, 3 and 2 cm.
 //!
-//! `cargo bench --bench convergence -- [points] [solve] [--out DIR]`
-//! (`points`, the J tables, and `solve`, the optima; both by default).
+//! `cargo bench --bench convergence -- [points] [solve] [plot] [--out DIR]`
+//! (`points`, the J tables, and `solve`, the optima; both by default;
+//! `plot` draws the charts again from an earlier run's CSV files).
 //! Prints Markdown tables and writes CSV files and PNG charts into DIR
 //! (default `target/convergence`). The full run takes about half an hour
 //! on the 2-core machine.
@@ -97,22 +98,62 @@ fn points_study(out: &Path, report: &mut String) {
             }
             write_tables(report, name, model_name, &points, &by_cell, &by_image);
             write_csv(out, name, model_name, &points, &by_cell, &by_image);
-            let series: Vec<Series> = points
+            chart(out, name, model_name, &points, &by_cell);
+        }
+    }
+}
+
+/// J against the cell side, each point relative to its value at the finest
+/// cells, as a line chart.
+fn chart(out: &Path, name: &str, model_name: &str, points: &[Vec<f64>], by_cell: &[Vec<f64>]) {
+    let finest = by_cell.len() - 1;
+    let series: Vec<Series> = points
+        .iter()
+        .enumerate()
+        .filter(|&(p, _)| by_cell[finest][p] < 0.5)
+        .map(|(p, point)| Series {
+            label: format!("s = {}", label(point)),
+            x: CELLS_CM.to_vec(),
+            y: by_cell
                 .iter()
-                .enumerate()
-                .map(|(p, point)| Series {
-                    label: format!("s = {}", label(point)),
-                    x: CELLS_CM.to_vec(),
-                    y: by_cell.iter().map(|j| j[p]).collect(),
-                })
-                .collect();
-            let labels = Labels {
-                title: format!("{name}: J against the cell side ({model_name} model, 640 x 480)"),
-                x: "cell side (cm)".into(),
-                y: "J".into(),
+                .map(|j| 100.0 * (j[p] / by_cell[finest][p] - 1.0))
+                .collect(),
+        })
+        .collect();
+    let labels = Labels {
+        title: format!("{name}, {model_name} model: J against the cell side (640 x 480)"),
+        x: "cell side (cm)".into(),
+        y: "J / J(2 cm) - 1 (%)".into(),
+    };
+    let stem = out.join(format!("convergence_{name}_{}", file_model(model_name)));
+    line_chart(&stem, &labels, &series).expect("the chart is written");
+}
+
+/// The charts again from the CSV files of an earlier run.
+fn replot(out: &Path) {
+    for (name, points) in cases() {
+        for &(_, _, model_name) in &MODELS {
+            let path = out.join(format!("convergence_{name}_{}.csv", file_model(model_name)));
+            let Ok(text) = std::fs::read_to_string(&path) else {
+                continue;
             };
-            let stem = out.join(format!("convergence_{name}_{}", file_model(model_name)));
-            line_chart(&stem, &labels, &series).expect("the chart is written");
+            let mut by_cell = vec![vec![f64::NAN; points.len()]; CELLS_CM.len()];
+            for line in text.lines().skip(1) {
+                let f: Vec<&str> = line.split(',').collect();
+                let s: Vec<f64> = f[2].split(' ').map(|v| v.parse().unwrap()).collect();
+                let (cm, image, j): (f64, &str, f64) =
+                    (f[3].parse().unwrap(), f[4], f[5].parse().unwrap());
+                let (Some(p), Some(k)) = (
+                    points.iter().position(|q| *q == s),
+                    CELLS_CM.iter().position(|&c| c == cm),
+                ) else {
+                    continue;
+                };
+                if image == "640x480" {
+                    by_cell[k][p] = j;
+                }
+            }
+            chart(out, name, model_name, &points, &by_cell);
         }
     }
 }
@@ -290,6 +331,10 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .map_or_else(|| PathBuf::from("target/convergence"), PathBuf::from);
     std::fs::create_dir_all(&out).expect("the output directory");
+    if args.iter().any(|a| a == "plot") {
+        replot(&out);
+        return;
+    }
     let points = args.iter().any(|a| a == "points");
     let solves = args.iter().any(|a| a == "solve");
     let (points, solves) = if points || solves {

@@ -201,6 +201,11 @@ impl Rule for ChordRule {
     }
     #[inline(always)]
     fn complement(mu: [f64; 2], chord_m: f64) -> [f64; 2] {
+        // Most cells of a scene hold neither operator nor robot; their
+        // transmittance is exactly 1 (as the polynomial would give).
+        if mu[0] == 0.0 && mu[1] == 0.0 {
+            return [1.0, 1.0];
+        }
         transmittance_pair([chord_m * mu[0], chord_m * mu[1]])
     }
     #[inline(always)]
