@@ -517,6 +517,16 @@ impl Scenario {
         self.params.iter().position(|p| p.name == name)
     }
 
+    /// The unit a constraint row's amounts are reported in: the display
+    /// unit of its first parameter (every term of a row has one dimension).
+    pub fn row_unit(&self, coeffs: &[f64]) -> &str {
+        coeffs
+            .iter()
+            .position(|&a| a != 0.0)
+            .and_then(|i| self.params.get(i))
+            .map_or("", |p| p.display_unit.as_str())
+    }
+
     /// Index of a sensor by name.
     pub fn sensor_index(&self, name: &str) -> Option<usize> {
         self.sensors.iter().position(|s| s.name == name)

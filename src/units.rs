@@ -107,6 +107,27 @@ pub fn from_si(value: f64, unit_name: &str) -> f64 {
     unit(unit_name).map_or(value, |u| value / u.to_si)
 }
 
+/// An SI value for people: converted to `unit_name` and written with it
+/// (`8 cm`, `0.25`, `1.5e-6 cm`): up to 4 decimals, or 4 significant
+/// digits in scientific notation when that would hide the value.
+pub fn show(value_si: f64, unit_name: &str) -> String {
+    let v = from_si(value_si, unit_name);
+    let text = if v == 0.0 || (1e-3..1e7).contains(&v.abs()) {
+        let fixed = format!("{v:.4}");
+        fixed
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    } else {
+        format!("{v:.3e}")
+    };
+    if unit_name.is_empty() {
+        text
+    } else {
+        format!("{text} {unit_name}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,6 +141,15 @@ mod tests {
                 < 1e-15
         );
         assert_eq!(parse_quantity("0.5", Dimension::None).unwrap(), 0.5);
+    }
+
+    #[test]
+    fn shows_values_in_their_unit() {
+        assert_eq!(show(0.08, "cm"), "8 cm");
+        assert_eq!(show(0.25, ""), "0.25");
+        assert_eq!(show(1.5e-8, "cm"), "1.500e-6 cm");
+        assert_eq!(show(std::f64::consts::PI / 2.0, "deg"), "90 deg");
+        assert_eq!(show(0.0, "m"), "0 m");
     }
 
     #[test]

@@ -181,7 +181,21 @@ fn the_binary_evaluates_the_paper_example() {
     assert!(lines[1]["error"].as_str().unwrap().contains("s_d <= 1"));
     assert!(lines[2]["J"].as_f64().unwrap() > 0.0);
 
+    assert!(
+        lines[1]["error"].as_str().unwrap().contains("(by 2)"),
+        "amounts in the parameter's unit: {}",
+        lines[1]
+    );
+
+    // A placement outside the bounds is the file's start_out_of_bounds,
+    // pointing at the value typed, and a usage error (status 2).
     let out = cellc_eval(&["--at", "s_d=2"], "");
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("s_d <= 1"));
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("cell::check::start_out_of_bounds")
+            && stderr.contains("<command line>")
+            && stderr.contains("1 above the upper bound"),
+        "{stderr}"
+    );
 }

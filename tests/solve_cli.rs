@@ -96,12 +96,35 @@ fn infeasible_start_is_refused_unless_projected() {
     let mut args = vec!["solve", SCENARIO, "--at", "s_d=1.5"];
     args.extend_from_slice(&COARSE);
     let (code, _, stderr) = cellc(&args);
-    assert_eq!(code, 1);
+    // A start outside the bounds typed on the command line is a usage error
+    // (status 2), reported as the file's would be, in the bounds' unit.
+    assert_eq!(code, 2);
     assert!(
-        stderr.contains("upper bound of `s_d`") && stderr.contains("--project-start"),
+        stderr.contains("cell::check::start_out_of_bounds")
+            && stderr.contains("0.5 above the upper bound")
+            && stderr.contains("--project-start"),
         "{stderr}"
     );
-    let result = solve_json(&["--at", "s_d=1.5", "--project-start"]);
+    let (code, stdout, stderr) = cellc(
+        &[
+            &[
+                "solve",
+                SCENARIO,
+                "--json",
+                "--at",
+                "s_d=1.5",
+                "--project-start",
+            ][..],
+            &COARSE[..],
+        ]
+        .concat(),
+    );
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stderr.contains("⚠") && stderr.contains("start_out_of_bounds"),
+        "{stderr}"
+    );
+    let result: Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(result["warnings"].as_array().unwrap().len(), 1);
     assert_eq!(result["problem"]["parameters"][0]["start"], 1.5);
     assert_eq!(result["starts"][0]["start"]["s_d"], 1.0);
@@ -112,8 +135,8 @@ fn bad_options_are_errors() {
     let mut args = vec!["solve", SCENARIO, "--tolerance", "0"];
     args.extend_from_slice(&COARSE);
     let (code, _, stderr) = cellc(&args);
-    assert_eq!(code, 1);
-    assert!(stderr.contains("--tolerance"), "{stderr}");
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--tolerance 0"), "{stderr}");
     let (code, _, stderr) = cellc(&["solve", "no/such/file.cell"]);
     assert_eq!(code, 1, "{stderr}");
 }

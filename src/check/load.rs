@@ -136,7 +136,7 @@ impl Loader {
         }
     }
 
-    pub(super) fn finish(mut self) -> Checked {
+    pub(super) fn finish(mut self, overrides: &super::Overrides) -> Checked {
         let main_name = self
             .sources
             .files
@@ -144,6 +144,15 @@ impl Loader {
             .map(|f| f.path.clone())
             .unwrap_or_default();
         let mut checker = Checker::default();
+        let no_files = self.sources.files.is_empty();
+        // The command line is one more source, after the files (pushed once
+        // the scenario is assembled, so that it is not one of its files).
+        let command_line = (!overrides.is_empty()).then(|| {
+            let placed = overrides.place(self.sources.files.len() as u32);
+            let text = placed.text.clone();
+            checker.overrides = Some((overrides.clone(), placed));
+            text
+        });
         let unreadable = self
             .diagnostics
             .iter()
@@ -153,11 +162,17 @@ impl Loader {
         checker
             .poisoned_params
             .extend(std::mem::take(&mut self.unparsed_params));
-        let scenario = if self.sources.files.is_empty() || unreadable {
+        let scenario = if no_files || unreadable {
             None
         } else {
             checker.scenario(&self.items, &main_name, &self.sources)
         };
+        if let Some(text) = command_line {
+            self.sources.files.push(SourceFile {
+                path: super::COMMAND_LINE.to_string(),
+                text,
+            });
+        }
         self.diagnostics.extend(checker.diagnostics);
         let mut diagnostics = self.diagnostics;
         diagnostics.sort_by_key(|d| {

@@ -9,6 +9,7 @@
 mod codes;
 mod load;
 mod objective;
+mod overrides;
 mod params;
 mod post;
 mod presets;
@@ -19,6 +20,7 @@ mod sensor;
 mod values;
 
 pub use codes::ALL as CODES;
+pub use overrides::{AtRole, COMMAND_LINE, Overrides};
 pub use presets::PRESETS;
 
 use crate::diag::{Diagnostic, SourceFile, Sources};
@@ -49,9 +51,21 @@ impl Checked {
 pub const MAX_FILE_BYTES: usize = 256 << 20;
 /// How deep `use` may nest.
 pub(crate) const MAX_USE_DEPTH: usize = 16;
+/// The largest evaluation budget (`solver { evaluations N }`,
+/// `--max-evaluations N`).
+pub const MAX_EVALUATIONS: u64 = 100_000_000;
 
 /// Reads, parses and checks a scenario file (and the files it `use`s).
 pub fn check_file(path: &Path) -> Checked {
+    check_file_with(path, &Overrides::default())
+}
+
+/// `check_file` with command-line values in place of the file's: each is
+/// checked like the value it replaces and applied before the
+/// whole-scenario checks (memory, start, feasibility), so that an override
+/// meets the file's limits. Their diagnostics point into one more source,
+/// `COMMAND_LINE`, the last of `Checked::sources`.
+pub fn check_file_with(path: &Path, overrides: &Overrides) -> Checked {
     let label = path.display().to_string();
     let mut loader = Loader::default();
     // The main file counts as loaded, so that a `use` of itself is a no-op.
@@ -76,7 +90,7 @@ pub fn check_file(path: &Path) -> Checked {
             );
         }
     }
-    loader.finish()
+    loader.finish(overrides)
 }
 
 /// Parses and checks in-memory text, as if read from `path_label` (`use`
@@ -95,7 +109,58 @@ pub fn check_source(path_label: &str, text: &str) -> Checked {
         None,
         0,
     );
-    loader.finish()
+    loader.finish(&Overrides::default())
+}
+
+/// Applies command-line overrides to a scenario that is already checked
+/// (built in code, or checked before), and runs the whole-scenario checks
+/// again on the result. The diagnostics' spans point into the scenario's
+/// own files where it has spans (not in the returned sources) and into the
+/// `COMMAND_LINE` source, the only one returned.
+pub fn check_overrides(scenario: Scenario, overrides: &Overrides) -> Checked {
+    let mut checker = Checker::default();
+    for (i, p) in scenario.params.iter().enumerate() {
+        let span = p.span.unwrap_or_default();
+        checker.param_index.insert(p.name.clone(), i);
+        checker.param_spans.push(ParamSpans {
+            name: span,
+            lower: span,
+            upper: span,
+            start: None,
+            start_ok: true,
+        });
+        checker.param_used.push(true);
+    }
+    checker.params = scenario.params.clone();
+    let mut sources = Sources::default();
+    // Spans of the scenario's own files keep their indices; the command
+    // line comes after them.
+    let file = scenario.files.len().max(1) as u32;
+    for index in 0..file {
+        sources.files.push(SourceFile {
+            path: scenario
+                .files
+                .get(index as usize)
+                .cloned()
+                .unwrap_or_default(),
+            text: String::new(),
+        });
+    }
+    let placed = overrides.place(file);
+    sources.files.push(SourceFile {
+        path: COMMAND_LINE.to_string(),
+        text: placed.text.clone(),
+    });
+    checker.overrides = Some((overrides.clone(), placed));
+    let scenario = checker.apply_overrides(scenario);
+    checker.post_checks(&scenario);
+    let diagnostics = checker.diagnostics;
+    let has_errors = diagnostics.iter().any(Diagnostic::is_error);
+    Checked {
+        scenario: (!has_errors).then_some(scenario),
+        diagnostics,
+        sources,
+    }
 }
 
 /// The state of one check: diagnostics so far and the declared parameters,
@@ -116,6 +181,11 @@ pub struct Checker {
     mount_spans: HashMap<String, Span>,
     /// A missing item may only have failed to parse: do not report it again.
     had_parse_errors: bool,
+    /// The command-line values to apply, and their place in the
+    /// `<command line>` source.
+    overrides: Option<(Overrides, overrides::Placed)>,
+    /// The overrides applied, for the labels of the whole-scenario checks.
+    applied: overrides::Applied,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -332,7 +402,9 @@ impl Checker {
         // These checks also run when other parts have errors, so that every
         // problem shows at once: parts with errors are left out of the
         // scenario, which can only hide problems, never invent them. The
-        // scenario itself is dropped when there is any error.
+        // scenario itself is dropped when there is any error. Command-line
+        // overrides are applied first, so that they meet the same checks.
+        let scenario = self.apply_overrides(scenario);
         self.post_checks(&scenario);
         Some(scenario)
     }
@@ -366,6 +438,19 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
+}
+
+/// `1,234,567`.
+pub fn thousands(n: usize) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
 }
 
 /// A number without trailing zeros (`3`, `2.5`), for summaries.

@@ -97,18 +97,38 @@ impl Checker {
             match stmt {
                 ast::SolverStmt::MeshTolerance(q, span) => {
                     self.once(&mut seen[0], (), *span, "the mesh tolerance");
-                    if let Some(v) = self.positive(q, Dimension::None, "the mesh tolerance") {
+                    if let Some(v) = self.mesh_tolerance(q) {
                         out.mesh_tolerance = v;
                     }
                 }
                 ast::SolverStmt::Evaluations(n, span) => {
                     self.once(&mut seen[1], (), *span, "the evaluation budget");
-                    if let Some(v) = self.count(n, 100_000_000, "the evaluation budget") {
+                    if let Some(v) = self.count(n, super::MAX_EVALUATIONS, "the evaluation budget")
+                    {
                         out.max_evaluations = v as usize;
                     }
                 }
             }
         }
         out
+    }
+
+    /// The mesh tolerance (`mesh tolerance X`, `--tolerance X`): a fraction
+    /// of each parameter's range, in (0, 1).
+    pub(super) fn mesh_tolerance(&mut self, q: &ast::Quantity) -> Option<f64> {
+        let v = self.positive(q, Dimension::None, "the mesh tolerance")?;
+        if v < 1.0 {
+            return Some(v);
+        }
+        self.push(
+            Diagnostic::error(
+                codes::BAD_NUMBER,
+                "the mesh tolerance must be below 1",
+                q.span,
+                format!("{} is a whole parameter range or more", super::values::written(q)),
+            )
+            .with_help("the tolerance is a fraction of each parameter's range (the search starts at 0.25); the paper uses 0.01"),
+        );
+        None
     }
 }

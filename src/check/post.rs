@@ -74,6 +74,7 @@ impl Checker {
 
     fn check_start(&mut self, scenario: &Scenario) {
         let s = scenario.start();
+        let role = self.applied.at_role;
         for c in &scenario.constraints {
             let bad_start = c
                 .coeffs
@@ -82,6 +83,15 @@ impl Checker {
                 .any(|(i, a)| *a != 0.0 && !self.param_spans[i].start_ok);
             if bad_start {
                 continue; // its start value is already reported
+            }
+            // The first parameter of the row whose value came from `--at`.
+            let overridden = c
+                .coeffs
+                .iter()
+                .enumerate()
+                .find_map(|(i, a)| (*a != 0.0).then(|| self.applied.at_span(i)).flatten());
+            if overridden.is_some() && !role.checks_constraints() {
+                continue;
             }
             let lhs: f64 = c.coeffs.iter().zip(&s).map(|(a, x)| a * x).sum();
             let scale = 1.0 + c.rhs.abs() + c.coeffs.iter().map(|a| a.abs()).sum::<f64>();
@@ -92,12 +102,7 @@ impl Checker {
             if excess <= 1e-9 * scale {
                 continue;
             }
-            // Report in the unit of the constraint's first parameter.
-            let first = c.coeffs.iter().position(|&a| a != 0.0).unwrap_or(0);
-            let unit = scenario
-                .params
-                .get(first)
-                .map_or("", |p| p.display_unit.as_str());
+            let unit = scenario.row_unit(&c.coeffs);
             let values: Vec<String> = c
                 .coeffs
                 .iter()
@@ -111,22 +116,46 @@ impl Checker {
                     )
                 })
                 .collect();
-            let mut d = Diagnostic::error(
-                codes::START_VIOLATES_CONSTRAINT,
-                format!("the start point violates `{}`", c.text),
-                c.span.unwrap_or_default(),
-                format!("violated by {} at the start", fmt_in(excess, unit)),
-            )
-            .with_help(format!(
-                "at the start {}; change the start values so that the constraint holds",
-                values.join(", ")
-            ));
+            let by = format!("violated by {}", fmt_in(excess, unit));
+            let mut d = match overridden {
+                // The culprit is the value typed on the command line.
+                Some(span) => {
+                    let mut d = Diagnostic::error(
+                        codes::START_VIOLATES_CONSTRAINT,
+                        format!("{} violates `{}`", role.point(), c.text),
+                        span,
+                        by,
+                    )
+                    .with_help(format!(
+                        "at {}; {}",
+                        values.join(", "),
+                        role.help()
+                    ));
+                    d.severity = role.severity();
+                    d.with_secondary(c.span.unwrap_or_default(), "the constraint")
+                }
+                None => Diagnostic::error(
+                    codes::START_VIOLATES_CONSTRAINT,
+                    format!("the start point violates `{}`", c.text),
+                    c.span.unwrap_or_default(),
+                    format!("{by} at the start"),
+                )
+                .with_help(format!(
+                    "at the start {}; change the start values so that the constraint holds",
+                    values.join(", ")
+                )),
+            };
             for (i, a) in c.coeffs.iter().enumerate() {
-                if *a != 0.0 {
+                if *a != 0.0 && (overridden.is_none() || self.param_spans[i].start != overridden) {
                     let span = self.param_spans[i]
                         .start
                         .unwrap_or(self.param_spans[i].name);
-                    d = d.with_secondary(span, format!("start of `{}`", scenario.params[i].name));
+                    let what = if self.applied.at_span(i).is_some() {
+                        "`--at` value of"
+                    } else {
+                        "start of"
+                    };
+                    d = d.with_secondary(span, format!("{what} `{}`", scenario.params[i].name));
                 }
             }
             self.push(d);
@@ -215,53 +244,158 @@ impl Checker {
 
     fn check_memory(&mut self, scenario: &Scenario) {
         let w = &scenario.workcell;
-        let bytes = lowering_bytes(scenario, w.cell_m);
-        if bytes <= MAX_LOWERING_BYTES {
+        if fits(scenario, w.cell_m) {
             return;
         }
+        let bytes = lowering_bytes(scenario, w.cell_m);
         // The smallest cell (to the millimetre) whose estimate fits.
         let mut lo = w.cell_m;
         let mut hi = w.cell_m.max(1e-3);
-        while lowering_bytes(scenario, hi) > MAX_LOWERING_BYTES && hi < 1e6 {
+        while !fits(scenario, hi) && hi < 1e6 {
             hi *= 2.0;
         }
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
-            if lowering_bytes(scenario, mid) > MAX_LOWERING_BYTES {
-                lo = mid;
-            } else {
+            if fits(scenario, mid) {
                 hi = mid;
+            } else {
+                lo = mid;
             }
         }
         let fits_mm = (hi * 1000.0).ceil();
-        let help = if lowering_bytes(scenario, fits_mm / 1000.0) <= MAX_LOWERING_BYTES
-            && fits_mm < 1e9
-        {
-            format!(
-                "a cell of {} mm or more fits; or use smaller images or fewer sub-rays",
-                fits_mm
-            )
+        let mut help = if fits(scenario, fits_mm / 1000.0) && fits_mm < 1e9 {
+            format!("a cell of {fits_mm} mm or more fits with these images")
         } else {
-            "no cell size fits with these images: use smaller images or fewer sub-rays".to_string()
+            "no cell size fits with these images".to_string()
         };
-        self.push(
-            Diagnostic::error(
-                codes::GRID_TOO_LARGE,
-                format!(
-                    "lowering would need about {:.1} GiB, more than the limit of {:.0} GiB",
-                    bytes / (1u64 << 30) as f64,
-                    MAX_LOWERING_BYTES / (1u64 << 30) as f64
-                ),
-                w.span.unwrap_or_default(),
-                format!(
-                    "{} cells of {} mm",
-                    thousands_f64(n_cells_f64(w, w.cell_m)),
-                    super::format_number(w.cell_m * 1000.0)
-                ),
-            )
-            .with_help(help),
+        match largest_image(scenario) {
+            ImageFit::Largest(width, height) => help.push_str(&format!(
+                "; at this cell size, images of at most {width}x{height} fit"
+            )),
+            ImageFit::None => help.push_str("; at this cell size no image fits"),
+            ImageFit::Mixed => help.push_str("; or use smaller images or fewer sub-rays"),
+        }
+        let cells = format!(
+            "{} cells of {} mm",
+            thousands_f64(n_cells_f64(w, w.cell_m)),
+            super::format_number(w.cell_m * 1000.0)
         );
+        let images = image_sizes(scenario);
+        let culprit = self.applied.cell_size.or(self.applied.image_size);
+        let label = match (self.applied.cell_size, self.applied.image_size) {
+            (Some(_), _) => format!("{cells} ({images})"),
+            (None, Some(_)) => format!("{images}, with {cells}"),
+            (None, None) => cells,
+        };
+        let mut d = Diagnostic::error(
+            codes::GRID_TOO_LARGE,
+            format!(
+                "lowering would need about {}, more than the limit of {}",
+                gib(bytes),
+                gib(MAX_LOWERING_BYTES)
+            ),
+            culprit.or(w.span).unwrap_or_default(),
+            label,
+        )
+        .with_help(help);
+        if culprit.is_some()
+            && let Some(span) = w.span
+        {
+            d = d.with_secondary(span, "the work cell");
+        }
+        self.push(d);
     }
+}
+
+/// `12.3 GiB`, or `2.1e3 GiB` for absurd sizes.
+fn gib(bytes: f64) -> String {
+    let g = bytes / (1u64 << 30) as f64;
+    if g < 1e6 {
+        let text = format!("{g:.1}");
+        format!("{} GiB", text.trim_end_matches(".0"))
+    } else {
+        format!("{g:.1e} GiB")
+    }
+}
+
+/// Whether lowering at `cell_m` fits: the estimate within the limit, and
+/// the cells countable with 32-bit indices.
+fn fits(scenario: &Scenario, cell_m: f64) -> bool {
+    lowering_bytes(scenario, cell_m) <= MAX_LOWERING_BYTES
+        && n_cells_f64(&scenario.workcell, cell_m) <= u32::MAX as f64
+}
+
+/// The sensors' image sizes, for labels: `640x480` or `a 640x480, b 160x120`.
+fn image_sizes(scenario: &Scenario) -> String {
+    let mut sizes: Vec<(u32, u32)> = scenario
+        .sensors
+        .iter()
+        .map(|s| (s.width_px, s.height_px))
+        .collect();
+    sizes.dedup();
+    match sizes.as_slice() {
+        [] => "no sensor".to_string(),
+        [(w, h)] => format!("images of {w}x{h}"),
+        _ => {
+            let each: Vec<String> = scenario
+                .sensors
+                .iter()
+                .map(|s| format!("{} {}x{}", s.name, s.width_px, s.height_px))
+                .collect();
+            format!("images {}", each.join(", "))
+        }
+    }
+}
+
+/// The largest image that fits at the scenario's cell size.
+enum ImageFit {
+    /// Width and height, of the sensors' aspect ratio.
+    Largest(u32, u32),
+    /// Even 1 pixel does not fit: the cells alone are too many.
+    None,
+    /// The sensors' images differ (or there is no sensor).
+    Mixed,
+}
+
+/// When every sensor has the same image size: the largest size of the same
+/// aspect ratio whose estimate fits at the scenario's cell size.
+fn largest_image(scenario: &Scenario) -> ImageFit {
+    let Some(first) = scenario.sensors.first() else {
+        return ImageFit::Mixed;
+    };
+    let (w0, h0) = (first.width_px, first.height_px);
+    if scenario
+        .sensors
+        .iter()
+        .any(|s| (s.width_px, s.height_px) != (w0, h0))
+    {
+        return ImageFit::Mixed;
+    }
+    let at = |width: u32| {
+        let height = ((width as f64 * h0 as f64 / w0 as f64).round() as u32).max(1);
+        (width, height)
+    };
+    let fits_at = |width: u32| {
+        let (w, h) = at(width);
+        fits(
+            &scenario.clone().with_image_size(w, h),
+            scenario.workcell.cell_m,
+        )
+    };
+    if !fits_at(1) {
+        return ImageFit::None;
+    }
+    let (mut lo, mut hi) = (1u32, w0);
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if fits_at(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let (width, height) = at(lo);
+    ImageFit::Largest(width, height)
 }
 
 /// A constraint row with its non-zero coefficients only.
@@ -305,7 +439,7 @@ impl SparseRow {
 /// `4,008,005,001` for a float count.
 fn thousands_f64(n: f64) -> String {
     if n < 1e18 {
-        crate::cli::check::thousands(n as usize)
+        super::thousands(n as usize)
     } else {
         format!("{n:.3e}")
     }

@@ -79,6 +79,10 @@ impl Checker {
             );
             return None;
         }
+        if underflows(&q.number_text, q.number) {
+            self.push(underflow(q, what));
+            return None;
+        }
         let Some(unit) = &q.unit else {
             return Some((q.number, Dimension::None));
         };
@@ -107,6 +111,10 @@ impl Checker {
             return None;
         };
         let si = q.number * known.to_si;
+        if si == 0.0 && q.number != 0.0 {
+            self.push(underflow(q, what));
+            return None;
+        }
         if !si.is_finite() {
             self.push(Diagnostic::error(
                 codes::BAD_NUMBER,
@@ -302,6 +310,26 @@ impl Checker {
             }
         }
     }
+}
+
+/// True when `text` names a non-zero number that 64-bit floating point
+/// reads as zero (`1e-400`): its digits before the exponent are not all 0.
+fn underflows(text: &str, value: f64) -> bool {
+    let mantissa = text.split(['e', 'E']).next().unwrap_or("");
+    value == 0.0 && mantissa.chars().any(|c| ('1'..='9').contains(&c))
+}
+
+fn underflow(q: &Quantity, what: &str) -> Diagnostic {
+    Diagnostic::error(
+        codes::BAD_NUMBER,
+        format!(
+            "{what} `{}` is too small for 64-bit floating point: it would read as 0",
+            written(q)
+        ),
+        q.span,
+        "underflows to zero",
+    )
+    .with_help("cellc reads 64-bit floating-point numbers, which stop near 1e-308; write a larger value or a larger unit")
 }
 
 /// The quantity as the user wrote it, for labels.

@@ -5,7 +5,8 @@
 // `!(x > 0.0)` is deliberate throughout: a NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::check::AtRole;
+use crate::cli::common::{ScenarioArgs, named_at};
 use crate::collide::cache::{Origin, load_or_build};
 use crate::collide::maps::{MapSet, compact_maps_at};
 use crate::collide::report::{Checked, Report};
@@ -93,8 +94,9 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 fn run_inner(args: &Args) -> Result<String, Vec<String>> {
-    let scenario =
-        crate::cli::common::load_scenario(&args.scenario).map_err(|e| one(e.to_string()))?;
+    let overrides = args.scenario.overrides(AtRole::Partial);
+    let scenario = crate::cli::common::load_scenario(&args.scenario.file, &overrides)
+        .map_err(|e| one(e.to_string()))?;
     run_on(args, scenario)
 }
 
@@ -103,8 +105,11 @@ fn run_inner(args: &Args) -> Result<String, Vec<String>> {
 /// every problem found. Used by `run` and by the tests.
 pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
     // Overrides are idempotent, so a scenario that `load_scenario` already
-    // overrode is unchanged here; tests pass a scenario built in code.
-    let scenario = crate::cli::common::apply_overrides(scenario, &args.scenario)
+    // overrode is unchanged here; tests pass a scenario built in code. They
+    // go through the file's checks either way.
+    let overrides = args.scenario.overrides(AtRole::Partial);
+    let checked = crate::check::check_overrides(scenario, &overrides);
+    let scenario = crate::cli::common::report(checked, &args.scenario.file.display().to_string())
         .map_err(|e| one(e.to_string()))?;
     let snapshot = Snapshot::load(&args.snapshot)?;
     if let Some(named) = snapshot.scenario_path(&args.snapshot)
@@ -118,13 +123,10 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
     }
     let base_dir = args.snapshot.parent().unwrap_or(Path::new(""));
     let mut resolved = snapshot.resolve(&scenario, base_dir)?;
-    if !args.scenario.at.is_empty() {
-        // `--at` overrides the snapshot's placement, parameter by parameter.
-        let mut from_snapshot = scenario.clone();
-        for (param, value) in from_snapshot.params.iter_mut().zip(&resolved.s) {
-            param.start = *value;
-        }
-        resolved.s = resolve_at(&from_snapshot, &args.scenario.at).map_err(one)?;
+    // `--at` overrides the snapshot's placement, parameter by parameter (the
+    // checked scenario holds its values as the start values).
+    for i in named_at(&scenario, &args.scenario.at) {
+        resolved.s[i] = scenario.params[i].start;
     }
     let robot = scenario
         .robot

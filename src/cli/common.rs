@@ -1,61 +1,49 @@
 //! Arguments shared by every command that lowers a scenario.
 
-use std::path::PathBuf;
+use crate::check::{AtRole, Checked, Overrides};
+use crate::ir::Scenario;
+use std::path::{Path, PathBuf};
 
 /// The scenario file, the parameter values and the coarse-run overrides.
+/// Every value here goes through the checks of the value it replaces in the
+/// file (`check::Overrides`), so `--cell-size -1cm` or a cell size that
+/// would not fit in memory is refused as the file's `cell` would be.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ScenarioArgs {
     /// The `.cell` scenario file.
     pub file: PathBuf,
     /// A parameter value, `NAME=VALUE` with the parameter's unit (`s_d=0.5`,
     /// `x1=-40cm`); parameters not given take their start values.
-    #[arg(long = "at", value_name = "NAME=VALUE")]
+    #[arg(long = "at", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     pub at: Vec<String>,
     /// Override the cell side for a quick coarse run (`6cm`).
-    #[arg(long, value_name = "LENGTH")]
+    #[arg(long, value_name = "LENGTH", allow_hyphen_values = true)]
     pub cell_size: Option<String>,
     /// Override every sensor's image size (`160x120`).
-    #[arg(long, value_name = "WxH")]
+    #[arg(long, value_name = "WxH", allow_hyphen_values = true)]
     pub image_size: Option<String>,
 }
 
-/// Parses `160x120` into `(160, 120)`.
-pub fn parse_image_size(text: &str) -> Result<(u32, u32), String> {
-    let (w, h) = text.split_once(['x', 'X']).ok_or_else(|| {
-        format!("`{text}` is not an image size; write it as WIDTHxHEIGHT, for example 160x120")
-    })?;
-    let parse = |t: &str| {
-        t.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|&v| v > 0 && v <= 16384)
-            .ok_or_else(|| format!("`{text}`: image sides must be whole numbers from 1 to 16384"))
-    };
-    Ok((parse(w)?, parse(h)?))
+impl ScenarioArgs {
+    /// The overrides of these arguments, `--at` taken in `role`.
+    pub fn overrides(&self, role: AtRole) -> Overrides {
+        Overrides {
+            cell_size: self.cell_size.clone(),
+            image_size: self.image_size.clone(),
+            at: self.at.clone(),
+            at_role: role,
+            ..Overrides::default()
+        }
+    }
 }
 
-/// The parameter vector for `--at NAME=VALUE ...`: start values, with the
-/// given ones replaced. Values take the parameter's dimension (`0.5`,
-/// `-40cm`, `30deg`).
-pub fn resolve_at(scenario: &crate::ir::Scenario, at: &[String]) -> Result<Vec<f64>, String> {
-    let mut s = scenario.start();
-    for item in at {
-        let (name, value) = item
-            .split_once('=')
-            .ok_or_else(|| format!("`--at {item}`: write it as NAME=VALUE, for example s_d=0.5"))?;
-        let name = name.trim();
-        let index = scenario.param_index(name).ok_or_else(|| {
-            let known: Vec<&str> = scenario.params.iter().map(|p| p.name.as_str()).collect();
-            format!(
-                "`--at {item}`: no parameter `{name}`; the scenario declares: {}",
-                known.join(", ")
-            )
-        })?;
-        let dimension = scenario.params[index].dimension;
-        s[index] = crate::units::parse_quantity(value, dimension)
-            .map_err(|e| format!("`--at {item}`: {e}"))?;
-    }
-    Ok(s)
+/// The parameter indices named by `--at NAME=VALUE` (whose values the
+/// checked scenario holds as the parameters' start values).
+pub fn named_at(scenario: &Scenario, at: &[String]) -> Vec<usize> {
+    at.iter()
+        .filter_map(|item| item.split_once('='))
+        .filter_map(|(name, _)| scenario.param_index(name.trim()))
+        .collect()
 }
 
 /// Why a command could not get its scenario.
@@ -63,7 +51,7 @@ pub fn resolve_at(scenario: &crate::ir::Scenario, at: &[String]) -> Result<Vec<f
 pub enum LoadError {
     /// The file has errors (already shown on stderr): exit status 1.
     Scenario(String),
-    /// A bad command-line value (`--cell-size`, `--image-size`): exit status 2.
+    /// A bad command-line value (already shown on stderr): exit status 2.
     Usage(String),
 }
 
@@ -90,21 +78,20 @@ impl From<LoadError> for String {
     }
 }
 
-/// Reads and checks the scenario file of a command that lowers it, renders
-/// its diagnostics (warnings too) on stderr as `cellc check` would, and
-/// applies the coarse-run overrides. Every lowering command starts here.
-pub fn load_scenario(args: &ScenarioArgs) -> Result<crate::ir::Scenario, LoadError> {
-    load_scenario_file(&args.file, args)
+/// Reads and checks the scenario file of a command that lowers it with the
+/// command-line overrides applied, and renders the diagnostics (warnings
+/// too) on stderr as `cellc check` would. Every lowering command starts
+/// here.
+pub fn load_scenario(file: &Path, overrides: &Overrides) -> Result<Scenario, LoadError> {
+    let checked = crate::check::check_file_with(file, overrides);
+    report(checked, &file.display().to_string())
 }
 
-/// `load_scenario` for another file with the same overrides (a sweep's
-/// `--compare` scenarios).
-pub fn load_scenario_file(
-    file: &std::path::Path,
-    args: &ScenarioArgs,
-) -> Result<crate::ir::Scenario, LoadError> {
+/// Renders the diagnostics of `checked` on stderr and returns its scenario,
+/// or the error to exit with: usage (2) when a command-line value is wrong,
+/// scenario (1) when the file is.
+pub fn report(checked: Checked, file: &str) -> Result<Scenario, LoadError> {
     use std::io::IsTerminal;
-    let checked = crate::check::check_file(file);
     let style = crate::report::diagnostics::Style {
         colour: std::io::stderr().is_terminal()
             && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()),
@@ -116,48 +103,28 @@ pub fn load_scenario_file(
             crate::report::diagnostics::render_human(d, &checked.sources, style)
         );
     }
-    let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
+    let command_line = checked
+        .sources
+        .files
+        .iter()
+        .position(|f| f.path == crate::check::COMMAND_LINE);
+    let errors: Vec<_> = checked
+        .diagnostics
+        .iter()
+        .filter(|d| d.is_error())
+        .collect();
+    let usage = errors
+        .iter()
+        .filter(|d| Some(d.primary.span.file as usize) == command_line)
+        .count();
+    let in_file = errors.len() - usage;
     match checked.scenario {
-        Some(scenario) if errors == 0 => apply_overrides(scenario, args),
-        _ => Err(LoadError::Scenario(format!(
-            "{} has {errors} error(s); `cellc check {}` lists them",
-            file.display(),
-            file.display()
+        Some(scenario) if errors.is_empty() => Ok(scenario),
+        _ if in_file == 0 && usage > 0 => Err(LoadError::Usage(format!(
+            "{usage} command-line value(s) cannot be used with {file} (shown above)"
         ))),
-    }
-}
-
-/// Applies `--cell-size` and `--image-size`.
-pub fn apply_overrides(
-    mut scenario: crate::ir::Scenario,
-    args: &ScenarioArgs,
-) -> Result<crate::ir::Scenario, LoadError> {
-    if let Some(text) = &args.cell_size {
-        let cell_m = crate::units::parse_quantity(text, crate::ir::Dimension::Length)
-            .map_err(|e| LoadError::Usage(format!("--cell-size: {e}")))?;
-        if cell_m <= 0.0 {
-            return Err(LoadError::Usage(format!(
-                "--cell-size {text}: the cell side must be positive"
-            )));
-        }
-        scenario = scenario.with_cell_size(cell_m);
-    }
-    if let Some(text) = &args.image_size {
-        let (w, h) =
-            parse_image_size(text).map_err(|e| LoadError::Usage(format!("--image-size: {e}")))?;
-        scenario = scenario.with_image_size(w, h);
-    }
-    Ok(scenario)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn image_sizes() {
-        assert_eq!(parse_image_size("160x120").unwrap(), (160, 120));
-        assert!(parse_image_size("160").is_err());
-        assert!(parse_image_size("0x120").is_err());
+        _ => Err(LoadError::Scenario(format!(
+            "{file} has {in_file} error(s); `cellc check {file}` lists them"
+        ))),
     }
 }

@@ -3,7 +3,8 @@
 //! optimiser can drive cellc as a black box), with optional per-cell
 //! exports (`--out`).
 
-use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::check::AtRole;
+use crate::cli::common::ScenarioArgs;
 use crate::ir::Scenario;
 use crate::prob::{CellFields, Evaluation, Evaluator};
 use serde_json::{Map, Value, json};
@@ -34,7 +35,15 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    match run_inner(&args) {
+    let overrides = args.scenario.overrides(AtRole::Placement);
+    let scenario = match crate::cli::common::load_scenario(&args.scenario.file, &overrides) {
+        Ok(scenario) => scenario,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    match run_inner(&args, &scenario) {
         Ok(code) => code,
         Err(message) => {
             eprintln!("error: {message}");
@@ -43,9 +52,9 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
-fn run_inner(args: &Args) -> Result<ExitCode, String> {
-    let scenario = crate::cli::common::load_scenario(&args.scenario)?;
-    let base = resolve_at(&scenario, &args.scenario.at)?;
+fn run_inner(args: &Args, scenario: &Scenario) -> Result<ExitCode, String> {
+    let scenario = scenario.clone();
+    let base = scenario.start();
     let progress = std::io::stderr().is_terminal() && !args.stdin;
     let evaluator = Evaluator::new(&scenario, progress).map_err(|e| e.to_string())?;
     if args.stdin {

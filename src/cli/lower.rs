@@ -2,7 +2,8 @@
 //! s (grid, priors, per-sensor incidence) and writes the compiled model for
 //! inspection in numpy, scipy, MATLAB or Julia (layout: docs/ir.md).
 
-use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::check::AtRole;
+use crate::cli::common::ScenarioArgs;
 use crate::ir::Scenario;
 use crate::lower::{Grid, lower_sensor, priors, sensor_pose, separation_penalty};
 use crate::report::export::{
@@ -24,19 +25,17 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// Reads and checks the scenario, applies `--cell-size` and
-/// `--image-size`, and resolves `--at`: what every command that lowers
-/// starts with. Diagnostics and argument errors go to stderr; the error
+/// Reads and checks the scenario with the command-line overrides (the
+/// placement `--at` included, as the parameters' start values): what every
+/// command that lowers starts with. Diagnostics go to stderr; the error
 /// value is the exit code to return.
 pub fn load(args: &ScenarioArgs) -> Result<(Scenario, Vec<f64>), ExitCode> {
-    let scenario = crate::cli::common::load_scenario(args).map_err(|e| {
+    let overrides = args.overrides(AtRole::Placement);
+    let scenario = crate::cli::common::load_scenario(&args.file, &overrides).map_err(|e| {
         eprintln!("error: {e}");
         e.exit_code()
     })?;
-    let s = resolve_at(&scenario, &args.at).map_err(|message| {
-        eprintln!("error: {message}");
-        ExitCode::from(2)
-    })?;
+    let s = scenario.start();
     Ok((scenario, s))
 }
 

@@ -12,7 +12,8 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{Map, Value, json};
 
-use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::check::{AtRole, Overrides};
+use crate::cli::common::ScenarioArgs;
 use crate::ir::{ConstraintKind, Scenario};
 use crate::prob::{Evaluation, Evaluator};
 use crate::solve::{
@@ -48,12 +49,14 @@ pub struct Args {
     /// Seed of the extra starts.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Evaluation budget (default: the scenario's, else 2000).
-    #[arg(long, value_name = "N")]
-    pub max_evaluations: Option<usize>,
-    /// Final mesh size, in parameter ranges (default: the scenario's, else 0.01).
-    #[arg(long, value_name = "X")]
-    pub tolerance: Option<f64>,
+    /// Evaluation budget, 1 to 100,000,000 (default: the scenario's
+    /// `solver { evaluations N }`, else 2000).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub max_evaluations: Option<String>,
+    /// Final mesh size, a fraction of each parameter's range in (0, 1)
+    /// (default: the scenario's `solver { mesh tolerance X }`, else 0.01).
+    #[arg(long, value_name = "X", allow_hyphen_values = true)]
+    pub tolerance: Option<String>,
     /// Threads for the poll evaluations (0: all cores). Results do not depend on it.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -62,8 +65,31 @@ pub struct Args {
     pub opportunistic: Option<u64>,
 }
 
+impl Args {
+    /// The command-line values that replace the file's.
+    pub fn overrides(&self) -> Overrides {
+        let role = if self.project_start {
+            AtRole::ProjectedStart
+        } else {
+            AtRole::Start
+        };
+        Overrides {
+            max_evaluations: self.max_evaluations.clone(),
+            tolerance: self.tolerance.clone(),
+            ..self.scenario.overrides(role)
+        }
+    }
+}
+
 pub fn run(args: Args) -> ExitCode {
-    match run_inner(&args) {
+    let scenario = match crate::cli::common::load_scenario(&args.scenario.file, &args.overrides()) {
+        Ok(scenario) => scenario,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    match run_inner(&args, scenario) {
         Ok(code) => code,
         Err(message) => {
             eprintln!("error: {message}");
@@ -81,24 +107,16 @@ impl Objective for Cost<'_> {
     }
 }
 
-fn run_inner(args: &Args) -> Result<ExitCode, String> {
+fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
     let clock = Instant::now();
-    let scenario = crate::cli::common::load_scenario(&args.scenario)?;
-    let mut problem = Problem::from_scenario(&scenario);
-    problem.start = resolve_at(&scenario, &args.scenario.at)?;
-    let tolerance = args.tolerance.unwrap_or(scenario.solver.mesh_tolerance);
-    if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
-        return Err(format!(
-            "--tolerance {tolerance}: the mesh tolerance must lie in (0, 1)"
-        ));
-    }
+    // The overrides (`--at`, `--tolerance`, `--max-evaluations`) are in the
+    // checked scenario.
+    let problem = Problem::from_scenario(&scenario);
     let stop = Arc::new(AtomicBool::new(false));
     install_ctrlc(stop.clone());
     let options = Options {
-        mesh_tolerance: tolerance,
-        max_evaluations: args
-            .max_evaluations
-            .unwrap_or(scenario.solver.max_evaluations),
+        mesh_tolerance: scenario.solver.mesh_tolerance,
+        max_evaluations: scenario.solver.max_evaluations,
         polling: match args.opportunistic {
             Some(batch) => Polling::Opportunistic {
                 batch: batch as usize,
@@ -195,7 +213,22 @@ fn describe_error(scenario: &Scenario, error: &SolveError) -> String {
         SolveError::InfeasibleStart { violations } => {
             let rows: Vec<String> = violations
                 .iter()
-                .map(|v| format!("{} (by {:.3e})", row(&v.origin), v.amount))
+                .map(|v| {
+                    let unit = match v.origin {
+                        RowOrigin::Constraint(i) => scenario
+                            .constraints
+                            .get(i)
+                            .map_or("", |c| scenario.row_unit(&c.coeffs)),
+                        RowOrigin::Lower(i) | RowOrigin::Upper(i) => {
+                            &scenario.params[i].display_unit
+                        }
+                    };
+                    format!(
+                        "{} (by {})",
+                        row(&v.origin),
+                        crate::units::show(v.amount, unit)
+                    )
+                })
                 .collect();
             format!(
                 "the start violates {}; change the start (or --at), or pass --project-start to move it onto the constraints",

@@ -2,7 +2,8 @@
 //! written as CSV and plotted (PNG and SVG), with other scenarios
 //! overlaid on a 1-D chart by `--compare` (the paper's Fig. 10 and 12).
 
-use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::check::{AtRole, Overrides};
+use crate::cli::common::ScenarioArgs;
 use crate::ir::{Aggregate, Scenario};
 use crate::prob::Evaluator;
 use crate::report::plot::{Grid2, Labels, Series, heat_map, line_chart};
@@ -29,6 +30,10 @@ pub struct Args {
     /// [19], or `mean`).
     #[arg(long, value_name = "union|mean")]
     pub aggregate: Option<String>,
+    /// The most points a sweep may evaluate, per scenario (default: the
+    /// scenario's `solver { evaluations N }` budget, else 2000).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub max_evaluations: Option<String>,
     /// Directory for sweep.csv, sweep.png and sweep.svg.
     #[arg(long, value_name = "DIR", default_value = "sweep-out")]
     pub out: PathBuf,
@@ -37,14 +42,43 @@ pub struct Args {
 pub fn run(args: Args) -> ExitCode {
     match run_inner(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
+        Err(Failure::Load(e)) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+        Err(Failure::Other(message)) => {
             eprintln!("error: {message}");
             ExitCode::from(1)
         }
     }
 }
 
-fn run_inner(args: &Args) -> Result<(), String> {
+/// Why a sweep did not run: a scenario or a command-line value (its exit
+/// status), or anything else (1).
+enum Failure {
+    Load(crate::cli::common::LoadError),
+    Other(String),
+}
+
+impl From<String> for Failure {
+    fn from(message: String) -> Self {
+        Failure::Other(message)
+    }
+}
+
+impl From<&str> for Failure {
+    fn from(message: &str) -> Self {
+        Failure::Other(message.to_string())
+    }
+}
+
+impl From<crate::cli::common::LoadError> for Failure {
+    fn from(e: crate::cli::common::LoadError) -> Self {
+        Failure::Load(e)
+    }
+}
+
+fn run_inner(args: &Args) -> Result<(), Failure> {
     if args.params.len() > 2 {
         return Err("--param is given more than twice; a sweep is 1-D or 2-D".into());
     }
@@ -55,24 +89,36 @@ fn run_inner(args: &Args) -> Result<(), String> {
         None => None,
         Some("union") => Some(Aggregate::Union),
         Some("mean") => Some(Aggregate::Mean),
-        Some(other) => return Err(format!("--aggregate {other}: write union or mean")),
+        Some(other) => return Err(format!("--aggregate {other}: write union or mean").into()),
     };
-    let scenario = load(&args.scenario, &args.scenario.file, aggregate)?;
+    let overrides = Overrides {
+        max_evaluations: args.max_evaluations.clone(),
+        ..args.scenario.overrides(AtRole::SweepBase)
+    };
+    let scenario = load(&args.scenario.file, &overrides, aggregate)?;
     let axes: Vec<Axis> = args
         .params
         .iter()
         .map(|spec| parse_axis(&scenario, spec))
         .collect::<Result<_, _>>()?;
-    let base = resolve_at(&scenario, &args.scenario.at)?;
+    within_budget(&scenario, &axes)?;
+    let base = scenario.start();
     let mut runs: Vec<(String, Sweep)> = Vec::new();
     runs.push((
         stem(&args.scenario.file),
         sweep_one(&scenario, &base, &axes)?,
     ));
+    // A compared scenario takes the same resolution and budget, but its own
+    // start values (`--at` names the first scenario's parameters).
+    let compare_overrides = Overrides {
+        at: Vec::new(),
+        ..overrides.clone()
+    };
     for file in &args.compare {
-        let other = load(&args.scenario, file, aggregate)?;
+        let other = load(file, &compare_overrides, aggregate)?;
         let other_axes = match_axes(&scenario, &other, &axes, file)?;
-        let other_base = resolve_at(&other, &[]).map_err(|e| format!("{}: {e}", file.display()))?;
+        within_budget(&other, &other_axes)?;
+        let other_base = other.start();
         runs.push((stem(file), sweep_one(&other, &other_base, &other_axes)?));
     }
     std::fs::create_dir_all(&args.out)
@@ -209,16 +255,38 @@ fn stem(path: &Path) -> String {
     )
 }
 
-/// Reads and checks `file` (diagnostics to stderr) and applies the coarse
-/// overrides of `args` and the aggregation override.
+/// Reads and checks `file` with the overrides (diagnostics to stderr) and
+/// applies the aggregation override.
 fn load(
-    args: &ScenarioArgs,
     file: &Path,
+    overrides: &Overrides,
     aggregate: Option<Aggregate>,
-) -> Result<Scenario, String> {
-    let mut scenario = crate::cli::common::load_scenario_file(file, args)?;
+) -> Result<Scenario, crate::cli::common::LoadError> {
+    let mut scenario = crate::cli::common::load_scenario(file, overrides)?;
     if let Some(aggregate) = aggregate {
         scenario.objective.aggregate = aggregate;
     }
     Ok(scenario)
+}
+
+/// A sweep is a batch of evaluations: it gets the evaluation budget a
+/// search of the same scenario gets (`solver { evaluations N }`, or
+/// `--max-evaluations`), so that a typo in STEPS cannot run for hours.
+fn within_budget(scenario: &Scenario, axes: &[Axis]) -> Result<(), String> {
+    let points = axes
+        .iter()
+        .try_fold(1usize, |acc, a| acc.checked_mul(a.steps))
+        .unwrap_or(usize::MAX);
+    let budget = scenario.solver.max_evaluations;
+    if points <= budget {
+        return Ok(());
+    }
+    let steps: Vec<String> = axes.iter().map(|a| a.steps.to_string()).collect();
+    Err(format!(
+        "the sweep has {} points ({} steps), more than the evaluation budget of {} of `{}`; use fewer steps, or raise the budget with --max-evaluations N or `solver {{ evaluations N }}`",
+        crate::check::thousands(points),
+        steps.join(" x "),
+        crate::check::thousands(budget),
+        scenario.name
+    ))
 }

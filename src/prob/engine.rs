@@ -62,8 +62,10 @@ pub trait Lowering: Send + Sync {
 pub struct ViolatedConstraint {
     /// The constraint as written, or the bound (`s_d >= 0`).
     pub text: String,
-    /// By how much, in the SI units of the row.
+    /// By how much, in `unit`.
     pub amount: f64,
+    /// The display unit of the row's first parameter ("" for a pure number).
+    pub unit: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
@@ -84,7 +86,14 @@ pub enum EvalError {
 fn describe_violations(violated: &[ViolatedConstraint]) -> String {
     let texts: Vec<String> = violated
         .iter()
-        .map(|v| format!("`{}` (by {:.3e})", v.text, v.amount))
+        .map(|v| {
+            let to_si = crate::units::unit(&v.unit).map_or(1.0, |u| u.to_si);
+            format!(
+                "`{}` (by {})",
+                v.text,
+                crate::units::show(v.amount * to_si, &v.unit)
+            )
+        })
         .collect();
     texts.join(", ")
 }
@@ -302,12 +311,26 @@ impl Evaluator {
         }
         let violated = violations
             .iter()
-            .map(|v| ViolatedConstraint {
-                text: self.row_text(v.origin),
-                amount: v.amount,
+            .map(|v| {
+                let unit = self.row_unit(v.origin);
+                ViolatedConstraint {
+                    text: self.row_text(v.origin),
+                    amount: crate::units::from_si(v.amount, &unit),
+                    unit,
+                }
             })
             .collect();
         Err(EvalError::Infeasible { violated })
+    }
+
+    /// The unit a row's amounts are shown in.
+    fn row_unit(&self, origin: RowOrigin) -> String {
+        let scenario = &self.scenario;
+        match origin {
+            RowOrigin::Constraint(i) => scenario.row_unit(&scenario.constraints[i].coeffs),
+            RowOrigin::Lower(i) | RowOrigin::Upper(i) => &scenario.params[i].display_unit,
+        }
+        .to_string()
     }
 
     fn row_text(&self, origin: RowOrigin) -> String {

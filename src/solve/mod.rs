@@ -57,6 +57,10 @@ impl<F: Fn(&[f64]) -> f64 + Sync> Objective for F {
 pub struct Problem {
     /// Parameter names, for messages only.
     pub names: Vec<String>,
+    /// For messages only: per parameter, the unit values are shown in and
+    /// the factor from problem units to it (`("cm", 100.0)`); values are
+    /// shown as they are when empty.
+    pub display_units: Vec<(String, f64)>,
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub start: Vec<f64>,
@@ -100,6 +104,7 @@ impl Problem {
         }
         Problem {
             names: (0..dim).map(|i| format!("s{i}")).collect(),
+            display_units: Vec::new(),
             lower,
             upper,
             start,
@@ -115,6 +120,14 @@ impl Problem {
     pub fn from_scenario(scenario: &crate::ir::Scenario) -> Self {
         Problem {
             names: scenario.params.iter().map(|p| p.name.clone()).collect(),
+            display_units: scenario
+                .params
+                .iter()
+                .map(|p| {
+                    let to_si = crate::units::unit(&p.display_unit).map_or(1.0, |u| u.to_si);
+                    (p.display_unit.clone(), 1.0 / to_si)
+                })
+                .collect(),
             lower: scenario.params.iter().map(|p| p.lower).collect(),
             upper: scenario.params.iter().map(|p| p.upper).collect(),
             start: scenario.start(),

@@ -338,8 +338,8 @@ pub(crate) fn feasible_start(
             format!(
                 "{} {} -> {}",
                 name(problem, i),
-                problem.start[i],
-                projected[i]
+                shown(problem, i, problem.start[i]),
+                shown(problem, i, projected[i])
             )
         })
         .collect();
@@ -435,6 +435,24 @@ fn chebyshev_centre(problem: &Problem, scale: &[f64]) -> Option<Vec<f64>> {
     let mut x = lifted.minimize_quadratic(&zero, &g, &[])?;
     x.truncate(n);
     Some(x)
+}
+
+/// A value of parameter i for a message, in its display unit when the
+/// problem gives one (`135 cm`), to 4 decimals.
+fn shown(problem: &Problem, i: usize, value: f64) -> String {
+    match problem.display_units.get(i) {
+        Some((unit, factor)) => {
+            let v = value * factor;
+            let text = format!("{v:.4}");
+            let text = text.trim_end_matches('0').trim_end_matches('.');
+            if unit.is_empty() {
+                text.to_string()
+            } else {
+                format!("{text} {unit}")
+            }
+        }
+        None => format!("{value}"),
+    }
 }
 
 fn name(problem: &Problem, i: usize) -> String {

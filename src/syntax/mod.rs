@@ -224,6 +224,56 @@ fn declared_param_name(chunk: &str) -> Option<String> {
     (!name.is_empty()).then_some(name)
 }
 
+/// Parses a quantity written outside a file (a command-line value such as
+/// `6cm` or `-40 cm`) with the grammar's own `quantity` rule, so that it
+/// means exactly what the same text means in a file. `base` is the offset
+/// of `text` in the source `file` its spans point into.
+pub fn parse_quantity(file: u32, base: usize, text: &str) -> Result<ast::Quantity, Diagnostic> {
+    let lead = text.len() - text.trim_start().len();
+    let trimmed = text.trim();
+    let base = base + lead;
+    let help = "write a number and a unit, for example `6cm`, `-40 cm` or `30deg` (a bare number for a pure quantity)";
+    match CellParser::parse(Rule::quantity, trimmed) {
+        Ok(mut pairs) => {
+            let Some(pair) = pairs.next() else {
+                return Err(parse_error_at(file, base, trimmed, 0).with_help(help));
+            };
+            let used = pair.as_str().len();
+            if used < trimmed.len() {
+                return Err(parse_error_at(file, base, trimmed, used).with_help(help));
+            }
+            Ok(build::Builder::new(file, base).quantity(pair))
+        }
+        Err(error) => Err(parse_error(file, base, trimmed, &error, false).with_help(help)),
+    }
+}
+
+/// "unexpected ..." at byte `offset` of `text`.
+fn parse_error_at(file: u32, base: usize, text: &str, offset: usize) -> Diagnostic {
+    let offset = offset.min(text.len());
+    let found = found_text(&text[offset..]);
+    let span = Span {
+        file,
+        start: (base + offset) as u32,
+        end: (base + offset + found.len()) as u32,
+    };
+    if found.is_empty() {
+        Diagnostic::error(
+            PARSE_ERROR,
+            "unexpected end of the value",
+            span,
+            "the value ends here",
+        )
+    } else {
+        Diagnostic::error(
+            PARSE_ERROR,
+            format!("unexpected `{found}`"),
+            span,
+            "not expected here",
+        )
+    }
+}
+
 /// Parses the text of a statement that failed in its block on its own, with
 /// the block's entry rule, to say what was expected there.
 pub(crate) fn statement_error(file: u32, base: usize, text: &str, entry: Rule) -> Diagnostic {
