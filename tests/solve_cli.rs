@@ -140,3 +140,110 @@ fn bad_options_are_errors() {
     let (code, _, stderr) = cellc(&["solve", "no/such/file.cell"]);
     assert_eq!(code, 1, "{stderr}");
 }
+
+/// Runs `cellc solve` on `file` with `extra`, from the manifest directory.
+fn solve_file(file: &str, extra: &[&str]) -> (i32, String, String) {
+    let mut args = vec!["solve", file];
+    args.extend_from_slice(extra);
+    cellc(&args)
+}
+
+#[test]
+fn resume_refuses_a_checkpoint_of_another_model_and_says_what_differs() {
+    const CUBE: &str = "tests/data/cli/cube.cell";
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = dir.path().join("cube.ckpt");
+    let checkpoint = checkpoint.to_str().unwrap();
+    let (code, _, stderr) = solve_file(
+        CUBE,
+        &["--max-evaluations", "5", "--checkpoint", checkpoint],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let text = std::fs::read_to_string(format!("{}/{CUBE}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    // A copy of the scenario with one change, in the temporary directory.
+    let edited = |name: &str, from: &str, to: &str| {
+        assert!(text.contains(from), "{from}");
+        let path = dir.path().join(name);
+        std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+        path.display().to_string()
+    };
+    let cases: Vec<(String, Vec<&str>, &str)> = vec![
+        (
+            CUBE.into(),
+            vec!["--cell-size", "10cm"],
+            "the cell size changed (0.15 m in the checkpoint, 0.1 m now)",
+        ),
+        (
+            CUBE.into(),
+            vec!["--image-size", "16x12"],
+            "the image size changed (cam 32x24, top 32x24 in the checkpoint, cam 16x12, top 16x12 now)",
+        ),
+        (
+            CUBE.into(),
+            vec!["--at", "h=90cm"],
+            "the start changed (s = 0.25, h = 1 m in the checkpoint, s = 0.25, h = 0.9 m now)",
+        ),
+        (
+            edited(
+                "k.cell",
+                "evaluations 40",
+                "evaluations 40\n}\nobjective {\n    k 14",
+            ),
+            vec![],
+            "the objective changed",
+        ),
+        (
+            edited("peak.cell", "peak 0.01", "peak 0.02"),
+            vec![],
+            "the occupancy priors changed",
+        ),
+        (
+            edited(
+                "wall.cell",
+                "occupancy person",
+                "wall w { box from (0 cm, 0 cm, 0 cm) to (20 cm, 20 cm, 20 cm) }\noccupancy person",
+            ),
+            vec![],
+            "the work cell and obstacles changed",
+        ),
+        (
+            edited("arm.cell", "translate x 45 cm", "translate x 50 cm"),
+            vec![],
+            "the robot changed",
+        ),
+        (
+            edited("fov.cell", "fov 57 deg", "fov 50 deg"),
+            vec![],
+            "the sensors changed",
+        ),
+        (
+            edited("bounds.cell", "h in 50 cm", "h in 60 cm"),
+            vec![],
+            "the parameters and constraints changed",
+        ),
+        (
+            CUBE.into(),
+            vec!["--seed", "1", "--starts", "2"],
+            "the search options",
+        ),
+    ];
+    for (file, extra, expected) in cases {
+        let mut args = vec!["--resume", checkpoint];
+        args.extend(extra.iter().copied());
+        let (code, stdout, stderr) = solve_file(&file, &args);
+        assert_eq!(code, 1, "{file} {extra:?}: {stderr}");
+        assert!(
+            stdout.is_empty(),
+            "no result printed from a refused checkpoint"
+        );
+        assert!(
+            stderr.contains(expected) && stderr.matches("changed").count() <= 1,
+            "{file} {extra:?}: {stderr}"
+        );
+    }
+    // The same model written otherwise (lengths in other units, another
+    // file name) resumes.
+    let same = edited("same.cell", "start 100 cm", "start 1000 mm");
+    let (code, _, stderr) = solve_file(&same, &["--resume", checkpoint]);
+    assert_eq!(code, 0, "{stderr}");
+}

@@ -17,8 +17,8 @@ use crate::cli::common::ScenarioArgs;
 use crate::ir::{ConstraintKind, Scenario};
 use crate::prob::{Evaluation, Evaluator};
 use crate::solve::{
-    Checkpoint, Objective, Observer, Options, Polling, Problem, Progress, SolveError, SolveResult,
-    StopReason,
+    Checkpoint, ContextEntry, Objective, Observer, Options, Polling, Problem, Progress, SolveError,
+    SolveResult, StopReason, digest,
 };
 
 /// Find the placement s* that minimises J(s) subject to the constraints.
@@ -98,6 +98,97 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
+/// Everything J(s) depends on besides the problem the solver sees, as
+/// labelled entries for checkpoints: the model version, the resolution (cell
+/// size, image sizes: readable values) and digests of the lowered IR's
+/// parts (the work cell and obstacles, the occupancy priors, the robot, the
+/// sensors, the objective, the parameters and constraints) and the start.
+/// The IR is the scenario after every command-line override, in SI units
+/// and serialised without spans, so a file reformatted or a length written
+/// in other units gives the same entries, and an override that changes J
+/// changes one.
+pub fn scenario_context(scenario: &Scenario) -> Vec<ContextEntry> {
+    fn json<T: serde::Serialize>(value: &T) -> String {
+        digest(&serde_json::to_string(value).unwrap_or_default())
+    }
+    let cell_m = scenario.workcell.cell_m;
+    let images: Vec<String> = scenario
+        .sensors
+        .iter()
+        .map(|s| format!("{} {}x{}", s.name, s.width_px, s.height_px))
+        .collect();
+    // The extent without the cell size, the sensors without their image
+    // sizes (and the slice widths that follow the cell): those have their
+    // own entries.
+    let mut extent = scenario.workcell.clone();
+    extent.cell_m = 0.0;
+    let sensors: Vec<crate::ir::Sensor> = scenario
+        .sensors
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            (s.width_px, s.height_px) = (0, 0);
+            if s.kind == crate::ir::SensorKind::Presence && s.slice_m == cell_m {
+                s.slice_m = 0.0;
+            }
+            s
+        })
+        .collect();
+    // The start has its own, readable, entry (exact, in SI units); the
+    // units parameters are shown in do not change J.
+    let start: Vec<String> = scenario
+        .params
+        .iter()
+        .map(|p| {
+            let unit = match p.dimension {
+                crate::ir::Dimension::None => "",
+                crate::ir::Dimension::Length => " m",
+                crate::ir::Dimension::Angle => " rad",
+            };
+            format!("{} = {}{unit}", p.name, p.start)
+        })
+        .collect();
+    let params: Vec<crate::ir::Param> = scenario
+        .params
+        .iter()
+        .map(|p| crate::ir::Param {
+            start: 0.0,
+            display_unit: String::new(),
+            ..p.clone()
+        })
+        .collect();
+    let constraints: Vec<crate::ir::Constraint> = scenario
+        .constraints
+        .iter()
+        .map(|c| crate::ir::Constraint {
+            text: String::new(),
+            ..c.clone()
+        })
+        .collect();
+    vec![
+        ContextEntry::new(
+            "model",
+            format!(
+                "cellc {}, cost model {}",
+                env!("CARGO_PKG_VERSION"),
+                crate::prob::MODEL_VERSION
+            ),
+        ),
+        ContextEntry::new("cell size", format!("{cell_m} m")),
+        ContextEntry::new("image size", images.join(", ")),
+        ContextEntry::new(
+            "work cell and obstacles",
+            json(&(&extent, &scenario.obstacles)),
+        ),
+        ContextEntry::new("occupancy priors", json(&scenario.occupancy)),
+        ContextEntry::new("robot", json(&scenario.robot)),
+        ContextEntry::new("sensors", json(&sensors)),
+        ContextEntry::new("objective", json(&scenario.objective)),
+        ContextEntry::new("start", start.join(", ")),
+        ContextEntry::new("parameters and constraints", json(&(&params, &constraints))),
+    ]
+}
+
 /// J(s) from the cost engine; an evaluation error is a failed evaluation.
 struct Cost<'a>(&'a Evaluator);
 
@@ -128,6 +219,7 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         threads: args.threads,
         project_start: args.project_start,
         stop: Some(stop.clone()),
+        context: scenario_context(&scenario),
         ..Options::default()
     };
     let interactive = std::io::stderr().is_terminal();
@@ -242,6 +334,9 @@ fn describe_error(scenario: &Scenario, error: &SolveError) -> String {
                 rows.join(", ")
             )
         }
+        SolveError::CheckpointMismatch(_) => format!(
+            "{error}; resume with the scenario, --cell-size, --image-size, --at and search options of the run that wrote it, or start afresh without --resume"
+        ),
         other => other.to_string(),
     }
 }

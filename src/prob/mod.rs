@@ -12,6 +12,11 @@ pub mod engine;
 pub mod slices;
 pub mod stage3;
 
+/// The version of the cost model: bump it when J(s) changes for the same
+/// scenario (a new recurrence, another fusion), so that `cellc solve
+/// --resume` refuses checkpoints whose values came from the old model.
+pub const MODEL_VERSION: u32 = 1;
+
 pub use cells::SensorCells;
 pub use cost::{CellFields, Coverage};
 pub use engine::{EvalError, EvalStats, Evaluation, Evaluator, Lowering, SensorPlacement, Timings};

@@ -10,13 +10,15 @@ use super::engine::State;
 use super::{Options, Polling, Problem};
 use serde::{Deserialize, Serialize};
 
-pub(crate) const FORMAT: &str = "cellc-solve-checkpoint-1";
+pub(crate) const FORMAT: &str = "cellc-solve-checkpoint-2";
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Checkpoint {
     pub format: String,
     /// FNV-1a of the problem and the search-shaping options, in hex.
     pub fingerprint: String,
+    /// The objective's context when the checkpoint was written.
+    pub context: Vec<super::ContextEntry>,
     pub(crate) state: State,
 }
 
@@ -46,6 +48,52 @@ impl Checkpoint {
     pub fn evaluations(&self) -> usize {
         self.state.evaluations
     }
+}
+
+/// Why a checkpoint cannot be resumed with these options and this problem:
+/// every context entry that differs, with both values, or the problem and
+/// search options when only they differ. `None` when it can.
+pub(crate) fn mismatch(
+    checkpoint: &Checkpoint,
+    fingerprint: &str,
+    options: &Options,
+) -> Option<String> {
+    let mut differences = Vec::new();
+    for now in &options.context {
+        match checkpoint.context.iter().find(|c| c.what == now.what) {
+            Some(then) if then.value == now.value => {}
+            Some(then) => differences.push(format!(
+                "the {} changed ({} in the checkpoint, {} now)",
+                now.what, then.value, now.value
+            )),
+            None => differences.push(format!(
+                "the {} is not in the checkpoint ({} now)",
+                now.what, now.value
+            )),
+        }
+    }
+    for then in &checkpoint.context {
+        if !options.context.iter().any(|c| c.what == then.what) {
+            differences.push(format!(
+                "the {} is in the checkpoint ({}) but not given now",
+                then.what, then.value
+            ));
+        }
+    }
+    if differences.is_empty() && checkpoint.fingerprint != fingerprint {
+        differences.push(
+            "the parameters' bounds, the start, the constraints or the search options (polling, starts, seed, initial mesh, model search, projection of the start) differ".to_string(),
+        );
+    }
+    (!differences.is_empty()).then(|| differences.join("; "))
+}
+
+/// A digest of `text` (FNV-1a, 64 bits, in hex), for context entries too
+/// large to store whole.
+pub fn digest(text: &str) -> String {
+    let mut hash = Fnv::default();
+    hash.text(text);
+    format!("{:016x}", hash.0)
 }
 
 /// The fingerprint of a problem and of the options a checkpoint must share
@@ -80,6 +128,10 @@ pub(crate) fn fingerprint(problem: &Problem, options: &Options) -> String {
     hash.number(options.starts as u64);
     hash.number(options.seed);
     hash.number(options.project_start as u64);
+    for entry in &options.context {
+        hash.text(&entry.what);
+        hash.text(&entry.value);
+    }
     format!("{:016x}", hash.0)
 }
 

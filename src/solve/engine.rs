@@ -120,11 +120,8 @@ impl<'a> Engine<'a> {
         let fingerprint = checkpoint::fingerprint(problem, options);
         let state = match checkpoint {
             Some(c) => {
-                if c.fingerprint != fingerprint {
-                    return Err(SolveError::CheckpointMismatch(format!(
-                        "fingerprint {} but this problem and these options give {fingerprint}",
-                        c.fingerprint
-                    )));
+                if let Some(why) = checkpoint::mismatch(c, &fingerprint, options) {
+                    return Err(SolveError::CheckpointMismatch(why));
                 }
                 let mut state = c.state.clone();
                 state.cache.rebuild_index();
@@ -527,6 +524,7 @@ impl<'a> Engine<'a> {
             let checkpoint = Checkpoint {
                 format: checkpoint::FORMAT.to_string(),
                 fingerprint: self.fingerprint.clone(),
+                context: self.options.context.clone(),
                 state: self.state.clone(),
             };
             observer.checkpoint(&checkpoint);

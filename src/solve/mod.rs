@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::polytope::{Polytope, RowOrigin, Violation};
 
-pub use checkpoint::Checkpoint;
+pub use checkpoint::{Checkpoint, digest};
 
 /// The function to minimise. `Sync` because a poll evaluates several points
 /// at once on a thread pool. An `Err` marks the point as failed: it counts as
@@ -177,6 +177,28 @@ pub struct Options {
     /// Checked between iterations and between evaluations: when set, the
     /// search stops cleanly with the best point so far.
     pub stop: Option<Arc<AtomicBool>>,
+    /// What the objective depends on beyond the problem, as labelled values
+    /// (for cellc: the resolution, the geometry, the objective's settings,
+    /// the model version). Stored in checkpoints; `resume` refuses a
+    /// checkpoint whose context differs and names each entry that does.
+    pub context: Vec<ContextEntry>,
+}
+
+/// One labelled part of what the objective depends on: a value people can
+/// read (`0.03 m`) or a digest of a larger one.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ContextEntry {
+    pub what: String,
+    pub value: String,
+}
+
+impl ContextEntry {
+    pub fn new(what: impl Into<String>, value: impl Into<String>) -> Self {
+        ContextEntry {
+            what: what.into(),
+            value: value.into(),
+        }
+    }
 }
 
 impl Default for Options {
@@ -192,6 +214,7 @@ impl Default for Options {
             threads: 0,
             project_start: false,
             stop: None,
+            context: Vec::new(),
         }
     }
 }
