@@ -128,3 +128,56 @@ pub fn report(checked: Checked, file: &str) -> Result<Scenario, LoadError> {
         ))),
     }
 }
+
+/// Where each sensor goes and which way it points, for the text reports of
+/// `cellc eval` and `cellc solve`: the focal centre, the optical axis and
+/// the image's up in the world, yaw, pitch and roll, and the quaternion,
+/// followed by the conventions (`lower::attitude`).
+pub fn sensors_text(sensors: &[crate::prob::SensorPlacement]) -> String {
+    let vector = |v: [f64; 3]| {
+        format!(
+            "({}, {}, {})",
+            fixed(v[0], 4),
+            fixed(v[1], 4),
+            fixed(v[2], 4)
+        )
+    };
+    let mut out = String::new();
+    for s in sensors {
+        let [yaw, pitch, roll] = s.yaw_pitch_roll_deg;
+        let q = s.quaternion_wxyz;
+        out += &format!(
+            "sensor {}: sees {} cells\n  focal centre  {} m\n  optical axis  {}\n  image up      {}\n  yaw {} deg, pitch {} deg, roll {} deg\n  quaternion    (w, x, y, z) = ({}, {}, {}, {})\n",
+            s.name,
+            s.n_seen,
+            vector(s.position_m),
+            vector(s.optical_axis),
+            vector(s.image_up),
+            fixed(yaw, 1),
+            fixed(pitch, 1),
+            fixed(roll, 1),
+            fixed(q[0], 6),
+            fixed(q[1], 6),
+            fixed(q[2], 6),
+            fixed(q[3], 6),
+        );
+    }
+    if !sensors.is_empty() {
+        out += "conventions: world frame, metres; the axis and up are unit vectors.\n  \
+yaw, pitch, roll: R = Rz(yaw) Ry(pitch) Rx(roll) of the frame x = optical axis,\n  \
+y = image left, z = image up (yaw counter-clockwise from +x seen from above,\n  \
+pitch > 0 below the horizontal, roll > 0 raises the image's left side).\n  \
+quaternion: world from the frame x = image right, y = image down, z = optical axis.\n";
+    }
+    out
+}
+
+/// `v` with `decimals` decimals, without the sign of a value that rounds
+/// to zero (`-0.0000` is written `0.0000`).
+pub fn fixed(v: f64, decimals: usize) -> String {
+    let text = format!("{v:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => text,
+    }
+}

@@ -218,14 +218,7 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
         .params
         .iter()
         .zip(&e.s)
-        .map(|(p, &v)| {
-            format!(
-                "{} = {}{}",
-                p.name,
-                crate::units::from_si(v, &p.display_unit),
-                p.display_unit
-            )
-        })
+        .map(|(p, &v)| format!("{} = {}", p.name, crate::units::show(v, &p.display_unit)))
         .collect();
     out += &format!("at {}\n", s.join(", "));
     let c = &e.coverage;
@@ -238,13 +231,7 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
         100.0 * c.unviewed
     );
     out += &format!("aggregation: {:?}\n", e.aggregate).to_lowercase();
-    for sensor in &e.sensors {
-        let [x, y, z] = sensor.position_m;
-        out += &format!(
-            "sensor {} at ({x:.4}, {y:.4}, {z:.4}) m sees {} cells\n",
-            sensor.name, sensor.n_seen
-        );
-    }
+    out += &crate::cli::common::sensors_text(&e.sensors);
     out
 }
 

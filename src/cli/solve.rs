@@ -450,6 +450,14 @@ pub fn result_json(
             })
         })
         .collect();
+    let units = |kind: ConstraintKind| -> Vec<Value> {
+        scenario
+            .constraints
+            .iter()
+            .filter(|c| c.kind == kind)
+            .map(|c| json!(scenario.row_unit(&c.coeffs)))
+            .collect()
+    };
     let rows = |kind: ConstraintKind| -> (Vec<Value>, Vec<Value>) {
         scenario
             .constraints
@@ -508,7 +516,8 @@ pub fn result_json(
         "scenario": scenario.name,
         "s_star": named(scenario, &result.best_point),
         "J_star": evaluation.j,
-        "parts": serde_json::to_value(evaluation).unwrap_or(Value::Null),
+        "parts": crate::cli::eval::evaluation_json(scenario, evaluation),
+        "sensors": evaluation.sensors,
         "iterations": result.iterations,
         "evaluations": result.evaluations,
         "cache_hits": result.cache_hits,
@@ -518,7 +527,15 @@ pub fn result_json(
         "seconds": seconds,
         "history": history,
         "starts": starts,
-        "problem": { "parameters": parameters, "A": a, "b": b, "A_eq": a_eq, "b_eq": b_eq },
+        "problem": {
+            "parameters": parameters,
+            "A": a,
+            "b": b,
+            "b_units": units(ConstraintKind::LessEq),
+            "A_eq": a_eq,
+            "b_eq": b_eq,
+            "b_eq_units": units(ConstraintKind::Equal),
+        },
         "warnings": result.warnings,
     })
 }
@@ -578,5 +595,11 @@ pub fn result_table(
         result.starts.len(),
         seconds
     ));
+    out.push('\n');
+    for line in crate::cli::common::sensors_text(&evaluation.sensors).lines() {
+        out.push_str("  ");
+        out.push_str(line);
+        out.push('\n');
+    }
     out
 }

@@ -108,6 +108,7 @@ impl Incidence {
     }
 }
 
+pub mod attitude;
 pub mod geom;
 pub mod incidence;
 pub mod matrix;

@@ -10,7 +10,7 @@
 //! sensor at a time thus pays for one sensor per step.
 
 use crate::ir::{Aggregate, Objective, Scenario, Sensor, Vec3};
-use crate::lower::{Grid, Incidence, Priors, SensorPose};
+use crate::lower::{Grid, Incidence, Priors, SensorPose, attitude};
 use crate::polytope::{Polytope, RowOrigin};
 use crate::prob::cells::{SensorCells, complements, sensor_cells};
 use crate::prob::cost::{CellFields, Coverage, fuse_and_cost};
@@ -106,6 +106,15 @@ pub struct SensorPlacement {
     pub position_m: Vec3,
     /// Optical axis (+z of the sensor frame) in the world frame.
     pub optical_axis: Vec3,
+    /// The image's up direction (-y of the sensor frame) in the world frame.
+    pub image_up: Vec3,
+    /// World-from-sensor rotation (sensor frame: x image right, y image
+    /// down, z optical axis) as a unit quaternion (w, x, y, z), w >= 0.
+    pub quaternion_wxyz: [f64; 4],
+    /// Yaw, pitch, roll in degrees of the body frame (x optical axis, y
+    /// image left, z image up): `R = Rz(yaw) Ry(pitch) Rx(roll)`, pitch > 0
+    /// below the horizontal (`crate::lower::attitude`).
+    pub yaw_pitch_roll_deg: [f64; 3],
     /// Cells this sensor sees (E^s = 1).
     pub n_seen: usize,
 }
@@ -454,11 +463,10 @@ impl Evaluator {
             .map(|((sensor, pose), cells)| SensorPlacement {
                 name: sensor.name.clone(),
                 position_m: pose.position_m,
-                optical_axis: [
-                    pose.rotation[0][2],
-                    pose.rotation[1][2],
-                    pose.rotation[2][2],
-                ],
+                optical_axis: attitude::optical_axis(&pose.rotation),
+                image_up: attitude::image_up(&pose.rotation),
+                quaternion_wxyz: attitude::quaternion_wxyz(&pose.rotation),
+                yaw_pitch_roll_deg: attitude::yaw_pitch_roll(&pose.rotation).map(f64::to_degrees),
                 n_seen: cells.seen.iter().filter(|&&x| x).count(),
             })
             .collect();
