@@ -196,6 +196,8 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             title: format!("J({}): {}", axes[0].name, scenario.name),
             x: axes[0].label(),
             y: "J".into(),
+            x_unit: axes[0].display_unit.clone(),
+            y_unit: String::new(),
         };
         line_chart(stem_path, &labels, &series)
     } else {
@@ -217,6 +219,8 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             title: format!("J({}, {}): {}", axes[0].name, axes[1].name, scenario.name),
             x: axes[0].label(),
             y: axes[1].label(),
+            x_unit: axes[0].display_unit.clone(),
+            y_unit: axes[1].display_unit.clone(),
         };
         heat_map(stem_path, &labels, &grid, "J")
     }

@@ -46,12 +46,24 @@ pub struct Grid2 {
     pub z: Vec<f64>,
 }
 
-/// Titles of a chart.
-#[derive(Debug, Clone, PartialEq)]
+/// Titles of a chart, and the units of its axes' values ("" for none).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Labels {
     pub title: String,
     pub x: String,
     pub y: String,
+    pub x_unit: String,
+    pub y_unit: String,
+}
+
+/// `v` in `unit` for a legend (`50 cm`, `0.25`): `v` is already in it.
+fn with_unit(v: f64, unit: &str) -> String {
+    let text = crate::units::show(v, "");
+    if unit.is_empty() {
+        text
+    } else {
+        format!("{text} {unit}")
+    }
 }
 
 fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
@@ -73,6 +85,31 @@ fn padded((lo, hi): (f64, f64), fraction: f64) -> (f64, f64) {
     } else {
         let d = if lo == 0.0 { 1.0 } else { lo.abs() * 0.1 };
         (lo - d, hi + d)
+    }
+}
+
+/// Tick labels that tell the ticks of `lo .. hi` apart: scientific
+/// notation with as many mantissa decimals as the range needs (a nearly
+/// flat J around 5.49e-4 gets `5.4912e-4`, `5.4914e-4`, ... instead of
+/// `5.49e-4` on every tick), plain decimals for values near 1.
+pub fn tick_format(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    let magnitude = lo.abs().max(hi.abs());
+    let step = ((hi - lo) / 10.0).abs();
+    let plain = (0.01..1000.0).contains(&magnitude);
+    let decimals = if step > 0.0 && magnitude > 0.0 {
+        let ratio = if plain { 1.0 / step } else { magnitude / step };
+        (ratio.log10().ceil() as i64).clamp(if plain { 0 } else { 1 }, 12) as usize
+    } else {
+        2
+    };
+    move |v: &f64| {
+        if plain {
+            format!("{v:.decimals$}")
+        } else if *v == 0.0 {
+            "0".to_string()
+        } else {
+            format!("{v:.decimals$e}")
+        }
     }
 }
 
@@ -105,10 +142,30 @@ fn draw_lines<DB: DrawingBackend>(
         .y_desc(&labels.y)
         .label_style((FONT, 14))
         .axis_desc_style((FONT, 16))
-        .y_label_formatter(&|v| format!("{v:.2e}"))
+        .y_label_formatter(&tick_format(y_lo, y_hi))
         .draw()
         .map_err(err)?;
     let colours = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+    let grey = RGBColor(120, 120, 120);
+    // Points without a value (outside the constraints, no pose) are crosses
+    // on the bottom axis, with their own legend entry.
+    let missing: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.x.iter().zip(&s.y))
+        .filter(|(x, y)| x.is_finite() && !y.is_finite())
+        .map(|(&x, _)| (x, y_lo))
+        .collect();
+    if !missing.is_empty() {
+        chart
+            .draw_series(
+                missing
+                    .into_iter()
+                    .map(|p| Cross::new(p, 5, grey.stroke_width(2))),
+            )
+            .map_err(err)?
+            .label("no value (outside the constraints, or no pose)")
+            .legend(move |(x, y)| Cross::new((x + 10, y), 5, grey.stroke_width(2)));
+    }
     for (k, s) in series.iter().enumerate() {
         let colour = colours[k % colours.len()];
         // Split at NaN so an infeasible stretch leaves a gap.
@@ -141,6 +198,24 @@ fn draw_lines<DB: DrawingBackend>(
                         .map(|p| Circle::new(p, 3, colour.filled())),
                 )
                 .map_err(err)?;
+        }
+        // The least J of the series, as the paper marks s*.
+        let best =
+            s.x.iter()
+                .zip(&s.y)
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .min_by(|a, b| a.1.total_cmp(b.1));
+        if let Some((&x, &y)) = best {
+            chart
+                .draw_series([TriangleMarker::new((x, y), 9, colour.filled())])
+                .map_err(err)?
+                .label(format!(
+                    "{}: least J = {:.4e} at {}",
+                    s.label,
+                    y,
+                    with_unit(x, &labels.x_unit)
+                ))
+                .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, colour.filled()));
         }
     }
     chart
@@ -184,7 +259,7 @@ fn draw_heat<DB: DrawingBackend>(
     let (_, x_hi) = half(&grid.x, nx - 1);
     let (y_lo, _) = half(&grid.y, 0);
     let (_, y_hi) = half(&grid.y, ny - 1);
-    let (map_area, bar_area) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 130);
+    let (map_area, bar_area) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 150);
     let mut chart = ChartBuilder::on(&map_area)
         .caption(&labels.title, (FONT, 22))
         .margin(15)
@@ -225,22 +300,57 @@ fn draw_heat<DB: DrawingBackend>(
         let p = (grid.x[k / ny], grid.y[k % ny]);
         chart
             .draw_series([Cross::new(p, 8, RED.stroke_width(3))])
-            .map_err(err)?;
+            .map_err(err)?
+            .label(format!(
+                "least J = {:.4e} at ({}, {})",
+                grid.z[k],
+                with_unit(p.0, &labels.x_unit),
+                with_unit(p.1, &labels.y_unit)
+            ))
+            .legend(|(x, y)| Cross::new((x + 10, y), 6, RED.stroke_width(3)));
     }
+    if grid.z.iter().any(|z| !z.is_finite()) {
+        let no_value = RGBColor(170, 170, 170);
+        chart
+            .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
+            .map_err(err)?
+            .label("no value (outside the constraints, or no pose)")
+            .legend(move |(x, y)| {
+                Rectangle::new([(x + 4, y - 6), (x + 16, y + 6)], no_value.filled())
+            });
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    // The bar's ticks are in the colour scale (log10 J when `log`); their
+    // labels are values of J either way.
+    let linear = tick_format(z_range.0, z_range.1);
+    let bar_labels = |v: &f64| {
+        if log {
+            format!("{:.2e}", 10f64.powf(*v))
+        } else {
+            linear(v)
+        }
+    };
     let mut bar = ChartBuilder::on(&bar_area)
         .margin_top(50)
         .margin_bottom(60)
         .margin_right(10)
-        .y_label_area_size(70)
+        .y_label_area_size(85)
         .build_cartesian_2d(0.0..1.0, z_lo..z_hi.max(z_lo + 1e-300))
         .map_err(err)?;
     bar.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
-        .y_desc(colour_label.to_string() + if log { " (log10)" } else { "" })
+        .y_desc(colour_label.to_string() + if log { " (log scale)" } else { "" })
         .label_style((FONT, 13))
         .axis_desc_style((FONT, 14))
-        .y_label_formatter(&|v| format!("{v:.2}"))
+        .y_label_formatter(&bar_labels)
         .draw()
         .map_err(err)?;
     let steps = 100;
@@ -314,6 +424,7 @@ mod tests {
             title: "J(s)".into(),
             x: "s".into(),
             y: "J".into(),
+            ..Labels::default()
         };
         let series = vec![Series {
             label: "depth".into(),
@@ -343,5 +454,109 @@ mod tests {
             ..grid
         };
         assert!(heat_map(&dir.path().join("ragged"), &labels, &ragged, "J").is_err());
+    }
+
+    /// The texts of an SVG file.
+    fn texts(svg: &str) -> Vec<String> {
+        svg.split("</text>")
+            .filter_map(|chunk| chunk.rsplit_once('>').map(|(_, t)| t.trim().to_string()))
+            .filter(|t| !t.is_empty())
+            .collect()
+    }
+
+    fn svg_of(dir: &std::path::Path, name: &str) -> Vec<String> {
+        texts(&std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap())
+    }
+
+    #[test]
+    fn tick_labels_tell_close_values_apart() {
+        for (lo, hi) in [
+            (5.491e-4, 5.4911e-4),
+            (1e-4, 1.3e-4),
+            (0.2, 0.8),
+            (-3.0, 250.0),
+        ] {
+            let format = tick_format(lo, hi);
+            let labels: Vec<String> = (0..=10)
+                .map(|k| format(&(lo + (hi - lo) * k as f64 / 10.0)))
+                .collect();
+            let mut distinct = labels.clone();
+            distinct.dedup();
+            assert_eq!(distinct.len(), 11, "{lo} .. {hi}: {labels:?}");
+        }
+    }
+
+    #[test]
+    fn plots_are_readable_at_the_default_scale() {
+        let dir = tempfile::tempdir().unwrap();
+        let labels = Labels {
+            title: "J(s1, s2)".into(),
+            x: "s1 [cm]".into(),
+            y: "s2".into(),
+            x_unit: "cm".into(),
+            y_unit: String::new(),
+        };
+        // J ~ 1e-4 (`scale 1/N`), less than two decades: a linear bar whose
+        // labels used to read 0.00 on every tick.
+        let z: Vec<f64> = (0..12).map(|k| 1.0e-4 + 3e-6 * k as f64).collect();
+        let mut with_gap = z.clone();
+        with_gap[5] = f64::NAN;
+        let grid = Grid2 {
+            x: vec![0.0, 10.0, 20.0],
+            y: vec![0.0, 0.25, 0.5, 0.75],
+            z: with_gap,
+        };
+        heat_map(&dir.path().join("heat"), &labels, &grid, "J").unwrap();
+        let text = svg_of(dir.path(), "heat");
+        assert!(!text.iter().any(|t| t == "0.00"), "{text:?}");
+        let bar: Vec<&String> = text.iter().filter(|t| t.ends_with("e-4")).collect();
+        assert!(bar.len() >= 3, "{text:?}");
+        assert!(
+            text.iter()
+                .any(|t| t.starts_with("least J = 1.0000e-4 at (0 cm, 0)")),
+            "{text:?}"
+        );
+        assert!(text.iter().any(|t| t.starts_with("no value")), "{text:?}");
+        // Over more decades the bar is logarithmic and labelled in J.
+        let grid = Grid2 {
+            z: (0..12).map(|k| 10f64.powi(-6 + k / 3)).collect(),
+            ..grid
+        };
+        heat_map(&dir.path().join("log"), &labels, &grid, "J").unwrap();
+        let text = svg_of(dir.path(), "log");
+        assert!(text.iter().any(|t| t == "J (log scale)"), "{text:?}");
+        assert!(text.iter().any(|t| t == "1.00e-4"), "{text:?}");
+        assert!(!text.iter().any(|t| t.starts_with("no value")), "{text:?}");
+
+        // A nearly flat curve (full resolution, union): distinct y labels,
+        // the least J marked, the points without a value in the legend.
+        let series = vec![Series {
+            label: "depth".into(),
+            x: vec![0.0, 0.25, 0.5, 0.75, 1.0],
+            y: vec![5.4911e-4, 5.4910e-4, f64::NAN, 5.4912e-4, 5.4915e-4],
+        }];
+        let labels = Labels {
+            x_unit: String::new(),
+            ..labels
+        };
+        line_chart(&dir.path().join("flat"), &labels, &series).unwrap();
+        let text = svg_of(dir.path(), "flat");
+        let ticks: Vec<&String> = text
+            .iter()
+            .filter(|t| t.ends_with("e-4") && !t.contains(' '))
+            .collect();
+        let mut distinct = ticks.clone();
+        distinct.sort();
+        distinct.dedup();
+        assert!(
+            ticks.len() >= 3 && distinct.len() == ticks.len(),
+            "{ticks:?}"
+        );
+        assert!(
+            text.iter()
+                .any(|t| t == "depth: least J = 5.4910e-4 at 0.25"),
+            "{text:?}"
+        );
+        assert!(text.iter().any(|t| t.starts_with("no value")), "{text:?}");
     }
 }
