@@ -247,3 +247,38 @@ fn resume_refuses_a_checkpoint_of_another_model_and_says_what_differs() {
     let (code, _, stderr) = solve_file(&same, &["--resume", checkpoint]);
     assert_eq!(code, 0, "{stderr}");
 }
+
+#[test]
+fn progress_is_written_as_plain_lines_when_stderr_is_not_a_terminal() {
+    // Here stderr is a pipe: a long solve used to print nothing at all.
+    let (code, _, stderr) = solve_file("tests/data/cli/cube.cell", &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stderr.contains("cube: computing the priors of 1,331 cells of 15 cm"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("cube: priors ready in "), "{stderr}");
+    let iteration = stderr
+        .lines()
+        .find(|l| l.starts_with("iteration 1, evaluations "))
+        .unwrap_or_else(|| panic!("{stderr}"));
+    assert!(
+        iteration.contains("best J ") && iteration.ends_with(" s"),
+        "{iteration}"
+    );
+    assert!(stderr.contains("search finished at iteration "), "{stderr}");
+    // A modest rate: the cube's search is far shorter than the interval
+    // between plain lines, so only the first lines and the last show.
+    assert!(stderr.lines().count() <= 6, "{stderr}");
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, stderr) = cellc(&[
+        "sweep",
+        "tests/data/cli/cube.cell",
+        "--param",
+        "s",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("cube: 21 of 21 points, "), "{stderr}");
+}

@@ -181,3 +181,117 @@ pub fn fixed(v: f64, decimals: usize) -> String {
         _ => text,
     }
 }
+
+/// Plain progress lines are written at most this often.
+pub const PLAIN_PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// Progress for people on stderr: on a terminal one line redrawn in place
+/// (a spinner); otherwise (stderr in a file or a pipe, a CI log) plain
+/// lines, the first at once and then at most one every
+/// `PLAIN_PROGRESS_EVERY`, so that a long run shows it is alive without
+/// flooding the log.
+pub struct ProgressLine {
+    bar: indicatif::ProgressBar,
+    plain: bool,
+    started: std::time::Instant,
+    last_plain: Option<std::time::Instant>,
+}
+
+impl ProgressLine {
+    pub fn new() -> Self {
+        use std::io::IsTerminal;
+        let interactive = std::io::stderr().is_terminal();
+        let bar = if interactive {
+            let bar = indicatif::ProgressBar::new_spinner();
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+            );
+            bar.enable_steady_tick(std::time::Duration::from_millis(200));
+            bar
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        ProgressLine {
+            bar,
+            plain: !interactive,
+            started: std::time::Instant::now(),
+            last_plain: None,
+        }
+    }
+
+    /// Seconds since the line was created.
+    pub fn elapsed_s(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    /// Shows `message`: redrawn on a terminal, else printed when a plain
+    /// line is due.
+    pub fn update(&mut self, message: String) {
+        if !self.plain {
+            self.bar.set_message(message);
+            return;
+        }
+        let due = self
+            .last_plain
+            .is_none_or(|t| t.elapsed() >= PLAIN_PROGRESS_EVERY);
+        if due {
+            self.say(&message);
+        }
+    }
+
+    /// Prints `message` as a plain line now (not on a terminal, where the
+    /// redrawn line shows it).
+    pub fn say(&mut self, message: &str) {
+        if self.plain {
+            eprintln!("{message}");
+            self.last_plain = Some(std::time::Instant::now());
+        } else {
+            self.bar.set_message(message.to_string());
+        }
+    }
+
+    /// Clears the redrawn line.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+
+    /// Whether progress goes out as plain lines.
+    pub fn is_plain(&self) -> bool {
+        self.plain
+    }
+}
+
+impl Default for ProgressLine {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The cost engine of `scenario`, with the grid and priors computed once:
+/// on a terminal with the lowering's own progress bars (unless `bars` is
+/// false), otherwise between two plain lines that say what is happening
+/// and how long it took.
+pub fn evaluator(scenario: &Scenario, bars: bool) -> Result<crate::prob::Evaluator, String> {
+    use std::io::IsTerminal;
+    let interactive = std::io::stderr().is_terminal();
+    let started = std::time::Instant::now();
+    if !interactive {
+        eprintln!(
+            "{}: computing the priors of {} cells of {} ...",
+            scenario.name,
+            crate::check::thousands(scenario.workcell.n_cells()),
+            crate::units::show(scenario.workcell.cell_m, "cm")
+        );
+    }
+    let evaluator =
+        crate::prob::Evaluator::new(scenario, interactive && bars).map_err(|e| e.to_string())?;
+    if !interactive {
+        eprintln!(
+            "{}: priors ready in {:.1} s",
+            scenario.name,
+            started.elapsed().as_secs_f64()
+        );
+    }
+    Ok(evaluator)
+}

@@ -8,7 +8,7 @@ use crate::cli::common::ScenarioArgs;
 use crate::ir::Scenario;
 use crate::prob::{CellFields, Evaluation, Evaluator};
 use serde_json::{Map, Value, json};
-use std::io::{BufRead, IsTerminal, Write};
+use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -55,8 +55,7 @@ pub fn run(args: Args) -> ExitCode {
 fn run_inner(args: &Args, scenario: &Scenario) -> Result<ExitCode, String> {
     let scenario = scenario.clone();
     let base = scenario.start();
-    let progress = std::io::stderr().is_terminal() && !args.stdin;
-    let evaluator = Evaluator::new(&scenario, progress).map_err(|e| e.to_string())?;
+    let evaluator = crate::cli::common::evaluator(&scenario, !args.stdin)?;
     if args.stdin {
         let stdin = std::io::stdin();
         let stdout = std::io::stdout();

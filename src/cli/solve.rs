@@ -2,18 +2,18 @@
 //! with the solver of `crate::solve`, with progress on stderr, checkpoints,
 //! Ctrl-C that keeps the best point, and a table or JSON of the result.
 
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{Map, Value, json};
 
 use crate::check::{AtRole, Overrides};
-use crate::cli::common::ScenarioArgs;
+use crate::cli::common::{ProgressLine, ScenarioArgs};
 use crate::ir::{ConstraintKind, Scenario};
 use crate::prob::{Evaluation, Evaluator};
 use crate::solve::{
@@ -190,11 +190,66 @@ pub fn scenario_context(scenario: &Scenario) -> Vec<ContextEntry> {
 }
 
 /// J(s) from the cost engine; an evaluation error is a failed evaluation.
-struct Cost<'a>(&'a Evaluator);
+/// Each evaluation also counts towards the progress shown, so that a long
+/// iteration still shows the search is alive.
+struct Cost<'a> {
+    evaluator: &'a Evaluator,
+    status: &'a Mutex<Status>,
+}
 
 impl Objective for Cost<'_> {
     fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
-        self.0.evaluate(s).map(|e| e.j).map_err(|e| e.to_string())
+        let j = self
+            .evaluator
+            .evaluate(s)
+            .map(|e| e.j)
+            .map_err(|e| e.to_string());
+        if let Ok(mut status) = self.status.lock() {
+            status.evaluations += 1;
+            if let Ok(j) = j
+                && status.best.is_none_or(|b| j < b)
+            {
+                status.best = Some(j);
+            }
+            status.show();
+        }
+        j
+    }
+}
+
+/// What the progress line says: updated by the observer after each
+/// iteration and by the objective after each evaluation.
+struct Status {
+    line: ProgressLine,
+    /// The last iteration finished.
+    iteration: usize,
+    evaluations: usize,
+    cache_hits: usize,
+    best: Option<f64>,
+    mesh: Option<f64>,
+}
+
+impl Status {
+    fn message(&self) -> String {
+        let best = self.best.map_or("-".to_string(), |v| format!("{v:.6e}"));
+        let mesh = self
+            .mesh
+            .map_or(String::new(), |m| format!(", mesh {m:.4}"));
+        let iteration = match self.iteration {
+            0 => "first iteration".to_string(),
+            i => format!("iteration {i}"),
+        };
+        format!(
+            "{iteration}, evaluations {} ({} cache hits), best J {best}{mesh}, {:.1} s",
+            self.evaluations,
+            self.cache_hits,
+            self.line.elapsed_s()
+        )
+    }
+
+    fn show(&mut self) {
+        let message = self.message();
+        self.line.update(message);
     }
 }
 
@@ -222,10 +277,24 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         context: scenario_context(&scenario),
         ..Options::default()
     };
-    let interactive = std::io::stderr().is_terminal();
-    let evaluator = Evaluator::new(&scenario, interactive).map_err(|e| e.to_string())?;
-    let cost = Cost(&evaluator);
-    let mut observer = Reporter::new(args.checkpoint.clone().or(args.resume.clone()), interactive);
+    let evaluator = crate::cli::common::evaluator(&scenario, true)?;
+    let status = Mutex::new(Status {
+        line: ProgressLine::new(),
+        iteration: 0,
+        evaluations: 0,
+        cache_hits: 0,
+        best: None,
+        mesh: None,
+    });
+    let cost = Cost {
+        evaluator: &evaluator,
+        status: &status,
+    };
+    let mut observer = Reporter {
+        status: &status,
+        checkpoint_path: args.checkpoint.clone().or(args.resume.clone()),
+        write_error: None,
+    };
     let outcome = match &args.resume {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -242,7 +311,13 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         }
         None => crate::solve::solve(&problem, &cost, &options, &mut observer),
     };
-    observer.bar.finish_and_clear();
+    if let Ok(mut status) = status.lock() {
+        if status.line.is_plain() {
+            let message = status.message();
+            status.line.say(&format!("search finished at {message}"));
+        }
+        status.line.finish();
+    }
     let result = outcome.map_err(|e| describe_error(&scenario, &e))?;
     for warning in &result.warnings {
         eprintln!("warning: {warning}");
@@ -342,46 +417,30 @@ fn describe_error(scenario: &Scenario, error: &SolveError) -> String {
 }
 
 /// Progress on stderr and checkpoints to a file after every iteration.
-struct Reporter {
-    bar: ProgressBar,
-    started: Instant,
+struct Reporter<'a> {
+    status: &'a Mutex<Status>,
     checkpoint_path: Option<PathBuf>,
     write_error: Option<String>,
 }
 
-impl Reporter {
-    fn new(checkpoint_path: Option<PathBuf>, interactive: bool) -> Self {
-        let bar = if interactive {
-            ProgressBar::new_spinner()
-        } else {
-            ProgressBar::hidden()
-        };
-        bar.set_style(
-            ProgressStyle::with_template("{spinner} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-        );
-        bar.enable_steady_tick(std::time::Duration::from_millis(200));
-        Reporter {
-            bar,
-            started: Instant::now(),
-            checkpoint_path,
-            write_error: None,
-        }
-    }
-}
-
-impl Observer for Reporter {
+impl Observer for Reporter<'_> {
     fn progress(&mut self, progress: &Progress<'_>) {
         let e = progress.entry;
-        let best = e.best_value.map_or("-".to_string(), |v| format!("{v:.6e}"));
-        self.bar.set_message(format!(
-            "iteration {}  best J {best}  mesh {:.4}  evaluations {}  cache hits {}  {:.1} s",
-            e.iteration,
-            e.mesh_size,
-            e.evaluations,
-            e.cache_hits,
-            self.started.elapsed().as_secs_f64()
-        ));
+        if let Ok(mut status) = self.status.lock() {
+            let first = status.iteration == 0;
+            status.iteration = e.iteration;
+            status.evaluations = e.evaluations;
+            status.cache_hits = e.cache_hits;
+            status.best = e.best_value;
+            status.mesh = Some(e.mesh_size);
+            if first {
+                // The first line comes at once, whatever the rate.
+                let message = status.message();
+                status.line.say(&message);
+            } else {
+                status.show();
+            }
+        }
     }
 
     fn wants_checkpoints(&self) -> bool {

@@ -3,14 +3,15 @@
 //! overlaid on a 1-D chart by `--compare` (the paper's Fig. 10 and 12).
 
 use crate::check::{AtRole, Overrides};
+use crate::cli::common::ProgressLine;
 use crate::cli::common::ScenarioArgs;
 use crate::ir::{Aggregate, Scenario};
-use crate::prob::Evaluator;
 use crate::report::plot::{Grid2, Labels, Series, heat_map, line_chart};
 use crate::sweep::{Axis, Sweep, parse_axis};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Sweep J(s) over one or two parameters and plot it.
 #[derive(Debug, clap::Args)]
@@ -136,9 +137,34 @@ fn run_inner(args: &Args) -> Result<(), Failure> {
 }
 
 fn sweep_one(scenario: &Scenario, base: &[f64], axes: &[Axis]) -> Result<Sweep, String> {
-    let evaluator =
-        Evaluator::new(scenario, std::io::stderr().is_terminal()).map_err(|e| e.to_string())?;
-    crate::sweep::run(&evaluator, base, axes)
+    let evaluator = crate::cli::common::evaluator(scenario, true)?;
+    let total: usize = axes.iter().map(|a| a.steps).product();
+    let done = AtomicUsize::new(0);
+    let progress = Mutex::new(ProgressLine::new());
+    let report = |line: &mut ProgressLine, n: usize| {
+        let elapsed = line.elapsed_s();
+        line.update(format!(
+            "{}: {n} of {total} points, {elapsed:.1} s",
+            scenario.name
+        ));
+    };
+    let sweep = crate::sweep::run_observed(&evaluator, base, axes, &|| {
+        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Ok(mut line) = progress.lock() {
+            report(&mut line, n);
+        }
+    })?;
+    if let Ok(mut line) = progress.lock() {
+        if line.is_plain() {
+            let elapsed = line.elapsed_s();
+            line.say(&format!(
+                "{}: {total} of {total} points, {elapsed:.1} s",
+                scenario.name
+            ));
+        }
+        line.finish();
+    }
+    Ok(sweep)
 }
 
 /// The compared scenario's axes: the same values, on the parameter of the

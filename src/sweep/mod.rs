@@ -176,6 +176,17 @@ impl Sweep {
 /// Evaluates J at every grid point of `axes` (one or two, distinct
 /// parameters) with the other parameters at `base` (SI units).
 pub fn run(evaluator: &Evaluator, base: &[f64], axes: &[Axis]) -> Result<Sweep, String> {
+    run_observed(evaluator, base, axes, &|| {})
+}
+
+/// `run`, calling `point_done` after each point is evaluated (from the
+/// thread that evaluated it, in no fixed order), for progress reports.
+pub fn run_observed(
+    evaluator: &Evaluator,
+    base: &[f64],
+    axes: &[Axis],
+    point_done: &(dyn Fn() + Sync),
+) -> Result<Sweep, String> {
     let n_params = evaluator.scenario().params.len();
     if base.len() != n_params {
         return Err(format!(
@@ -215,6 +226,7 @@ pub fn run(evaluator: &Evaluator, base: &[f64], axes: &[Axis]) -> Result<Sweep, 
                 penalty: e.penalty,
             })
             .map_err(|e: EvalError| e.to_string());
+        point_done();
         SweepPoint { index, s, outcome }
     };
     let points: Vec<SweepPoint> = if axes.len() == 1 {
