@@ -44,6 +44,18 @@ fn assert_sound(checked: &Checked) {
             d.primary.span.end as usize <= file.text.len(),
             "span past the end: {d:?}"
         );
+        // A syntax error always says what would fix it, and never blames
+        // a blank.
+        if d.code == "cell::syntax::unexpected" {
+            assert!(d.help.is_some(), "a syntax error without help: {d:?}");
+            if let Some(found) = d
+                .message
+                .strip_prefix("unexpected `")
+                .and_then(|m| m.strip_suffix('`'))
+            {
+                assert!(!found.trim().is_empty(), "blames a blank: {d:?}");
+            }
+        }
         let _ = render_json(d, &checked.sources);
         // The graphical renderer is the slow part: render short files only.
         if file.text.len() < 20_000 {

@@ -174,7 +174,7 @@ impl Loader {
             });
         }
         self.diagnostics.extend(checker.diagnostics);
-        let mut diagnostics = self.diagnostics;
+        let mut diagnostics = drop_repeated_units(self.diagnostics, &self.sources);
         diagnostics.sort_by_key(|d| {
             (
                 d.primary.span.file,
@@ -189,6 +189,34 @@ impl Loader {
             sources: self.sources,
         }
     }
+}
+
+/// Drops the "needs a unit" of a number that is followed by a word the
+/// parser already reported as not a unit (`radius 43 in`): one problem,
+/// one diagnostic, the one that names the word.
+fn drop_repeated_units(diagnostics: Vec<Diagnostic>, sources: &Sources) -> Vec<Diagnostic> {
+    let not_units: Vec<Span> = diagnostics
+        .iter()
+        .filter(|d| d.code == codes::UNKNOWN_UNIT)
+        .map(|d| d.primary.span)
+        .collect();
+    let followed = |number: Span| {
+        let Some(file) = sources.files.get(number.file as usize) else {
+            return false;
+        };
+        not_units.iter().any(|word| {
+            word.file == number.file
+                && word.start >= number.end
+                && file
+                    .text
+                    .get(number.end as usize..word.start as usize)
+                    .is_some_and(|gap| gap.chars().all(|c| c == ' ' || c == '\t'))
+        })
+    };
+    diagnostics
+        .into_iter()
+        .filter(|d| d.code != codes::MISSING_UNIT || !followed(d.primary.span))
+        .collect()
 }
 
 /// Reads a regular file of at most `MAX_FILE_BYTES` (plus one byte, so that

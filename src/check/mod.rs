@@ -21,6 +21,7 @@ mod values;
 
 pub use codes::ALL as CODES;
 pub use overrides::{AtRole, COMMAND_LINE, Overrides};
+pub use post::{MAX_LOWERING_BYTES, lowering_bytes};
 pub use presets::PRESETS;
 
 use crate::diag::{Diagnostic, SourceFile, Sources};

@@ -97,6 +97,22 @@ impl Checker {
         joints: &[JointInfo],
     ) -> Option<ir::Sampling> {
         let n = joints.len();
+        let counted = |k: usize, what: &str| format!("{k} {what}{}", if k == 1 { "" } else { "s" });
+        if n == 0 && !matches!(s, Sample::Halton(_)) {
+            // One count or value per joint means nothing to write here.
+            self.push(
+                Diagnostic::error(
+                    codes::SAMPLE_MISMATCH,
+                    "the robot declares no joints, so its configurations have nothing to sample",
+                    span,
+                    "a sampling of no joints",
+                )
+                .with_help(
+                    "declare the joints that move it in `joints { q1 in -180 deg .. 180 deg }`; a robot that never moves is an obstacle: `obstacle NAME { ... }`",
+                ),
+            );
+            return None;
+        }
         match s {
             Sample::Grid(counts) => {
                 let values: Vec<Option<u64>> = counts
@@ -109,15 +125,17 @@ impl Checker {
                         Diagnostic::error(
                             codes::SAMPLE_MISMATCH,
                             format!(
-                                "the grid has {} counts but the robot has {n} joints",
-                                values.len()
+                                "the grid has {} but the robot has {}",
+                                counted(values.len(), "count"),
+                                counted(n, "joint")
                             ),
                             span,
                             "one count per joint",
                         )
                         .with_help(format!(
-                            "write {n} counts, for example `sample grid {}`",
-                            vec!["10"; n.max(1)].join(" x ")
+                            "write {}, one per joint, for example `sample grid {}`",
+                            counted(n, "count"),
+                            vec!["10"; n].join(" x ")
                         )),
                     );
                     return None;
@@ -160,8 +178,9 @@ impl Checker {
                             Diagnostic::error(
                                 codes::SAMPLE_MISMATCH,
                                 format!(
-                                    "this configuration has {} values but the robot has {n} joints",
-                                    config.items.len()
+                                    "this configuration has {} but the robot has {}",
+                                    counted(config.items.len(), "value"),
+                                    counted(n, "joint")
                                 ),
                                 config.span,
                                 "one value per joint",

@@ -19,6 +19,10 @@ pub(super) struct Builder {
     /// Diagnostics of statements that did not parse, and their blocks.
     errors: RefCell<Vec<Diagnostic>>,
     broken: RefCell<Vec<Span>>,
+    /// The item-relative range of the last statement that parsed, so that
+    /// a bad statement that only continues it (`box ... rotate w 10 deg`)
+    /// is parsed again together with it.
+    last_good: std::cell::Cell<Option<(usize, usize)>>,
 }
 
 pub(super) type P<'i> = Pair<'i, Rule>;
@@ -50,6 +54,7 @@ impl Builder {
             base,
             errors: RefCell::new(Vec::new()),
             broken: RefCell::new(Vec::new()),
+            last_good: std::cell::Cell::new(None),
         }
     }
 
@@ -61,19 +66,50 @@ impl Builder {
     /// Handles a child of a block: `None` (after reporting it) for a
     /// statement that did not parse, the pair otherwise.
     pub(super) fn good<'i>(&self, pair: P<'i>, entry: Rule, block: Span) -> Option<P<'i>> {
+        let span = pair.as_span();
         if pair.as_rule() != Rule::bad_stmt {
+            let end = span.start() + trimmed_len(pair.as_str());
+            self.last_good.set(Some((span.start(), end)));
             return Some(pair);
         }
-        let start = self.base + pair.as_span().start();
-        self.errors.borrow_mut().push(super::statement_error(
-            self.file,
-            start,
-            pair.as_str(),
-            entry,
-        ));
+        let input = span.get_input();
+        let mut error =
+            super::statement_error(self.file, self.base + span.start(), pair.as_str(), entry);
+        // A bad statement on the line of the one before, with no separator
+        // between them, may be the rest of it: an optional clause that went
+        // wrong in its middle (`rotate w`, `radius 43 in`). Parsed together,
+        // the error lands where the clause went wrong.
+        if let Some((start, end)) = self.last_good.get()
+            && end <= span.start()
+            && input[end..span.start()]
+                .chars()
+                .all(|c| c == ' ' || c == '\t')
+        {
+            let joined = super::statement_error(
+                self.file,
+                self.base + start,
+                &input[start..span.end()],
+                entry,
+            );
+            if joined.primary.span.start as usize >= self.base + end {
+                error = joined;
+            }
+        }
+        self.errors.borrow_mut().push(error);
         self.broken.borrow_mut().push(block);
         None
     }
+    /// Reports a problem the grammar lets through (a DH row's width).
+    pub(super) fn report(&self, diagnostic: Diagnostic) {
+        self.errors.borrow_mut().push(diagnostic);
+    }
+
+    /// Marks a block as holding a statement that did not make it into the
+    /// AST, so that its fields are not reported missing.
+    pub(super) fn mark_broken(&self, block: Span) {
+        self.broken.borrow_mut().push(block);
+    }
+
     /// The pair's span, without the blanks and comments pest's implicit
     /// whitespace may leave at its end.
     pub(super) fn span(&self, pair: &P) -> Span {

@@ -4,6 +4,7 @@
 use super::Rule;
 use super::ast::*;
 use super::build::{Builder, P, next};
+use crate::ir::Span;
 
 impl Builder {
     pub(super) fn robot(&self, pair: P) -> Robot {
@@ -12,9 +13,61 @@ impl Builder {
         let name = self.text(&next(&mut inner));
         let stmts = inner
             .filter_map(|s| self.good(s, Rule::robot_stmt_entry, span))
+            .filter(|s| s.as_rule() != Rule::dh || self.dh_rows_ok(s, span))
             .map(|s| self.robot_stmt(s))
             .collect();
         Robot { name, stmts, span }
+    }
+
+    /// Reports every DH row that does not have four values; false (and the
+    /// robot's block marked broken, so that its chain is not also reported
+    /// missing) when there is one.
+    fn dh_rows_ok(&self, dh: &P, block: Span) -> bool {
+        let mut ok = true;
+        for row in dh
+            .clone()
+            .into_inner()
+            .filter(|p| p.as_rule() == Rule::dh_row)
+        {
+            let values = row.clone().into_inner().skip(1).count();
+            if values == 4 {
+                continue;
+            }
+            let joint = row
+                .clone()
+                .into_inner()
+                .next()
+                .map(|p| p.as_str().to_string())
+                .unwrap_or_default();
+            let missing = ["a", "alpha", "d", "theta"][values.min(4)..].join(", ");
+            let (message, label) = if values < 4 {
+                (
+                    format!("the DH row of `{joint}` has {values} of its four values"),
+                    format!("{missing} missing"),
+                )
+            } else {
+                (
+                    format!("the DH row of `{joint}` has {values} values, not four"),
+                    "too many values".to_string(),
+                )
+            };
+            self.report(
+                crate::diag::Diagnostic::error(
+                    super::PARSE_ERROR,
+                    message,
+                    self.span(&row),
+                    label,
+                )
+                .with_help(format!(
+                    "write a, alpha, d and theta on the row, for example `{joint}: 0 cm 90 deg 60 cm 0 deg`"
+                )),
+            );
+            ok = false;
+        }
+        if !ok {
+            self.mark_broken(block);
+        }
+        ok
     }
 
     fn robot_stmt(&self, pair: P) -> RobotStmt {

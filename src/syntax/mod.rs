@@ -36,6 +36,9 @@ pub const TOP_LEVEL_KEYWORDS: &[&str] = &[
 
 /// The stable code of every syntax error.
 pub const PARSE_ERROR: &str = "cell::syntax::unexpected";
+/// The code of a word after a number that is not a unit; the parser emits
+/// it for a keyword there (`43 in`), the checker for any other word.
+pub const UNKNOWN_UNIT: &str = "cell::check::unknown_unit";
 
 /// Parses one file. `file` is the index spans will carry.
 pub fn parse(file: u32, text: &str) -> (ast::File, Vec<Diagnostic>) {
@@ -278,7 +281,17 @@ fn parse_error_at(file: u32, base: usize, text: &str, offset: usize) -> Diagnost
 /// the block's entry rule, to say what was expected there.
 pub(crate) fn statement_error(file: u32, base: usize, text: &str, entry: Rule) -> Diagnostic {
     match CellParser::parse(entry, text) {
-        Err(error) => parse_error(file, base, text, &error, false),
+        Err(error) => {
+            let mut d = parse_error(file, base, text, &error, false);
+            // The entry rule ends at the statement's end, not the item's.
+            d.help = d.help.map(|h| {
+                h.replace(
+                    "the end of the item",
+                    "the end of the statement (a line break, `,` or `;`)",
+                )
+            });
+            d
+        }
         // The statement parses alone but not in its place (two statements
         // on one line without a separator, for example).
         Ok(_) => Diagnostic::error(
@@ -339,13 +352,32 @@ fn parse_error(
     }
     expected.sort();
     expected.dedup();
+    // A rule's words already name its literals.
+    for (words, literals) in [
+        ("an axis", &["`x`", "`y`", "`z`"][..]),
+        ("`<=`, `>=` or `==`", &["`<=`", "`>=`", "`==`"][..]),
+        ("`+` or `-`", &["`+`", "`-`"][..]),
+    ] {
+        if expected.iter().any(|e| e.starts_with(words)) {
+            expected.retain(|e| !literals.contains(&e.as_str()));
+        }
+    }
     // Keep the list readable: the first few, alphabetically.
     let shown = if expected.len() > 10 {
         format!("{}, ...", expected[..10].join(", "))
     } else {
         expected.join(", ")
     };
-    let offset = offset.min(chunk.len());
+    let mut offset = offset.min(chunk.len());
+    // Never blame a blank: the culprit is the next word.
+    offset += chunk[offset..].len() - chunk[offset..].trim_start().len();
+    // When pest names nothing it expected, it gave up past a keyword; a
+    // keyword right after a number was then meant as its unit (`43 in`).
+    if expected.is_empty()
+        && let Some(word) = word_after_number(chunk, offset)
+    {
+        return not_a_unit(file, base, chunk, word);
+    }
     let found = found_text(&chunk[offset..]);
     let len = found.len().max(if offset < chunk.len() { 1 } else { 0 });
     let mut end = (offset + len).min(chunk.len());
@@ -371,6 +403,8 @@ fn parse_error(
     let mut diagnostic = Diagnostic::error(PARSE_ERROR, message, span, label);
     if !shown.is_empty() {
         diagnostic = diagnostic.with_help(format!("expected {shown}"));
+    } else {
+        diagnostic = diagnostic.with_help(item_syntax(chunk));
     }
     if offset == 0 && top_level {
         diagnostic = diagnostic.with_help(format!(
@@ -388,6 +422,108 @@ fn parse_error(
         ));
     }
     diagnostic
+}
+
+/// The byte range of a word that follows a number where the parse failed
+/// (`43 in`, `2 inch`): the failure is at the word, or just after it (pest
+/// looks past a keyword before it gives up). `None` when the word is a unit
+/// cellc knows, or when no number precedes it.
+fn word_after_number(chunk: &str, offset: usize) -> Option<(usize, usize)> {
+    let is_word = |c: char| c.is_ascii_alphanumeric() || c == '_';
+    let starts_word = |t: &str| t.starts_with(|c: char| c.is_ascii_alphabetic());
+    // The word at the offset, and the one that ends just before it.
+    let mut candidates = Vec::new();
+    if starts_word(&chunk[offset..]) {
+        let len = chunk[offset..]
+            .find(|c: char| !is_word(c))
+            .unwrap_or(chunk.len() - offset);
+        candidates.push((offset, offset + len));
+    }
+    let before = chunk[..offset].trim_end();
+    let start = before.rfind(|c: char| !is_word(c)).map_or(0, |i| i + 1);
+    if start < before.len() && starts_word(&before[start..]) {
+        candidates.push((start, before.len()));
+    }
+    candidates.into_iter().find(|&(start, end)| {
+        if crate::units::unit(&chunk[start..end]).is_some() {
+            return false;
+        }
+        // A number, then blanks on the same line, then the word (not a
+        // word glued to what precedes it, as in `1e` or `x1`).
+        let gap = chunk[..start].trim_end_matches([' ', '\t']);
+        gap.len() < start
+            && gap
+                .as_bytes()
+                .last()
+                .is_some_and(|b| b.is_ascii_digit() || *b == b'.')
+    })
+}
+
+/// "`in` is not a unit": a number followed by a word that is not one.
+fn not_a_unit(file: u32, base: usize, chunk: &str, (start, end): (usize, usize)) -> Diagnostic {
+    let word = &chunk[start..end];
+    let known: Vec<&str> = crate::units::UNITS.iter().map(|u| u.name).collect();
+    let imperial = match word {
+        "in" | "inch" | "inches" => Some(("inch", 2.54)),
+        "ft" | "foot" | "feet" => Some(("foot", 30.48)),
+        _ => None,
+    };
+    let help = match imperial {
+        Some((name, cm)) => format!(
+            "cellc's units are {}; there are no imperial units: one {name} is {cm} cm",
+            known.join(", ")
+        ),
+        None => format!(
+            "cellc's units are {}; write one of them after the number, or end the statement before `{word}`",
+            known.join(", ")
+        ),
+    };
+    Diagnostic::error(
+        UNKNOWN_UNIT,
+        format!("`{word}` is not a unit cellc knows"),
+        Span {
+            file,
+            start: (base + start) as u32,
+            end: (base + end) as u32,
+        },
+        "not a unit",
+    )
+    .with_help(help)
+}
+
+/// The syntax of the item `chunk` opens, for a help line when pest names
+/// nothing it expected.
+fn item_syntax(chunk: &str) -> String {
+    let keyword = chunk
+        .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .next()
+        .unwrap_or("");
+    let form = match keyword {
+        "use" => "`use \"other.cell\"`",
+        "workcell" => {
+            "`workcell { extent x 0 cm .. 270 cm, y 0 cm .. 270 cm, z 0 cm .. 300 cm; cell 3 cm }`"
+        }
+        "wall" | "obstacle" => {
+            "`wall NAME { box from (0 cm, 0 cm, 0 cm) to (10 cm, 200 cm, 200 cm) }`"
+        }
+        "occupancy" => "`occupancy NAME { uniform peak 0.1 }`",
+        "robot" => {
+            "`robot NAME { base at (..); dh standard { .. }; links { .. }; joints { .. }; sample grid .. }`"
+        }
+        "param" => {
+            "`param NAME in LOW .. HIGH start VALUE`, for example `param x in -40 cm .. 40 cm start 0 cm`"
+        }
+        "constraint" => {
+            "`constraint EXPRESSION <= EXPRESSION`, for example `constraint x1 + x2 <= 120 cm`"
+        }
+        "sensor" => {
+            "`sensor NAME: depth { image .. ; fov .. ; range .. ; resolution .. ; mount .. ; look at .. }`"
+        }
+        "objective" => "`objective { k 14; eps 0.01; scale 1/N }`",
+        "solver" => "`solver { mesh tolerance 0.01; evaluations 2000 }`",
+        _ => return "docs/language.md gives the syntax of every item".to_string(),
+    };
+    format!("the item is written {form} (docs/language.md)")
 }
 
 /// The word (or single character) at the start of `rest`, at most 40 bytes.
