@@ -264,8 +264,11 @@ fn summary(label: &str, sweep: &Sweep) -> String {
             .axes
             .iter()
             .map(|a| {
-                let v = crate::units::from_si(best.s[a.param_index], &a.display_unit);
-                format!("{} = {v:.4}{}", a.name, a.display_unit)
+                format!(
+                    "{} = {}",
+                    a.name,
+                    crate::units::show(best.s[a.param_index], &a.display_unit)
+                )
             })
             .collect();
         text.push_str(&format!(

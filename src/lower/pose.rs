@@ -18,7 +18,7 @@ pub enum PoseError {
         given: usize,
     },
     #[error(
-        "sensor `{sensor}` looks at its own focal centre {position_m:?}: the look-at target must differ from the position"
+        "sensor `{sensor}` looks at its own focal centre {position_m:?} m: the look-at target must differ from the position"
     )]
     TargetAtPosition { sensor: String, position_m: Vec3 },
     #[error("sensor `{sensor}`: {what} is a zero or non-finite vector")]
