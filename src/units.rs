@@ -60,15 +60,20 @@ pub fn suggested_unit(dimension: Dimension) -> &'static str {
 /// dimensionless quantities.
 pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, String> {
     let text = text.trim();
-    let split = text
-        .find(|c: char| c.is_ascii_alphabetic())
-        .unwrap_or(text.len());
+    let split = number_len(text);
     let (number, unit_name) = (text[..split].trim(), text[split..].trim());
     let value: f64 = number
         .parse()
         .map_err(|_| format!("`{text}` is not a number followed by a unit"))?;
     if !value.is_finite() {
         return Err(format!("`{text}` is not a finite number"));
+    }
+    let mantissa = number.split(['e', 'E']).next().unwrap_or("");
+    let underflow = |v: f64| v == 0.0 && mantissa.chars().any(|c| ('1'..='9').contains(&c));
+    if underflow(value) || underflow(value * unit(unit_name).map_or(1.0, |u| u.to_si)) {
+        return Err(format!(
+            "`{text}` is too small for 64-bit floating point: it would read as 0"
+        ));
     }
     if unit_name.is_empty() {
         return if dimension == Dimension::None {
@@ -92,6 +97,34 @@ pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, String> {
             "`{unit_name}` is not a unit cellc knows (mm, cm, m, deg, rad)"
         )),
     }
+}
+
+/// The length of the number at the start of `text`: a sign, digits, a
+/// decimal point, and an exponent when `e` is followed by digits (so `1e-3`
+/// is a number, `1em` is 1 and the unit `em`).
+fn number_len(text: &str) -> usize {
+    let b = text.as_bytes();
+    let digits = |mut i: usize| {
+        while i < b.len() && b[i].is_ascii_digit() {
+            i += 1;
+        }
+        i
+    };
+    let mut i = usize::from(matches!(b.first(), Some(b'+' | b'-')));
+    i = digits(i);
+    if b.get(i) == Some(&b'.') {
+        i = digits(i + 1);
+    }
+    if matches!(b.get(i), Some(b'e' | b'E')) {
+        let mut j = i + 1;
+        if matches!(b.get(j), Some(b'+' | b'-')) {
+            j += 1;
+        }
+        if b.get(j).is_some_and(u8::is_ascii_digit) {
+            i = digits(j);
+        }
+    }
+    i
 }
 
 pub fn dimension_name(dimension: Dimension) -> &'static str {
@@ -141,6 +174,9 @@ mod tests {
                 < 1e-15
         );
         assert_eq!(parse_quantity("0.5", Dimension::None).unwrap(), 0.5);
+        assert_eq!(parse_quantity("1e-3", Dimension::None).unwrap(), 1e-3);
+        assert!((parse_quantity("-2.5E1 cm", Dimension::Length).unwrap() + 0.25).abs() < 1e-15);
+        assert!(parse_quantity("1em", Dimension::Length).is_err());
     }
 
     #[test]
@@ -166,5 +202,12 @@ mod tests {
         );
         assert!(parse_quantity("6 furlong", Dimension::Length).is_err());
         assert!(parse_quantity("cm", Dimension::Length).is_err());
+        assert!(
+            parse_quantity("1e-400", Dimension::None)
+                .unwrap_err()
+                .contains("would read as 0")
+        );
+        assert!(parse_quantity("1e-322mm", Dimension::Length).is_err());
+        assert_eq!(parse_quantity("0.0e-5", Dimension::None).unwrap(), 0.0);
     }
 }
