@@ -231,7 +231,7 @@ impl Checker {
         match crate::syntax::parse_quantity(span.file, span.start as usize, value) {
             Ok(q) => Some(q),
             Err(d) => {
-                self.push(d);
+                self.push(*d);
                 None
             }
         }

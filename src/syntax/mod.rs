@@ -231,7 +231,11 @@ fn declared_param_name(chunk: &str) -> Option<String> {
 /// `6cm` or `-40 cm`) with the grammar's own `quantity` rule, so that it
 /// means exactly what the same text means in a file. `base` is the offset
 /// of `text` in the source `file` its spans point into.
-pub fn parse_quantity(file: u32, base: usize, text: &str) -> Result<ast::Quantity, Diagnostic> {
+pub fn parse_quantity(
+    file: u32,
+    base: usize,
+    text: &str,
+) -> Result<ast::Quantity, Box<Diagnostic>> {
     let lead = text.len() - text.trim_start().len();
     let trimmed = text.trim();
     let base = base + lead;
@@ -239,15 +243,21 @@ pub fn parse_quantity(file: u32, base: usize, text: &str) -> Result<ast::Quantit
     match CellParser::parse(Rule::quantity, trimmed) {
         Ok(mut pairs) => {
             let Some(pair) = pairs.next() else {
-                return Err(parse_error_at(file, base, trimmed, 0).with_help(help));
+                return Err(Box::new(
+                    parse_error_at(file, base, trimmed, 0).with_help(help),
+                ));
             };
             let used = pair.as_str().len();
             if used < trimmed.len() {
-                return Err(parse_error_at(file, base, trimmed, used).with_help(help));
+                return Err(Box::new(
+                    parse_error_at(file, base, trimmed, used).with_help(help),
+                ));
             }
             Ok(build::Builder::new(file, base).quantity(pair))
         }
-        Err(error) => Err(parse_error(file, base, trimmed, &error, false).with_help(help)),
+        Err(error) => Err(Box::new(
+            parse_error(file, base, trimmed, &error, false).with_help(help),
+        )),
     }
 }
 
@@ -440,7 +450,11 @@ fn word_after_number(chunk: &str, offset: usize) -> Option<(usize, usize)> {
         candidates.push((offset, offset + len));
     }
     let before = chunk[..offset].trim_end();
-    let start = before.rfind(|c: char| !is_word(c)).map_or(0, |i| i + 1);
+    let start = before
+        .char_indices()
+        .rev()
+        .find(|&(_, c)| !is_word(c))
+        .map_or(0, |(i, c)| i + c.len_utf8());
     if start < before.len() && starts_word(&before[start..]) {
         candidates.push((start, before.len()));
     }
@@ -611,6 +625,39 @@ mod tests {
         );
         assert!(diagnostics.is_empty(), "{diagnostics:?}");
         assert_eq!(file.items.len(), 2);
+    }
+
+    #[test]
+    fn a_word_after_a_multibyte_character_is_cut_on_a_character_boundary() {
+        // Found by the language server's fuzz test: `é` glued to a word.
+        for text in ["43 éin", "43 𝔸in", "1 éé"] {
+            for offset in (0..=text.len()).filter(|&i| text.is_char_boundary(i)) {
+                let _ = word_after_number(text, offset);
+            }
+        }
+        assert_eq!(word_after_number("43 in", 5), Some((3, 5)));
+        assert_eq!(word_after_number("43 éin", 7), None);
+    }
+
+    #[test]
+    fn multibyte_characters_beside_the_culprit_never_panic() {
+        for base in [
+            "param a in 0 cm .. 43 in start 0 cm",
+            "constraint a <= 43 in",
+            "wall w { box centre (1 m, 1 m, 1 m) size (1 m, 1 m, 1 m) rotate w 10 deg }",
+        ] {
+            for at in 0..=base.len() {
+                for c in ["é", "𝔸"] {
+                    let text = format!("{}{c}{}", &base[..at], &base[at..]);
+                    let (_, diagnostics) = parse(0, &text);
+                    for d in diagnostics {
+                        let span = d.primary.span;
+                        assert!(text.is_char_boundary(span.start as usize), "{text}");
+                        assert!(text.is_char_boundary(span.end as usize), "{text}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
