@@ -277,6 +277,20 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         context: scenario_context(&scenario),
         ..Options::default()
     };
+    // A checkpoint of another run is refused before the priors are computed.
+    let checkpoint = match &args.resume {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("reading {}: {e}", path.display()))?;
+            let checkpoint =
+                Checkpoint::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+            checkpoint
+                .check_resumable(&problem, &options)
+                .map_err(|e| describe_error(&scenario, &e))?;
+            Some((path, checkpoint))
+        }
+        None => None,
+    };
     let evaluator = crate::cli::common::evaluator(&scenario, true)?;
     let status = Mutex::new(Status {
         line: ProgressLine::new(),
@@ -295,24 +309,20 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         checkpoint_path: args.checkpoint.clone().or(args.resume.clone()),
         write_error: None,
     };
-    let outcome = match &args.resume {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("reading {}: {e}", path.display()))?;
-            let checkpoint =
-                Checkpoint::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let outcome = match &checkpoint {
+        Some((path, checkpoint)) => {
             eprintln!(
                 "resuming from {} ({} iterations, {} evaluations done)",
                 path.display(),
                 checkpoint.iterations(),
                 checkpoint.evaluations()
             );
-            crate::solve::resume(&problem, &cost, &options, &mut observer, &checkpoint)
+            crate::solve::resume(&problem, &cost, &options, &mut observer, checkpoint)
         }
         None => crate::solve::solve(&problem, &cost, &options, &mut observer),
     };
     if let Ok(mut status) = status.lock() {
-        if status.line.is_plain() {
+        if status.line.is_plain() && outcome.is_ok() {
             let message = status.message();
             status.line.say(&format!("search finished at {message}"));
         }

@@ -76,7 +76,8 @@ pub fn quaternion_wxyz(rotation: &Mat3) -> [f64; 4] {
     };
     let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
     let sign = if q[0] < 0.0 { -1.0 } else { 1.0 };
-    q.map(|v| sign * v / norm)
+    // `+ 0.0` turns -0 into 0, for people reading the numbers.
+    q.map(|v| sign * v / norm + 0.0)
 }
 
 /// Yaw, pitch and roll of the body frame, radians (see the module doc):
@@ -87,13 +88,14 @@ pub fn yaw_pitch_roll(rotation: &Mat3) -> [f64; 3] {
     if 1.0 - sin_pitch.abs() < VERTICAL {
         // Looking straight down or up: R = Rz(yaw) * Ry(+-pi/2), roll 0.
         let yaw = (-b[0][1]).atan2(b[1][1]);
-        return [yaw, sin_pitch.asin(), 0.0];
+        return [yaw + 0.0, sin_pitch.asin() + 0.0, 0.0];
     }
     [
         b[1][0].atan2(b[0][0]),
         sin_pitch.asin(),
         b[2][1].atan2(b[2][2]),
     ]
+    .map(|a| a + 0.0)
 }
 
 /// The world-from-body rotation: columns (axis, -right, -down).

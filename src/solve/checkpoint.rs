@@ -39,6 +39,20 @@ impl Checkpoint {
         Ok(checkpoint)
     }
 
+    /// Whether this checkpoint can be resumed on `problem` with `options`
+    /// (the check `resume` makes first, available before anything costly
+    /// is prepared): the error names every difference.
+    pub fn check_resumable(
+        &self,
+        problem: &Problem,
+        options: &Options,
+    ) -> Result<(), super::SolveError> {
+        match mismatch(self, &fingerprint(problem, options), options) {
+            Some(why) => Err(super::SolveError::CheckpointMismatch(why)),
+            None => Ok(()),
+        }
+    }
+
     /// Iterations done when the checkpoint was written.
     pub fn iterations(&self) -> usize {
         self.state.iterations
