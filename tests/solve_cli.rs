@@ -237,6 +237,10 @@ fn resume_refuses_a_checkpoint_of_another_model_and_says_what_differs() {
             "no result printed from a refused checkpoint"
         );
         assert!(
+            !stderr.contains("computing the priors"),
+            "refused before anything costly: {stderr}"
+        );
+        assert!(
             stderr.contains(expected) && stderr.matches("changed").count() <= 1,
             "{file} {extra:?}: {stderr}"
         );
