@@ -97,20 +97,23 @@ fn run_inner(args: &Args) -> Result<String, Vec<String>> {
     let overrides = args.scenario.overrides(AtRole::Partial);
     let scenario = crate::cli::common::load_scenario(&args.scenario.file, &overrides)
         .map_err(|e| one(e.to_string()))?;
-    run_on(args, scenario)
+    run_checked(args, scenario)
 }
 
 /// The command on an already checked scenario (the file named by
 /// `args.scenario.file` is not read again): returns the text to print, or
 /// every problem found. Used by `run` and by the tests.
 pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
-    // Overrides are idempotent, so a scenario that `load_scenario` already
-    // overrode is unchanged here; tests pass a scenario built in code. They
-    // go through the file's checks either way.
+    // The overrides go through the file's checks, as `run` applies them.
     let overrides = args.scenario.overrides(AtRole::Partial);
     let checked = crate::check::check_overrides(scenario, &overrides);
     let scenario = crate::cli::common::report(checked, &args.scenario.file.display().to_string())
         .map_err(|e| one(e.to_string()))?;
+    run_checked(args, scenario)
+}
+
+/// The command on a scenario with the overrides of `args` applied.
+fn run_checked(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
     let snapshot = Snapshot::load(&args.snapshot)?;
     if let Some(named) = snapshot.scenario_path(&args.snapshot)
         && !same_file(&named, &args.scenario.file)
