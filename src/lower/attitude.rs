@@ -20,8 +20,8 @@
 
 use crate::ir::{Mat3, Vec3};
 
-/// Below this distance of `cos(pitch)` from 0 the axis is taken as
-/// vertical: yaw and roll then turn about the same line, and roll is 0.
+/// When `|sin(pitch)|` is within this of 1 the axis is taken as vertical:
+/// yaw and roll then turn about the same line, and roll is 0.
 const VERTICAL: f64 = 1e-12;
 
 /// The optical axis (+z of the optical frame) in the world.
