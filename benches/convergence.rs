@@ -124,6 +124,8 @@ fn chart(out: &Path, name: &str, model_name: &str, points: &[Vec<f64>], by_cell:
         title: format!("{name}, {model_name} model: J against the cell side (640 x 480)"),
         x: "cell side (cm)".into(),
         y: "J / J(2 cm) - 1 (%)".into(),
+        x_unit: "cm".into(),
+        y_unit: "%".into(),
     };
     let stem = out.join(format!("convergence_{name}_{}", file_model(model_name)));
     line_chart(&stem, &labels, &series).expect("the chart is written");

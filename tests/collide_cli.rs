@@ -290,12 +290,14 @@ fn a_snapshot_is_refused_with_every_problem_and_its_json_path() {
         )
         .is_ok()
     );
+    // `--at` outside the bounds is refused by the command-line checks, as
+    // the same value in the file would be.
     let problems = run_on(
         &args(&["--snapshot", path.to_str().unwrap(), "--at", "unused=-1"]),
         scenario,
     )
     .unwrap_err();
-    assert!(problems[0].contains("with --at"), "{problems:?}");
+    assert!(problems[0].contains("command-line value"), "{problems:?}");
 }
 
 #[test]

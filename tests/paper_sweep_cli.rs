@@ -129,7 +129,6 @@ fn bad_arguments_are_refused() {
     let cases: Vec<Vec<&str>> = vec![
         vec!["sweep", a, "--param", "nope", "--out", out],
         vec!["sweep", a, "--param", "s_d=1:0", "--out", out],
-        vec!["sweep", a, "--param", "s_d", "--model", "max", "--out", out],
         vec!["sweep", b, "--param", "s_d", "--param", "s_d", "--out", out],
         vec![
             "sweep",
@@ -157,6 +156,10 @@ fn bad_arguments_are_refused() {
         assert_eq!(code, 1, "{case:?}: {stderr}");
         assert!(stderr.contains("error"), "{case:?}: {stderr}");
     }
+    // A bad command-line value exits with 2 and names the value.
+    let (code, _, stderr) = cellc(&["sweep", a, "--param", "s_d", "--model", "max", "--out", out]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("`max` is not a model"), "{stderr}");
     let (code, _, _) = cellc(&["sweep", a, "--out", out]);
     assert_eq!(code, 2, "--param is required");
 }

@@ -136,7 +136,7 @@ impl Loader {
         }
     }
 
-    pub(super) fn finish(mut self) -> Checked {
+    pub(super) fn finish(mut self, overrides: &super::Overrides) -> Checked {
         let main_name = self
             .sources
             .files
@@ -144,6 +144,15 @@ impl Loader {
             .map(|f| f.path.clone())
             .unwrap_or_default();
         let mut checker = Checker::default();
+        let no_files = self.sources.files.is_empty();
+        // The command line is one more source, after the files (pushed once
+        // the scenario is assembled, so that it is not one of its files).
+        let command_line = (!overrides.is_empty()).then(|| {
+            let placed = overrides.place(self.sources.files.len() as u32);
+            let text = placed.text.clone();
+            checker.overrides = Some((overrides.clone(), placed));
+            text
+        });
         let unreadable = self
             .diagnostics
             .iter()
@@ -153,13 +162,19 @@ impl Loader {
         checker
             .poisoned_params
             .extend(std::mem::take(&mut self.unparsed_params));
-        let scenario = if self.sources.files.is_empty() || unreadable {
+        let scenario = if no_files || unreadable {
             None
         } else {
             checker.scenario(&self.items, &main_name, &self.sources)
         };
+        if let Some(text) = command_line {
+            self.sources.files.push(SourceFile {
+                path: super::COMMAND_LINE.to_string(),
+                text,
+            });
+        }
         self.diagnostics.extend(checker.diagnostics);
-        let mut diagnostics = self.diagnostics;
+        let mut diagnostics = drop_repeated_units(self.diagnostics, &self.sources);
         diagnostics.sort_by_key(|d| {
             (
                 d.primary.span.file,
@@ -174,6 +189,34 @@ impl Loader {
             sources: self.sources,
         }
     }
+}
+
+/// Drops the "needs a unit" of a number that is followed by a word the
+/// parser already reported as not a unit (`radius 43 in`): one problem,
+/// one diagnostic, the one that names the word.
+fn drop_repeated_units(diagnostics: Vec<Diagnostic>, sources: &Sources) -> Vec<Diagnostic> {
+    let not_units: Vec<Span> = diagnostics
+        .iter()
+        .filter(|d| d.code == codes::UNKNOWN_UNIT)
+        .map(|d| d.primary.span)
+        .collect();
+    let followed = |number: Span| {
+        let Some(file) = sources.files.get(number.file as usize) else {
+            return false;
+        };
+        not_units.iter().any(|word| {
+            word.file == number.file
+                && word.start >= number.end
+                && file
+                    .text
+                    .get(number.end as usize..word.start as usize)
+                    .is_some_and(|gap| gap.chars().all(|c| c == ' ' || c == '\t'))
+        })
+    };
+    diagnostics
+        .into_iter()
+        .filter(|d| d.code != codes::MISSING_UNIT || !followed(d.primary.span))
+        .collect()
 }
 
 /// Reads a regular file of at most `MAX_FILE_BYTES` (plus one byte, so that

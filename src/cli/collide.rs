@@ -5,7 +5,8 @@
 // `!(x > 0.0)` is deliberate throughout: a NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::check::AtRole;
+use crate::cli::common::{ScenarioArgs, named_at};
 use crate::collide::cache::{Origin, load_or_build};
 use crate::collide::maps::{MapSet, compact_maps_at};
 use crate::collide::report::{Checked, Report};
@@ -93,19 +94,26 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 fn run_inner(args: &Args) -> Result<String, Vec<String>> {
-    let scenario =
-        crate::cli::common::load_scenario(&args.scenario).map_err(|e| one(e.to_string()))?;
-    run_on(args, scenario)
+    let overrides = args.scenario.overrides(AtRole::Partial);
+    let scenario = crate::cli::common::load_scenario(&args.scenario.file, &overrides)
+        .map_err(|e| one(e.to_string()))?;
+    run_checked(args, scenario)
 }
 
 /// The command on an already checked scenario (the file named by
 /// `args.scenario.file` is not read again): returns the text to print, or
 /// every problem found. Used by `run` and by the tests.
 pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
-    // Overrides are idempotent, so a scenario that `load_scenario` already
-    // overrode is unchanged here; tests pass a scenario built in code.
-    let scenario = crate::cli::common::apply_overrides(scenario, &args.scenario)
+    // The overrides go through the file's checks, as `run` applies them.
+    let overrides = args.scenario.overrides(AtRole::Partial);
+    let checked = crate::check::check_overrides(scenario, &overrides);
+    let scenario = crate::cli::common::report(checked, &args.scenario.file.display().to_string())
         .map_err(|e| one(e.to_string()))?;
+    run_checked(args, scenario)
+}
+
+/// The command on a scenario with the overrides of `args` applied.
+fn run_checked(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
     let (snapshot, mut problems) = Snapshot::load(&args.snapshot)?;
     if let Some(named) = snapshot.scenario_path(&args.snapshot)
         && !same_file(&named, &args.scenario.file)
@@ -128,12 +136,12 @@ pub fn run_on(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
         }
     };
     if !args.scenario.at.is_empty() {
-        // `--at` overrides the snapshot's placement, parameter by parameter.
-        let mut from_snapshot = scenario.clone();
-        for (param, value) in from_snapshot.params.iter_mut().zip(&resolved.s) {
-            param.start = *value;
+        // `--at` overrides the snapshot's placement, parameter by parameter
+        // (the checked scenario holds its values as the start values); the
+        // placement must still satisfy the constraints.
+        for i in named_at(&scenario, &args.scenario.at) {
+            resolved.s[i] = scenario.params[i].start;
         }
-        resolved.s = resolve_at(&from_snapshot, &args.scenario.at).map_err(one)?;
         let violations = crate::collide::snapshot::placement_violations(&scenario, &resolved.s);
         if !violations.is_empty() {
             return Err(violations

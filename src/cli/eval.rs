@@ -3,11 +3,12 @@
 //! optimiser can drive cellc as a black box), with optional per-cell
 //! exports (`--out`).
 
-use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::check::AtRole;
+use crate::cli::common::ScenarioArgs;
 use crate::ir::Scenario;
 use crate::prob::{CellFields, Evaluation, Evaluator};
 use serde_json::{Map, Value, json};
-use std::io::{BufRead, IsTerminal, Write};
+use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -34,7 +35,15 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    match run_inner(&args) {
+    let overrides = args.scenario.overrides(AtRole::Placement);
+    let scenario = match crate::cli::common::load_scenario(&args.scenario.file, &overrides) {
+        Ok(scenario) => scenario,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    match run_inner(&args, &scenario) {
         Ok(code) => code,
         Err(message) => {
             eprintln!("error: {message}");
@@ -43,11 +52,10 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
-fn run_inner(args: &Args) -> Result<ExitCode, String> {
-    let scenario = crate::cli::common::load_scenario(&args.scenario)?;
-    let base = resolve_at(&scenario, &args.scenario.at)?;
-    let progress = std::io::stderr().is_terminal() && !args.stdin;
-    let evaluator = Evaluator::new(&scenario, progress).map_err(|e| e.to_string())?;
+fn run_inner(args: &Args, scenario: &Scenario) -> Result<ExitCode, String> {
+    let scenario = scenario.clone();
+    let base = scenario.start();
+    let evaluator = crate::cli::common::evaluator(&scenario, !args.stdin)?;
     if args.stdin {
         let stdin = std::io::stdin();
         let stdout = std::io::stdout();
@@ -213,14 +221,7 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
         .params
         .iter()
         .zip(&e.s)
-        .map(|(p, &v)| {
-            format!(
-                "{} = {}{}",
-                p.name,
-                crate::units::from_si(v, &p.display_unit),
-                p.display_unit
-            )
-        })
+        .map(|(p, &v)| format!("{} = {}", p.name, crate::units::show(v, &p.display_unit)))
         .collect();
     out += &format!("at {}\n", s.join(", "));
     let c = &e.coverage;
@@ -233,13 +234,7 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
         100.0 * c.unviewed
     );
     out += &format!("model: {}\n", e.model.label());
-    for sensor in &e.sensors {
-        let [x, y, z] = sensor.position_m;
-        out += &format!(
-            "sensor {} at ({x:.4}, {y:.4}, {z:.4}) m sees {} cells\n",
-            sensor.name, sensor.n_seen
-        );
-    }
+    out += &crate::cli::common::sensors_text(&e.sensors);
     out
 }
 

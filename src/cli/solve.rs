@@ -2,22 +2,23 @@
 //! with the solver of `crate::solve`, with progress on stderr, checkpoints,
 //! Ctrl-C that keeps the best point, and a table or JSON of the result.
 
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{Map, Value, json};
 
-use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::check::{AtRole, Overrides};
+use crate::cli::common::{ProgressLine, ScenarioArgs};
 use crate::ir::{ConstraintKind, Scenario};
 use crate::prob::{Evaluation, Evaluator};
 use crate::solve::{
-    Checkpoint, Objective, Observer, Options, Polling, Problem, Progress, SolveError, SolveResult,
-    StopReason,
+    Checkpoint, ContextEntry, Objective, Observer, Options, Polling, Problem, Progress, SolveError,
+    SolveResult, StopReason, digest,
 };
 
 /// Find the placement s* that minimises J(s) subject to the constraints.
@@ -48,12 +49,14 @@ pub struct Args {
     /// Seed of the extra starts.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Evaluation budget (default: the scenario's, else 2000).
-    #[arg(long, value_name = "N")]
-    pub max_evaluations: Option<usize>,
-    /// Final mesh size, in parameter ranges (default: the scenario's, else 0.01).
-    #[arg(long, value_name = "X")]
-    pub tolerance: Option<f64>,
+    /// Evaluation budget, 1 to 100,000,000 (default: the scenario's
+    /// `solver { evaluations N }`, else 2000).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub max_evaluations: Option<String>,
+    /// Final mesh size, a fraction of each parameter's range in (0, 1)
+    /// (default: the scenario's `solver { mesh tolerance X }`, else 0.01).
+    #[arg(long, value_name = "X", allow_hyphen_values = true)]
+    pub tolerance: Option<String>,
     /// Threads for the poll evaluations (0: all cores). Results do not depend on it.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -62,8 +65,31 @@ pub struct Args {
     pub opportunistic: Option<u64>,
 }
 
+impl Args {
+    /// The command-line values that replace the file's.
+    pub fn overrides(&self) -> Overrides {
+        let role = if self.project_start {
+            AtRole::ProjectedStart
+        } else {
+            AtRole::Start
+        };
+        Overrides {
+            max_evaluations: self.max_evaluations.clone(),
+            tolerance: self.tolerance.clone(),
+            ..self.scenario.overrides(role)
+        }
+    }
+}
+
 pub fn run(args: Args) -> ExitCode {
-    match run_inner(&args) {
+    let scenario = match crate::cli::common::load_scenario(&args.scenario.file, &args.overrides()) {
+        Ok(scenario) => scenario,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    match run_inner(&args, scenario) {
         Ok(code) => code,
         Err(message) => {
             eprintln!("error: {message}");
@@ -72,33 +98,171 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
+/// Everything J(s) depends on besides the problem the solver sees, as
+/// labelled entries for checkpoints: the model version, the resolution (cell
+/// size, image sizes: readable values) and digests of the lowered IR's
+/// parts (the work cell and obstacles, the occupancy priors, the robot, the
+/// sensors, the objective, the parameters and constraints) and the start.
+/// The IR is the scenario after every command-line override, in SI units
+/// and serialised without spans, so a file reformatted or a length written
+/// in other units gives the same entries, and an override that changes J
+/// changes one.
+pub fn scenario_context(scenario: &Scenario) -> Vec<ContextEntry> {
+    fn json<T: serde::Serialize>(value: &T) -> String {
+        digest(&serde_json::to_string(value).unwrap_or_default())
+    }
+    let cell_m = scenario.workcell.cell_m;
+    let images: Vec<String> = scenario
+        .sensors
+        .iter()
+        .map(|s| format!("{} {}x{}", s.name, s.width_px, s.height_px))
+        .collect();
+    // The extent without the cell size, the sensors without their image
+    // sizes (and the slice widths that follow the cell): those have their
+    // own entries.
+    let mut extent = scenario.workcell.clone();
+    extent.cell_m = 0.0;
+    let sensors: Vec<crate::ir::Sensor> = scenario
+        .sensors
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            (s.width_px, s.height_px) = (0, 0);
+            if s.kind == crate::ir::SensorKind::Presence && s.slice_m == cell_m {
+                s.slice_m = 0.0;
+            }
+            s
+        })
+        .collect();
+    // The start has its own, readable, entry (exact, in SI units); the
+    // units parameters are shown in do not change J.
+    let start: Vec<String> = scenario
+        .params
+        .iter()
+        .map(|p| {
+            let unit = match p.dimension {
+                crate::ir::Dimension::None => "",
+                crate::ir::Dimension::Length => " m",
+                crate::ir::Dimension::Angle => " rad",
+            };
+            format!("{} = {}{unit}", p.name, p.start)
+        })
+        .collect();
+    let params: Vec<crate::ir::Param> = scenario
+        .params
+        .iter()
+        .map(|p| crate::ir::Param {
+            start: 0.0,
+            display_unit: String::new(),
+            ..p.clone()
+        })
+        .collect();
+    let constraints: Vec<crate::ir::Constraint> = scenario
+        .constraints
+        .iter()
+        .map(|c| crate::ir::Constraint {
+            text: String::new(),
+            ..c.clone()
+        })
+        .collect();
+    vec![
+        ContextEntry::new(
+            "model",
+            format!(
+                "cellc {}, cost model {}",
+                env!("CARGO_PKG_VERSION"),
+                crate::prob::MODEL_VERSION
+            ),
+        ),
+        ContextEntry::new("cell size", format!("{cell_m} m")),
+        ContextEntry::new("image size", images.join(", ")),
+        ContextEntry::new(
+            "work cell and obstacles",
+            json(&(&extent, &scenario.obstacles)),
+        ),
+        ContextEntry::new("occupancy priors", json(&scenario.occupancy)),
+        ContextEntry::new("robot", json(&scenario.robot)),
+        ContextEntry::new("sensors", json(&sensors)),
+        ContextEntry::new("objective", json(&scenario.objective)),
+        ContextEntry::new("start", start.join(", ")),
+        ContextEntry::new("parameters and constraints", json(&(&params, &constraints))),
+    ]
+}
+
 /// J(s) from the cost engine; an evaluation error is a failed evaluation.
-struct Cost<'a>(&'a Evaluator);
+/// Each evaluation also counts towards the progress shown, so that a long
+/// iteration still shows the search is alive.
+struct Cost<'a> {
+    evaluator: &'a Evaluator,
+    status: &'a Mutex<Status>,
+}
 
 impl Objective for Cost<'_> {
     fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
-        self.0.evaluate(s).map(|e| e.j).map_err(|e| e.to_string())
+        let j = self
+            .evaluator
+            .evaluate(s)
+            .map(|e| e.j)
+            .map_err(|e| e.to_string());
+        if let Ok(mut status) = self.status.lock() {
+            status.evaluations += 1;
+            if let Ok(j) = j
+                && status.best.is_none_or(|b| j < b)
+            {
+                status.best = Some(j);
+            }
+            status.show();
+        }
+        j
     }
 }
 
-fn run_inner(args: &Args) -> Result<ExitCode, String> {
-    let clock = Instant::now();
-    let scenario = crate::cli::common::load_scenario(&args.scenario)?;
-    let mut problem = Problem::from_scenario(&scenario);
-    problem.start = resolve_at(&scenario, &args.scenario.at)?;
-    let tolerance = args.tolerance.unwrap_or(scenario.solver.mesh_tolerance);
-    if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
-        return Err(format!(
-            "--tolerance {tolerance}: the mesh tolerance must lie in (0, 1)"
-        ));
+/// What the progress line says: updated by the observer after each
+/// iteration and by the objective after each evaluation.
+struct Status {
+    line: ProgressLine,
+    /// The last iteration finished.
+    iteration: usize,
+    evaluations: usize,
+    cache_hits: usize,
+    best: Option<f64>,
+    mesh: Option<f64>,
+}
+
+impl Status {
+    fn message(&self) -> String {
+        let best = self.best.map_or("-".to_string(), |v| format!("{v:.6e}"));
+        let mesh = self
+            .mesh
+            .map_or(String::new(), |m| format!(", mesh {m:.4}"));
+        let iteration = match self.iteration {
+            0 => "first iteration".to_string(),
+            i => format!("iteration {i}"),
+        };
+        format!(
+            "{iteration}, evaluations {} ({} cache hits), best J {best}{mesh}, {:.1} s",
+            self.evaluations,
+            self.cache_hits,
+            self.line.elapsed_s()
+        )
     }
+
+    fn show(&mut self) {
+        let message = self.message();
+        self.line.update(message);
+    }
+}
+
+fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
+    let clock = Instant::now();
+    // The overrides (`--at`, `--tolerance`, `--max-evaluations`) are in the
+    // checked scenario.
+    let problem = Problem::from_scenario(&scenario);
     let stop = Arc::new(AtomicBool::new(false));
     install_ctrlc(stop.clone());
     let options = Options {
-        mesh_tolerance: tolerance,
-        max_evaluations: args
-            .max_evaluations
-            .unwrap_or(scenario.solver.max_evaluations),
+        mesh_tolerance: scenario.solver.mesh_tolerance,
+        max_evaluations: scenario.solver.max_evaluations,
         polling: match args.opportunistic {
             Some(batch) => Polling::Opportunistic {
                 batch: batch as usize,
@@ -110,29 +274,60 @@ fn run_inner(args: &Args) -> Result<ExitCode, String> {
         threads: args.threads,
         project_start: args.project_start,
         stop: Some(stop.clone()),
+        context: scenario_context(&scenario),
         ..Options::default()
     };
-    let interactive = std::io::stderr().is_terminal();
-    let evaluator = Evaluator::new(&scenario, interactive).map_err(|e| e.to_string())?;
-    let cost = Cost(&evaluator);
-    let mut observer = Reporter::new(args.checkpoint.clone().or(args.resume.clone()), interactive);
-    let outcome = match &args.resume {
+    // A checkpoint of another run is refused before the priors are computed.
+    let checkpoint = match &args.resume {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| format!("reading {}: {e}", path.display()))?;
             let checkpoint =
                 Checkpoint::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+            checkpoint
+                .check_resumable(&problem, &options)
+                .map_err(|e| describe_error(&scenario, &e))?;
+            Some((path, checkpoint))
+        }
+        None => None,
+    };
+    let evaluator = crate::cli::common::evaluator(&scenario, true)?;
+    let status = Mutex::new(Status {
+        line: ProgressLine::new(),
+        iteration: 0,
+        evaluations: 0,
+        cache_hits: 0,
+        best: None,
+        mesh: None,
+    });
+    let cost = Cost {
+        evaluator: &evaluator,
+        status: &status,
+    };
+    let mut observer = Reporter {
+        status: &status,
+        checkpoint_path: args.checkpoint.clone().or(args.resume.clone()),
+        write_error: None,
+    };
+    let outcome = match &checkpoint {
+        Some((path, checkpoint)) => {
             eprintln!(
                 "resuming from {} ({} iterations, {} evaluations done)",
                 path.display(),
                 checkpoint.iterations(),
                 checkpoint.evaluations()
             );
-            crate::solve::resume(&problem, &cost, &options, &mut observer, &checkpoint)
+            crate::solve::resume(&problem, &cost, &options, &mut observer, checkpoint)
         }
         None => crate::solve::solve(&problem, &cost, &options, &mut observer),
     };
-    observer.bar.finish_and_clear();
+    if let Ok(mut status) = status.lock() {
+        if status.line.is_plain() && outcome.is_ok() {
+            let message = status.message();
+            status.line.say(&format!("search finished at {message}"));
+        }
+        status.line.finish();
+    }
     let result = outcome.map_err(|e| describe_error(&scenario, &e))?;
     for warning in &result.warnings {
         eprintln!("warning: {warning}");
@@ -199,7 +394,22 @@ fn describe_error(scenario: &Scenario, error: &SolveError) -> String {
         SolveError::InfeasibleStart { violations } => {
             let rows: Vec<String> = violations
                 .iter()
-                .map(|v| format!("{} (by {:.3e})", row(&v.origin), v.amount))
+                .map(|v| {
+                    let unit = match v.origin {
+                        RowOrigin::Constraint(i) => scenario
+                            .constraints
+                            .get(i)
+                            .map_or("", |c| scenario.row_unit(&c.coeffs)),
+                        RowOrigin::Lower(i) | RowOrigin::Upper(i) => {
+                            &scenario.params[i].display_unit
+                        }
+                    };
+                    format!(
+                        "{} (by {})",
+                        row(&v.origin),
+                        crate::units::show(v.amount, unit)
+                    )
+                })
                 .collect();
             format!(
                 "the start violates {}; change the start (or --at), or pass --project-start to move it onto the constraints",
@@ -213,51 +423,38 @@ fn describe_error(scenario: &Scenario, error: &SolveError) -> String {
                 rows.join(", ")
             )
         }
+        SolveError::CheckpointMismatch(_) => format!(
+            "{error}; resume with the scenario, --cell-size, --image-size, --at and search options of the run that wrote it, or start afresh without --resume"
+        ),
         other => other.to_string(),
     }
 }
 
 /// Progress on stderr and checkpoints to a file after every iteration.
-struct Reporter {
-    bar: ProgressBar,
-    started: Instant,
+struct Reporter<'a> {
+    status: &'a Mutex<Status>,
     checkpoint_path: Option<PathBuf>,
     write_error: Option<String>,
 }
 
-impl Reporter {
-    fn new(checkpoint_path: Option<PathBuf>, interactive: bool) -> Self {
-        let bar = if interactive {
-            ProgressBar::new_spinner()
-        } else {
-            ProgressBar::hidden()
-        };
-        bar.set_style(
-            ProgressStyle::with_template("{spinner} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-        );
-        bar.enable_steady_tick(std::time::Duration::from_millis(200));
-        Reporter {
-            bar,
-            started: Instant::now(),
-            checkpoint_path,
-            write_error: None,
-        }
-    }
-}
-
-impl Observer for Reporter {
+impl Observer for Reporter<'_> {
     fn progress(&mut self, progress: &Progress<'_>) {
         let e = progress.entry;
-        let best = e.best_value.map_or("-".to_string(), |v| format!("{v:.6e}"));
-        self.bar.set_message(format!(
-            "iteration {}  best J {best}  mesh {:.4}  evaluations {}  cache hits {}  {:.1} s",
-            e.iteration,
-            e.mesh_size,
-            e.evaluations,
-            e.cache_hits,
-            self.started.elapsed().as_secs_f64()
-        ));
+        if let Ok(mut status) = self.status.lock() {
+            let first = status.iteration == 0;
+            status.iteration = e.iteration;
+            status.evaluations = e.evaluations;
+            status.cache_hits = e.cache_hits;
+            status.best = e.best_value;
+            status.mesh = Some(e.mesh_size);
+            if first {
+                // The first line comes at once, whatever the rate.
+                let message = status.message();
+                status.line.say(&message);
+            } else {
+                status.show();
+            }
+        }
     }
 
     fn wants_checkpoints(&self) -> bool {
@@ -326,6 +523,14 @@ pub fn result_json(
             })
         })
         .collect();
+    let units = |kind: ConstraintKind| -> Vec<Value> {
+        scenario
+            .constraints
+            .iter()
+            .filter(|c| c.kind == kind)
+            .map(|c| json!(scenario.row_unit(&c.coeffs)))
+            .collect()
+    };
     let rows = |kind: ConstraintKind| -> (Vec<Value>, Vec<Value>) {
         scenario
             .constraints
@@ -385,7 +590,8 @@ pub fn result_json(
         "model": evaluation.model,
         "s_star": named(scenario, &result.best_point),
         "J_star": evaluation.j,
-        "parts": serde_json::to_value(evaluation).unwrap_or(Value::Null),
+        "parts": crate::cli::eval::evaluation_json(scenario, evaluation),
+        "sensors": evaluation.sensors,
         "iterations": result.iterations,
         "evaluations": result.evaluations,
         "cache_hits": result.cache_hits,
@@ -395,7 +601,15 @@ pub fn result_json(
         "seconds": seconds,
         "history": history,
         "starts": starts,
-        "problem": { "parameters": parameters, "A": a, "b": b, "A_eq": a_eq, "b_eq": b_eq },
+        "problem": {
+            "parameters": parameters,
+            "A": a,
+            "b": b,
+            "b_units": units(ConstraintKind::LessEq),
+            "A_eq": a_eq,
+            "b_eq": b_eq,
+            "b_eq_units": units(ConstraintKind::Equal),
+        },
         "warnings": result.warnings,
     })
 }
@@ -459,5 +673,11 @@ pub fn result_table(
         result.starts.len(),
         seconds
     ));
+    out.push('\n');
+    for line in crate::cli::common::sensors_text(&evaluation.sensors).lines() {
+        out.push_str("  ");
+        out.push_str(line);
+        out.push('\n');
+    }
     out
 }

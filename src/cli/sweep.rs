@@ -2,14 +2,16 @@
 //! written as CSV and plotted (PNG and SVG), with other scenarios
 //! overlaid on a 1-D chart by `--compare` (the paper's Fig. 10 and 12).
 
-use crate::cli::common::{ScenarioArgs, resolve_at};
+use crate::check::{AtRole, Overrides};
+use crate::cli::common::ProgressLine;
+use crate::cli::common::ScenarioArgs;
 use crate::ir::Scenario;
-use crate::prob::Evaluator;
 use crate::report::plot::{Grid2, Labels, Series, heat_map, line_chart};
 use crate::sweep::{Axis, Sweep, parse_axis};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Sweep J(s) over one or two parameters and plot it.
 #[derive(Debug, clap::Args)]
@@ -25,6 +27,10 @@ pub struct Args {
     /// declaration position.
     #[arg(long, value_name = "FILE")]
     pub compare: Vec<PathBuf>,
+    /// The most points a sweep may evaluate, per scenario (default: the
+    /// scenario's `solver { evaluations N }` budget, else 2000).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub max_evaluations: Option<String>,
     /// Directory for sweep.csv, sweep.png and sweep.svg.
     #[arg(long, value_name = "DIR", default_value = "sweep-out")]
     pub out: PathBuf,
@@ -33,36 +39,77 @@ pub struct Args {
 pub fn run(args: Args) -> ExitCode {
     match run_inner(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
+        Err(Failure::Load(e)) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+        Err(Failure::Other(message)) => {
             eprintln!("error: {message}");
             ExitCode::from(1)
         }
     }
 }
 
-fn run_inner(args: &Args) -> Result<(), String> {
+/// Why a sweep did not run: a scenario or a command-line value (its exit
+/// status), or anything else (1).
+enum Failure {
+    Load(crate::cli::common::LoadError),
+    Other(String),
+}
+
+impl From<String> for Failure {
+    fn from(message: String) -> Self {
+        Failure::Other(message)
+    }
+}
+
+impl From<&str> for Failure {
+    fn from(message: &str) -> Self {
+        Failure::Other(message.to_string())
+    }
+}
+
+impl From<crate::cli::common::LoadError> for Failure {
+    fn from(e: crate::cli::common::LoadError) -> Self {
+        Failure::Load(e)
+    }
+}
+
+fn run_inner(args: &Args) -> Result<(), Failure> {
     if args.params.len() > 2 {
         return Err("--param is given more than twice; a sweep is 1-D or 2-D".into());
     }
     if args.params.len() == 2 && !args.compare.is_empty() {
         return Err("--compare overlays 1-D sweeps; drop it or sweep one parameter".into());
     }
-    let scenario = load(&args.scenario, &args.scenario.file)?;
+    let overrides = Overrides {
+        max_evaluations: args.max_evaluations.clone(),
+        ..args.scenario.overrides(AtRole::SweepBase)
+    };
+    let scenario = load(&args.scenario.file, &overrides)?;
     let axes: Vec<Axis> = args
         .params
         .iter()
         .map(|spec| parse_axis(&scenario, spec))
         .collect::<Result<_, _>>()?;
-    let base = resolve_at(&scenario, &args.scenario.at)?;
+    within_budget(&scenario, &axes)?;
+    let base = scenario.start();
     let mut runs: Vec<(String, Sweep)> = Vec::new();
     runs.push((
         stem(&args.scenario.file),
         sweep_one(&scenario, &base, &axes)?,
     ));
+    // A compared scenario takes the same resolution and budget, but its own
+    // start values (`--at` names the first scenario's parameters).
+    let compare_overrides = Overrides {
+        at: Vec::new(),
+        ..overrides.clone()
+    };
     for file in &args.compare {
-        let other = load(&args.scenario, file)?;
+        let other = load(file, &compare_overrides)?;
         let other_axes = match_axes(&scenario, &other, &axes, file)?;
-        let other_base = resolve_at(&other, &[]).map_err(|e| format!("{}: {e}", file.display()))?;
+        within_budget(&other, &other_axes)?;
+        let other_base = other.start();
         runs.push((stem(file), sweep_one(&other, &other_base, &other_axes)?));
     }
     std::fs::create_dir_all(&args.out)
@@ -80,9 +127,34 @@ fn run_inner(args: &Args) -> Result<(), String> {
 }
 
 fn sweep_one(scenario: &Scenario, base: &[f64], axes: &[Axis]) -> Result<Sweep, String> {
-    let evaluator =
-        Evaluator::new(scenario, std::io::stderr().is_terminal()).map_err(|e| e.to_string())?;
-    crate::sweep::run(&evaluator, base, axes)
+    let evaluator = crate::cli::common::evaluator(scenario, true)?;
+    let total: usize = axes.iter().map(|a| a.steps).product();
+    let done = AtomicUsize::new(0);
+    let progress = Mutex::new(ProgressLine::new());
+    let report = |line: &mut ProgressLine, n: usize| {
+        let elapsed = line.elapsed_s();
+        line.update(format!(
+            "{}: {n} of {total} points, {elapsed:.1} s",
+            scenario.name
+        ));
+    };
+    let sweep = crate::sweep::run_observed(&evaluator, base, axes, &|| {
+        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Ok(mut line) = progress.lock() {
+            report(&mut line, n);
+        }
+    })?;
+    if let Ok(mut line) = progress.lock() {
+        if line.is_plain() {
+            let elapsed = line.elapsed_s();
+            line.say(&format!(
+                "{}: {total} of {total} points, {elapsed:.1} s",
+                scenario.name
+            ));
+        }
+        line.finish();
+    }
+    Ok(sweep)
 }
 
 /// The compared scenario's axes: the same values, on the parameter of the
@@ -145,6 +217,8 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             ),
             x: axes[0].label(),
             y: "J".into(),
+            x_unit: axes[0].display_unit.clone(),
+            y_unit: String::new(),
         };
         line_chart(stem_path, &labels, &series)
     } else {
@@ -172,6 +246,8 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             ),
             x: axes[0].label(),
             y: axes[1].label(),
+            x_unit: axes[0].display_unit.clone(),
+            y_unit: axes[1].display_unit.clone(),
         };
         heat_map(stem_path, &labels, &grid, "J")
     }
@@ -189,8 +265,11 @@ fn summary(label: &str, sweep: &Sweep) -> String {
             .axes
             .iter()
             .map(|a| {
-                let v = crate::units::from_si(best.s[a.param_index], &a.display_unit);
-                format!("{} = {v:.4}{}", a.name, a.display_unit)
+                format!(
+                    "{} = {}",
+                    a.name,
+                    crate::units::show(best.s[a.param_index], &a.display_unit)
+                )
             })
             .collect();
         text.push_str(&format!(
@@ -210,8 +289,30 @@ fn stem(path: &Path) -> String {
     )
 }
 
-/// Reads and checks `file` (diagnostics to stderr) and applies the
-/// overrides of `args` (`--model` among them).
-fn load(args: &ScenarioArgs, file: &Path) -> Result<Scenario, String> {
-    Ok(crate::cli::common::load_scenario_file(file, args)?)
+/// Reads and checks `file` with the overrides, `--model` among them
+/// (diagnostics to stderr).
+fn load(file: &Path, overrides: &Overrides) -> Result<Scenario, crate::cli::common::LoadError> {
+    crate::cli::common::load_scenario(file, overrides)
+}
+
+/// A sweep is a batch of evaluations: it gets the evaluation budget a
+/// search of the same scenario gets (`solver { evaluations N }`, or
+/// `--max-evaluations`), so that a typo in STEPS cannot run for hours.
+fn within_budget(scenario: &Scenario, axes: &[Axis]) -> Result<(), String> {
+    let points = axes
+        .iter()
+        .try_fold(1usize, |acc, a| acc.checked_mul(a.steps))
+        .unwrap_or(usize::MAX);
+    let budget = scenario.solver.max_evaluations;
+    if points <= budget {
+        return Ok(());
+    }
+    let steps: Vec<String> = axes.iter().map(|a| a.steps.to_string()).collect();
+    Err(format!(
+        "the sweep has {} points ({} steps), more than the evaluation budget of {} of `{}`; use fewer steps, or raise the budget with --max-evaluations N or `solver {{ evaluations N }}`",
+        crate::check::thousands(points),
+        steps.join(" x "),
+        crate::check::thousands(budget),
+        scenario.name
+    ))
 }

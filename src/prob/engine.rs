@@ -11,7 +11,7 @@
 
 use crate::ir::{ModelInfo, Objective, Scenario, Sensor, Vec3};
 use crate::lower::incidence::RangeAndSlices;
-use crate::lower::{Grid, Incidence, Priors, SensorPose};
+use crate::lower::{Grid, Incidence, Priors, SensorPose, attitude};
 use crate::polytope::{Polytope, RowOrigin};
 use crate::prob::cells::{Aggregation, SensorCells, attenuations, complements, sensor_cells};
 use crate::prob::cost::{CellFields, Coverage, Quadrature, VolumeWeights, fuse_and_cost};
@@ -78,8 +78,10 @@ pub trait Lowering: Send + Sync {
 pub struct ViolatedConstraint {
     /// The constraint as written, or the bound (`s_d >= 0`).
     pub text: String,
-    /// By how much, in the SI units of the row.
+    /// By how much, in `unit`.
     pub amount: f64,
+    /// The display unit of the row's first parameter ("" for a pure number).
+    pub unit: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
@@ -100,7 +102,14 @@ pub enum EvalError {
 fn describe_violations(violated: &[ViolatedConstraint]) -> String {
     let texts: Vec<String> = violated
         .iter()
-        .map(|v| format!("`{}` (by {:.3e})", v.text, v.amount))
+        .map(|v| {
+            let to_si = crate::units::unit(&v.unit).map_or(1.0, |u| u.to_si);
+            format!(
+                "`{}` (by {})",
+                v.text,
+                crate::units::show(v.amount * to_si, &v.unit)
+            )
+        })
         .collect();
     texts.join(", ")
 }
@@ -113,6 +122,15 @@ pub struct SensorPlacement {
     pub position_m: Vec3,
     /// Optical axis (+z of the sensor frame) in the world frame.
     pub optical_axis: Vec3,
+    /// The image's up direction (-y of the sensor frame) in the world frame.
+    pub image_up: Vec3,
+    /// World-from-sensor rotation (sensor frame: x image right, y image
+    /// down, z optical axis) as a unit quaternion (w, x, y, z), w >= 0.
+    pub quaternion_wxyz: [f64; 4],
+    /// Yaw, pitch, roll in degrees of the body frame (x optical axis, y
+    /// image left, z image up): `R = Rz(yaw) Ry(pitch) Rx(roll)`, pitch > 0
+    /// below the horizontal (`crate::lower::attitude`).
+    pub yaw_pitch_roll_deg: [f64; 3],
     /// Cells this sensor sees (E^s = 1).
     pub n_seen: usize,
 }
@@ -341,12 +359,26 @@ impl Evaluator {
         }
         let violated = violations
             .iter()
-            .map(|v| ViolatedConstraint {
-                text: self.row_text(v.origin),
-                amount: v.amount,
+            .map(|v| {
+                let unit = self.row_unit(v.origin);
+                ViolatedConstraint {
+                    text: self.row_text(v.origin),
+                    amount: crate::units::from_si(v.amount, &unit),
+                    unit,
+                }
             })
             .collect();
         Err(EvalError::Infeasible { violated })
+    }
+
+    /// The unit a row's amounts are shown in.
+    fn row_unit(&self, origin: RowOrigin) -> String {
+        let scenario = &self.scenario;
+        match origin {
+            RowOrigin::Constraint(i) => scenario.row_unit(&scenario.constraints[i].coeffs),
+            RowOrigin::Lower(i) | RowOrigin::Upper(i) => &scenario.params[i].display_unit,
+        }
+        .to_string()
     }
 
     fn row_text(&self, origin: RowOrigin) -> String {
@@ -473,11 +505,10 @@ impl Evaluator {
             .map(|((sensor, pose), cells)| SensorPlacement {
                 name: sensor.name.clone(),
                 position_m: pose.position_m,
-                optical_axis: [
-                    pose.rotation[0][2],
-                    pose.rotation[1][2],
-                    pose.rotation[2][2],
-                ],
+                optical_axis: attitude::optical_axis(&pose.rotation),
+                image_up: attitude::image_up(&pose.rotation),
+                quaternion_wxyz: attitude::quaternion_wxyz(&pose.rotation),
+                yaw_pitch_roll_deg: attitude::yaw_pitch_roll(&pose.rotation).map(f64::to_degrees),
                 n_seen: cells.seen.iter().filter(|&&x| x).count(),
             })
             .collect();

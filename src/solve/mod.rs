@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::polytope::{Polytope, RowOrigin, Violation};
 
-pub use checkpoint::Checkpoint;
+pub use checkpoint::{Checkpoint, digest};
 
 /// The function to minimise. `Sync` because a poll evaluates several points
 /// at once on a thread pool. An `Err` marks the point as failed: it counts as
@@ -57,6 +57,10 @@ impl<F: Fn(&[f64]) -> f64 + Sync> Objective for F {
 pub struct Problem {
     /// Parameter names, for messages only.
     pub names: Vec<String>,
+    /// For messages only: per parameter, the unit values are shown in and
+    /// the factor from problem units to it (`("cm", 100.0)`); values are
+    /// shown as they are when empty.
+    pub display_units: Vec<(String, f64)>,
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub start: Vec<f64>,
@@ -100,6 +104,7 @@ impl Problem {
         }
         Problem {
             names: (0..dim).map(|i| format!("s{i}")).collect(),
+            display_units: Vec::new(),
             lower,
             upper,
             start,
@@ -115,6 +120,14 @@ impl Problem {
     pub fn from_scenario(scenario: &crate::ir::Scenario) -> Self {
         Problem {
             names: scenario.params.iter().map(|p| p.name.clone()).collect(),
+            display_units: scenario
+                .params
+                .iter()
+                .map(|p| {
+                    let to_si = crate::units::unit(&p.display_unit).map_or(1.0, |u| u.to_si);
+                    (p.display_unit.clone(), 1.0 / to_si)
+                })
+                .collect(),
             lower: scenario.params.iter().map(|p| p.lower).collect(),
             upper: scenario.params.iter().map(|p| p.upper).collect(),
             start: scenario.start(),
@@ -164,6 +177,28 @@ pub struct Options {
     /// Checked between iterations and between evaluations: when set, the
     /// search stops cleanly with the best point so far.
     pub stop: Option<Arc<AtomicBool>>,
+    /// What the objective depends on beyond the problem, as labelled values
+    /// (for cellc: the resolution, the geometry, the objective's settings,
+    /// the model version). Stored in checkpoints; `resume` refuses a
+    /// checkpoint whose context differs and names each entry that does.
+    pub context: Vec<ContextEntry>,
+}
+
+/// One labelled part of what the objective depends on: a value people can
+/// read (`0.03 m`) or a digest of a larger one.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ContextEntry {
+    pub what: String,
+    pub value: String,
+}
+
+impl ContextEntry {
+    pub fn new(what: impl Into<String>, value: impl Into<String>) -> Self {
+        ContextEntry {
+            what: what.into(),
+            value: value.into(),
+        }
+    }
 }
 
 impl Default for Options {
@@ -179,6 +214,7 @@ impl Default for Options {
             threads: 0,
             project_start: false,
             stop: None,
+            context: Vec::new(),
         }
     }
 }
