@@ -13,6 +13,7 @@ pub mod collide;
 pub mod diag;
 pub mod fmt;
 pub mod ir;
+pub mod limits;
 pub mod lower;
 pub mod lsp;
 pub mod polytope;

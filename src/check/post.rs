@@ -453,20 +453,69 @@ fn n_cells_f64(w: &ir::Workcell, cell_m: f64) -> f64 {
         .product()
 }
 
-/// The estimate of the lowering's memory: N * 64 bytes of per-cell vectors,
-/// plus per sensor `w * h * k^2 * ceil(diagonal / cell) * 8` bytes of
-/// incidence entries (every ray crossing the whole work cell).
+/// The estimate of the peak memory of any command on the scenario at cell
+/// side `cell_m`, bytes: the larger of an evaluation's (what `eval`,
+/// `solve` and `sweep` hold) and a stored lowering's (`cellc lower`).
+///
+/// An evaluation holds, per cell: the priors and the values its hot loop
+/// gathers (`EVAL_PRIORS_BYTES`), for every sensor pass running at once
+/// (one per thread: the solver polls in parallel) the pass's accumulators,
+/// the sensor's view fractions and its result (`EVAL_PASS_BYTES`), and the
+/// cached sensor results (`CACHED_SENSOR_BYTES` each,
+/// `CACHE_ENTRIES_PER_SENSOR` per sensor); times `ALLOCATOR_SLACK`, the
+/// measured excess of the peak resident memory over those (freed blocks
+/// kept for reuse, fragmentation), plus `FIXED_BYTES`. A stored lowering
+/// holds the priors and one sensor's incidence: 16 bytes (cell, bin,
+/// chord) for each of at most `w * h * k^2 * ceil(diagonal / cell)`
+/// entries (every ray crossing the whole work cell).
+/// `tests/memory_estimate.rs` holds the estimate against measured peaks.
 pub fn lowering_bytes(scenario: &Scenario, cell_m: f64) -> f64 {
     let w = &scenario.workcell;
+    let n = n_cells_f64(w, cell_m);
+    let consistent = scenario.objective.model == ir::Model::Consistent;
+    let priors = if consistent {
+        EVAL_PRIORS_BYTES[0]
+    } else {
+        EVAL_PRIORS_BYTES[1]
+    };
+    let threads = rayon::current_num_threads().max(1) as f64;
+    let cache = scenario.sensors.len() as f64
+        * crate::limits::CACHE_ENTRIES_PER_SENSOR as f64
+        * CACHED_SENSOR_BYTES;
+    let evaluation =
+        ALLOCATOR_SLACK * n * (priors + threads * EVAL_PASS_BYTES + cache) + FIXED_BYTES;
     let diagonal: f64 = (0..3)
         .map(|a| (w.max_m[a] - w.min_m[a]).powi(2))
         .sum::<f64>()
         .sqrt();
     let steps = (diagonal / cell_m).ceil();
-    let per_sensor: f64 = scenario
+    let incidence = scenario
         .sensors
         .iter()
-        .map(|s| s.width_px as f64 * s.height_px as f64 * (s.subrays as f64).powi(2) * steps * 8.0)
-        .sum();
-    n_cells_f64(w, cell_m) * 64.0 + per_sensor
+        .map(|s| s.width_px as f64 * s.height_px as f64 * (s.subrays as f64).powi(2) * steps * 16.0)
+        .fold(0.0, f64::max);
+    let lowering = n * priors + incidence + FIXED_BYTES;
+    evaluation.max(lowering)
 }
+
+/// Per cell, the priors and the hot loop's values: under the consistent
+/// model P_O, P_R, mu_O, mu_R and the weight (8 bytes each) and the
+/// gathered pair (16); under the paper's P_O, P_R and the pair, and the
+/// sampling's transient counts.
+const EVAL_PRIORS_BYTES: [f64; 2] = [56.0, 48.0];
+
+/// Per cell and concurrent sensor pass: the chunks' accumulators, the view
+/// fractions (f32) and the result.
+const EVAL_PASS_BYTES: f64 = (crate::limits::CHUNKS * crate::limits::ACCUMULATOR_BYTES
+    + 4
+    + crate::limits::SENSOR_CELLS_BYTES) as f64;
+
+/// Per cell, one cached sensor result.
+const CACHED_SENSOR_BYTES: f64 = crate::limits::SENSOR_CELLS_BYTES as f64;
+
+/// The measured peak over the allocations above (1.3 at most on the
+/// development machine, for `eval` and `solve` from 0.4 to 7 million cells).
+const ALLOCATOR_SLACK: f64 = 1.5;
+
+/// The process without its per-cell data: code, threads, buffers.
+const FIXED_BYTES: f64 = 64.0 * 1024.0 * 1024.0;

@@ -170,10 +170,20 @@ fn memory_estimate_follows_its_formula() {
     let s = scenario(&text);
     let diagonal = (2.7f64 * 2.7 + 2.7 * 2.7 + 3.0 * 3.0).sqrt();
     let steps = (diagonal / 0.03).ceil();
-    let want = 836_381.0 * 64.0 + 640.0 * 480.0 * steps * 8.0;
-    assert!((super::post::lowering_bytes(&s, 0.03) - want).abs() < 1.0);
-    // 162 steps along the 4.86 m diagonal: about 430 MiB, well under the limit.
+    // 162 steps along the 4.86 m diagonal.
     assert_eq!(steps, 162.0);
+    let n = 836_381.0;
+    let fixed = 64.0 * 1024.0 * 1024.0;
+    let threads = rayon::current_num_threads() as f64;
+    // The evaluation: priors (56), a pass per thread (4 x 24 + 4 + 21), the
+    // cache (3 x 21 for the one sensor), times the slack 1.5.
+    let evaluation = 1.5 * n * (56.0 + threads * 121.0 + 63.0) + fixed;
+    // The stored lowering: priors and 16 bytes per entry of the bound.
+    let lowering = n * 56.0 + 640.0 * 480.0 * steps * 16.0 + fixed;
+    let want = evaluation.max(lowering);
+    assert!((super::post::lowering_bytes(&s, 0.03) - want).abs() < 1.0);
+    // About 0.9 GiB either way, well under the limit.
+    assert!(want < 1.5 * (1u64 << 30) as f64);
 }
 
 #[test]

@@ -24,10 +24,8 @@ use crate::lower::packet::LANES;
 use crate::prob::slices::{DepthRay, presence_ray, select, transmittance_pair};
 use rayon::prelude::*;
 
-/// Number of pixel chunks of the scatter. A constant, so that results do not
-/// depend on the thread count; 4 keeps two cores busy despite uneven chunks
-/// (measured in `benches/eval.rs`).
-pub const CHUNKS: usize = 4;
+/// Number of pixel chunks of the scatter (`limits::CHUNKS`).
+pub use crate::limits::CHUNKS;
 
 /// Cells merged per parallel task in the final per-cell pass.
 const MERGE_BLOCK: usize = 1 << 14;
@@ -90,7 +88,7 @@ impl SensorCells {
 
     /// Bytes held, for the cache's accounting.
     pub fn bytes(&self) -> usize {
-        self.seen.len() * (2 * std::mem::size_of::<f64>() + 1 + std::mem::size_of::<f32>())
+        self.seen.len() * crate::limits::SENSOR_CELLS_BYTES
     }
 }
 
@@ -124,6 +122,9 @@ struct Accumulator {
     vda: f64,
     weight: f64,
 }
+
+// The memory estimate of the front end counts accumulators of this size.
+const _: () = assert!(std::mem::size_of::<Accumulator>() == crate::limits::ACCUMULATOR_BYTES);
 
 /// The per-entry and per-cell arithmetic of one aggregation, as a type, so
 /// that each hot loop is compiled for one of them.

@@ -20,10 +20,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-/// Cached placements per sensor. Each entry holds about 17 bytes per cell
-/// (14 MB on the paper's grid); three cover a pattern search's poll around
-/// one point along one sensor's coordinates.
-pub const CACHE_ENTRIES_PER_SENSOR: usize = 3;
+/// Cached placements per sensor (`limits::CACHE_ENTRIES_PER_SENSOR`).
+pub use crate::limits::CACHE_ENTRIES_PER_SENSOR;
 
 /// Relative tolerance of the constraint check (see `Polytope::violations`).
 pub const FEASIBILITY_TOLERANCE: f64 = 1e-9;
