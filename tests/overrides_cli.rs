@@ -214,7 +214,7 @@ fn a_grid_too_large_for_memory_is_refused_before_allocating() {
         assert!(!stderr.contains("memory allocation"), "{stderr}");
         assert!(
             stderr.contains("cell::check::grid_too_large")
-                && stderr.contains("a cell of 3 mm or more fits"),
+                && stderr.contains("a cell of 6 mm or more fits"),
             "{command}: {stderr}"
         );
     }
