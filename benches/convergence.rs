@@ -126,6 +126,7 @@ fn chart(out: &Path, name: &str, model_name: &str, points: &[Vec<f64>], by_cell:
         y: "J / J(2 cm) - 1 (%)".into(),
         x_unit: "cm".into(),
         y_unit: "%".into(),
+        mark_least: false,
     };
     let stem = out.join(format!("convergence_{name}_{}", file_model(model_name)));
     line_chart(&stem, &labels, &series).expect("the chart is written");

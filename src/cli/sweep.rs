@@ -219,6 +219,7 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             y: "J".into(),
             x_unit: axes[0].display_unit.clone(),
             y_unit: String::new(),
+            mark_least: true,
         };
         line_chart(stem_path, &labels, &series)
     } else {
@@ -248,6 +249,7 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             y: axes[1].label(),
             x_unit: axes[0].display_unit.clone(),
             y_unit: axes[1].display_unit.clone(),
+            mark_least: true,
         };
         heat_map(stem_path, &labels, &grid, "J")
     }

@@ -90,20 +90,23 @@ const C: [f64; 10] = [
 
 /// `[transmittance(x[0]), transmittance(x[1])]`, the obstacle and robot
 /// channels of one entry at once: when both are below the short limit
-/// (nearly always) their polynomials are evaluated in the two lanes of
-/// one SSE2 vector, with the same operations in the same order as
-/// `taylor5`, so the bits are the scalar function's.
+/// (nearly always; the test is one vector comparison, false for a NaN)
+/// their polynomials are evaluated in the two lanes of one SSE2 vector, with
+/// the same operations in the same order as `taylor5`, so the bits are the
+/// scalar function's. The optical depths are never negative (chords are
+/// positive, attenuations not negative).
 #[inline(always)]
 pub fn transmittance_pair(x: [f64; 2]) -> [f64; 2] {
     #[cfg(target_arch = "x86_64")]
     {
-        if x[0] < SHORT_LIMIT && x[1] < SHORT_LIMIT && x[0] >= 0.0 && x[1] >= 0.0 {
-            use std::arch::x86_64::*;
-            // SAFETY: SSE2 is part of the x86_64 baseline; the loads and
-            // stores are of two f64s in local arrays.
-            unsafe {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of the x86_64 baseline; the loads and stores
+        // are of two f64s in local arrays.
+        unsafe {
+            let depth = _mm_loadu_pd(x.as_ptr());
+            if _mm_movemask_pd(_mm_cmplt_pd(depth, _mm_set1_pd(SHORT_LIMIT))) == 0b11 {
                 let c = |k: usize| _mm_set1_pd(C[k]);
-                let y = _mm_sub_pd(_mm_setzero_pd(), _mm_loadu_pd(x.as_ptr()));
+                let y = _mm_sub_pd(_mm_setzero_pd(), depth);
                 let y2 = _mm_mul_pd(y, y);
                 let inner = _mm_add_pd(
                     _mm_add_pd(c(2), _mm_mul_pd(c(3), y)),

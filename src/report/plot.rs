@@ -54,6 +54,9 @@ pub struct Labels {
     pub y: String,
     pub x_unit: String,
     pub y_unit: String,
+    /// Mark each series' least value (a sweep's optimum); off for charts
+    /// whose values are not a cost.
+    pub mark_least: bool,
 }
 
 /// `v` in `unit` for a legend (`50 cm`, `0.25`): `v` is already in it.
@@ -205,7 +208,7 @@ fn draw_lines<DB: DrawingBackend>(
                 .zip(&s.y)
                 .filter(|(x, y)| x.is_finite() && y.is_finite())
                 .min_by(|a, b| a.1.total_cmp(b.1));
-        if let Some((&x, &y)) = best {
+        if let Some((&x, &y)) = best.filter(|_| labels.mark_least) {
             chart
                 .draw_series([TriangleMarker::new((x, y), 9, colour.filled())])
                 .map_err(err)?
@@ -495,6 +498,7 @@ mod tests {
             y: "s2".into(),
             x_unit: "cm".into(),
             y_unit: String::new(),
+            mark_least: true,
         };
         // J ~ 1e-4 (`scale 1/N`), less than two decades: a linear bar whose
         // labels used to read 0.00 on every tick.
