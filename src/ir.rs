@@ -470,6 +470,8 @@ pub struct Sensor {
     pub orientation: Orientation,
     /// The preset the sensor was declared from, if any.
     pub preset: Option<String>,
+    /// Where the sensor's name is written (the label of diagnostics about
+    /// the whole sensor).
     #[serde(skip)]
     pub span: Option<Span>,
 }

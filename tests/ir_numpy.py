@@ -8,6 +8,7 @@ on exports of both models and compares the result with cellc's J. It reads
 only the exported files.
 """
 import json
+import os
 import sys
 
 import numpy as np
@@ -107,8 +108,9 @@ def main(d):
         q = (wz[:, None, None] * wy[None, :, None] * wx[None, None, :]).ravel()
     else:
         q = np.ones(n)
-    if consistent:
-        w = np.load(f"{d}/robot_weight.npy") * q                   # [24], point by point
+    if os.path.exists(f"{d}/robot_weight.npy"):
+        # the consistent model's, point by point, or 1 without a robot
+        w = np.load(f"{d}/robot_weight.npy") * q                   # [24]
     else:
         w = np.where(p_r <= 1 - objective["eps"], p_r, 0.0) * q   # [24]
     p_so = fused_ga * (1 - p_o)                                     # [22]

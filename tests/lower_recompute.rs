@@ -14,6 +14,26 @@ use cellc::report::export::{
 };
 use std::path::Path;
 
+/// The models, and whether the scene keeps its robot (without one every
+/// cell weighs 1, and the weights are written to `robot_weight.npy` under
+/// either model).
+const CASES: [(Model, Aggregate, bool); 5] = [
+    (Model::Consistent, Aggregate::Union, true),
+    (Model::Paper, Aggregate::Union, true),
+    (Model::Paper, Aggregate::Mean, true),
+    (Model::Consistent, Aggregate::Union, false),
+    (Model::Paper, Aggregate::Union, false),
+];
+
+/// `scene` with or without its robot.
+fn scene_of(model: Model, aggregate: Aggregate, robot: bool) -> Scenario {
+    let mut scenario = scene(model, aggregate);
+    if !robot {
+        scenario.robot = None;
+    }
+    scenario
+}
+
 /// A coarse scene with every kind of input: a wall, an operator, the
 /// paper's arm, a depth sensor on a circle and a presence sensor above.
 fn scene(model: Model, aggregate: Aggregate) -> Scenario {
@@ -70,15 +90,18 @@ fn recompute(dir: &Path) -> f64 {
     let p_r = read_npy_f64(&dir.join("p_robot.npy")).unwrap();
     let n = p_o.len();
     let consistent = objective.model == "consistent";
-    let (mu_o, mu_r, robot_weight) = if consistent {
+    let (mu_o, mu_r) = if consistent {
         (
             read_npy_f64(&dir.join("mu_obstacle.npy")).unwrap(),
             read_npy_f64(&dir.join("mu_robot.npy")).unwrap(),
-            read_npy_f64(&dir.join("robot_weight.npy")).unwrap(),
         )
     } else {
-        (Vec::new(), Vec::new(), Vec::new())
+        (Vec::new(), Vec::new())
     };
+    // The weights, when they are not the paper's rule on P_R (the
+    // consistent model's, or 1 everywhere without a robot).
+    let robot_weight = read_npy_f64(&dir.join("robot_weight.npy")).ok();
+    assert!(!consistent || robot_weight.is_some());
     let mut fused_ga = vec![1.0; n];
     let mut fused_keep_vda = vec![1.0; n];
     for sensor in &sensors.sensors {
@@ -172,7 +195,7 @@ fn recompute(dir: &Path) -> f64 {
         } else {
             1.0
         };
-        let w = if consistent {
+        let w = if let Some(robot_weight) = &robot_weight {
             robot_weight[c]
         } else if p_r[c] <= 1.0 - objective.eps {
             p_r[c]
@@ -187,22 +210,19 @@ fn recompute(dir: &Path) -> f64 {
 
 #[test]
 fn j_is_recomputed_from_the_exported_files_alone() {
-    for (model, aggregate) in [
-        (Model::Consistent, Aggregate::Union),
-        (Model::Paper, Aggregate::Union),
-        (Model::Paper, Aggregate::Mean),
-    ] {
-        let scenario = scene(model, aggregate);
+    for (model, aggregate, robot) in CASES {
+        let scenario = scene_of(model, aggregate, robot);
         for s in [[0.1, 0.8], [0.45, 0.3]] {
             let dir = tempfile::tempdir().unwrap();
             lower_and_write(&scenario, &s, dir.path()).unwrap();
             let evaluator = Evaluator::new(&scenario, false).unwrap();
             let expected = evaluator.evaluate(&s).unwrap();
-            assert!(expected.so > 0.0 && expected.uo > 0.0);
+            // Without a robot nothing is unobserved (no variable dark area).
+            assert!(expected.so > 0.0 && (expected.uo > 0.0) == robot);
             let j = recompute(dir.path());
             assert!(
                 (j - expected.j).abs() <= 1e-9 * expected.j,
-                "{model:?} {aggregate:?} at {s:?}: {j} from the files, {} from cellc",
+                "{model:?} {aggregate:?} (robot {robot}) at {s:?}: {j} from the files, {} from cellc",
                 expected.j
             );
             let objective: ObjectiveFile = read_json(&dir.path().join("objective.json")).unwrap();
@@ -275,12 +295,8 @@ fn exports_recompute_with_numpy() {
         return;
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ir_numpy.py");
-    for (model, aggregate) in [
-        (Model::Consistent, Aggregate::Union),
-        (Model::Paper, Aggregate::Union),
-        (Model::Paper, Aggregate::Mean),
-    ] {
-        let scenario = scene(model, aggregate);
+    for (model, aggregate, robot) in CASES {
+        let scenario = scene_of(model, aggregate, robot);
         let s = [0.45, 0.3];
         let dir = tempfile::tempdir().unwrap();
         lower_and_write(&scenario, &s, dir.path()).unwrap();
@@ -305,7 +321,7 @@ fn exports_recompute_with_numpy() {
             .unwrap();
         assert!(
             (j - expected).abs() <= 1e-9 * expected,
-            "{model:?} {aggregate:?}: numpy {j}, cellc {expected}"
+            "{model:?} {aggregate:?} (robot {robot}): numpy {j}, cellc {expected}"
         );
     }
 }

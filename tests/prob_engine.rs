@@ -314,6 +314,7 @@ fn a_malformed_incidence_is_an_error_not_a_panic() {
             mu_obstacle: vec![0.0; n_cells],
             mu_robot: vec![1.0; n_cells],
             robot_weight: vec![0.5; n_cells],
+            weighting: cellc::lower::Weighting::Robot,
         };
         let lowering = Arc::new(FakeLowering::new(priors, vec![vec![bad]]));
         let scenario = scenario(DIMS, &[SensorKind::Depth], 1, Objective::default());

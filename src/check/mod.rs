@@ -179,8 +179,9 @@ pub struct Checker {
     poisoned_params: std::collections::HashSet<String>,
     /// Blocks with a statement that did not parse (see `ast::File`).
     broken_blocks: Vec<Span>,
-    /// The span of each sensor's `mount` statement, by sensor name.
-    mount_spans: HashMap<String, Span>,
+    /// Where each sensor's mount, orientation and range are written, by
+    /// sensor name.
+    sensor_spans: HashMap<String, SensorSpans>,
     /// A missing item may only have failed to parse: do not report it again.
     had_parse_errors: bool,
     /// Where the robot's parts are written, for the checks of its samples.
@@ -190,6 +191,18 @@ pub struct Checker {
     overrides: Option<(Overrides, overrides::Placed)>,
     /// The overrides applied, for the labels of the whole-scenario checks.
     applied: overrides::Applied,
+}
+
+/// Where a sensor's parts are written.
+#[derive(Debug, Clone, Copy)]
+struct SensorSpans {
+    /// The `mount` statement.
+    mount: Span,
+    /// The `look` (or `pan ... tilt`) statement.
+    look: Span,
+    /// The `range` statement, or the `preset` that gave the range; `None`
+    /// for a presence sensor's default range.
+    range: Option<Span>,
 }
 
 #[derive(Debug, Clone, Copy)]

@@ -231,7 +231,7 @@ impl Checker {
                 let mut d = Diagnostic::warning(
                     codes::MOUNT_IN_OBSTACLE,
                     format!("sensor `{}` can be placed inside obstacle `{}`{at}", sensor.name, obstacle.name),
-                    self.mount_spans.get(&sensor.name).copied().or(sensor.span).unwrap_or_default(),
+                    self.sensor_spans.get(&sensor.name).map(|s| s.mount).or(sensor.span).unwrap_or_default(),
                     "this mount",
                 )
                 .with_help("move the mount, narrow its parameters' bounds, or add a constraint that keeps it out");

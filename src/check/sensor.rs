@@ -241,7 +241,7 @@ impl Checker {
             );
             return None;
         };
-        let Some((orientation, _)) = look else {
+        let Some((orientation, look_span)) = look else {
             self.missing(
                 s.span,
                 &format!("the orientation of `{name}`"),
@@ -249,7 +249,17 @@ impl Checker {
             );
             return None;
         };
-        self.mount_spans.insert(name.clone(), mount_span);
+        self.sensor_spans.insert(
+            name.clone(),
+            super::SensorSpans {
+                mount: mount_span,
+                look: look_span,
+                // A preset's range is written where the preset is named.
+                range: range
+                    .map(|(_, span)| span)
+                    .or(preset_slot.map(|(_, span)| span)),
+            },
+        );
         Some(ir::Sensor {
             name: name.clone(),
             kind: match kind {
@@ -268,7 +278,7 @@ impl Checker {
             mount: mount?,
             orientation: orientation?,
             preset: preset_name,
-            span: Some(s.span),
+            span: Some(s.name.span),
         })
     }
 

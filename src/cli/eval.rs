@@ -195,7 +195,7 @@ fn s_display(scenario: &Scenario, s: &[f64]) -> Map<String, Value> {
 }
 
 /// The JSON object of one evaluation: `J`, `so`, `uo`, `penalty`, `s`
-/// (display units), `coverage`, `model`, `sensors`.
+/// (display units), `coverage`, `weighting`, `model`, `sensors`.
 pub fn evaluation_json(scenario: &Scenario, evaluation: &Evaluation) -> Value {
     json!({
         "J": evaluation.j,
@@ -204,6 +204,7 @@ pub fn evaluation_json(scenario: &Scenario, evaluation: &Evaluation) -> Value {
         "penalty": evaluation.penalty,
         "s": s_display(scenario, &evaluation.s),
         "coverage": evaluation.coverage,
+        "weighting": evaluation.weighting,
         "model": evaluation.model,
         "sensors": evaluation.sensors,
     })
@@ -225,9 +226,15 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
         .collect();
     out += &format!("at {}\n", s.join(", "));
     let c = &e.coverage;
+    let volume = match e.weighting {
+        crate::lower::Weighting::Robot => format!("robot-weighted volume ({:.1} cells)", c.weight_cells),
+        crate::lower::Weighting::Uniform => format!(
+            "work cell volume ({:.1} cells; no robot, so every cell weighs 1)",
+            c.weight_cells
+        ),
+    };
     out += &format!(
-        "robot-weighted volume ({:.1} cells): clear {:.1} %, shadowed {:.1} %, unobserved {:.1} %, in no view {:.1} %\n",
-        c.weight_cells,
+        "{volume}: clear {:.1} %, shadowed {:.1} %, unobserved {:.1} %, in no view {:.1} %\n",
         100.0 * c.clear,
         100.0 * c.shadowed,
         100.0 * c.unobserved,
@@ -236,6 +243,15 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
     out += &format!("model: {}\n", e.model.label());
     out += &crate::cli::common::sensors_text(&e.sensors);
     out
+}
+
+/// What the coverage figures are shares of: the robot-weighted volume, or
+/// without a robot the whole work cell, every cell weighing 1.
+pub fn weighted_volume(weighting: crate::lower::Weighting) -> &'static str {
+    match weighting {
+        crate::lower::Weighting::Robot => "robot-weighted volume",
+        crate::lower::Weighting::Uniform => "work cell volume (no robot, so every cell weighs 1)",
+    }
 }
 
 /// Writes the fused fields and the priors in the layout of `cellc lower

@@ -98,6 +98,10 @@ pub fn lower_and_write(scenario: &Scenario, s: &[f64], out: &Path) -> Result<Str
         write_npy_f64(&path, &priors.mu_obstacle).map_err(io(&path))?;
         let path = out.join("mu_robot.npy");
         write_npy_f64(&path, &priors.mu_robot).map_err(io(&path))?;
+    }
+    // The weights, where they are not the paper's rule on P_R: the
+    // consistent model's, or 1 everywhere without a robot (either model).
+    if consistent || priors.weighting == crate::lower::Weighting::Uniform {
         let path = out.join("robot_weight.npy");
         write_npy_f64(&path, &priors.robot_weight).map_err(io(&path))?;
     }

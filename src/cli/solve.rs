@@ -657,11 +657,12 @@ pub fn result_table(
         evaluation.j, evaluation.so, evaluation.uo, evaluation.penalty
     ));
     out.push_str(&format!(
-        "  coverage    clear {:.1} %, shadowed {:.1} %, unobserved {:.1} %, unviewed {:.1} % of the robot-weighted volume\n",
+        "  coverage    clear {:.1} %, shadowed {:.1} %, unobserved {:.1} %, unviewed {:.1} % of the {}\n",
         100.0 * c.clear,
         100.0 * c.shadowed,
         100.0 * c.unobserved,
-        100.0 * c.unviewed
+        100.0 * c.unviewed,
+        crate::cli::eval::weighted_volume(evaluation.weighting)
     ));
     out.push_str(&format!(
         "  search      {} iterations, {} evaluations ({} cache hits, {} failed, {} infeasible), {} start(s), {:.1} s\n",

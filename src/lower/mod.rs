@@ -52,6 +52,18 @@ impl Grid {
     }
 }
 
+/// What the weight [24] of a cell stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Weighting {
+    /// The robot's: a cell weighs by how often the robot is there (P_R
+    /// where it is at most 1 - eps).
+    Robot,
+    /// Every cell weighs 1: the scenario has no robot, so the whole work
+    /// cell matters and J is the shadowed share of its free volume.
+    Uniform,
+}
+
 /// Per-cell priors, in cell order (docs/model.md).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Priors {
@@ -65,10 +77,16 @@ pub struct Priors {
     /// mu_R, 1/m (consistent model; empty under the paper's):
     /// `-ln(1 - P_R) / thickness` of the robot.
     pub mu_robot: Vec<f64>,
-    /// The weight [24] of each cell (consistent model; empty under the
-    /// paper's, whose weight is `P_R` where `P_R <= 1 - eps`): the rule
-    /// taken point by point over the cell's lattice (`robot::RobotVolume`).
+    /// The weight [24] of each cell, when it is not the paper's `P_R` where
+    /// `P_R <= 1 - eps` (then empty): under the consistent model the rule
+    /// taken point by point over the cell's lattice (`robot::RobotVolume`);
+    /// under either model, for a scenario without a robot, 1 everywhere
+    /// (every cell matters: J is the shadowed share of the whole work cell,
+    /// docs/model.md section 7).
     pub robot_weight: Vec<f64>,
+    /// `Uniform` for a scenario without a robot: the cost then weighs
+    /// every cell by `robot_weight`, 1, under either model.
+    pub weighting: Weighting,
 }
 
 /// A sensor's pose and intrinsics at one value of s.
@@ -141,7 +159,8 @@ pub use matrix::SliceRow;
 pub use pose::{PoseError, sensor_pose, separation_penalty};
 
 /// The priors of a scenario on its grid: P_O from the obstacles and
-/// occupancy, P_R by sampling the robot (0 everywhere without a robot), and
+/// occupancy, P_R by sampling the robot (0 everywhere without a robot, whose
+/// weight [24] is then 1 everywhere), and
 /// under the consistent model the attenuations mu_O and mu_R, with static
 /// obstacles rasterised conservatively. All have the same bits for any
 /// number of threads. With `progress`, a bar on stderr shows the robot
@@ -157,9 +176,10 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
         obstacle::obstacle_prior(scenario, grid, rasterisation, consistent);
     let consistent_cells = if consistent { grid.n_cells() } else { 0 };
     let (p_robot, robot_weight, mu_robot) = match &scenario.robot {
+        // Without a robot every cell weighs 1, under either model.
         None => (
             vec![0.0; grid.n_cells()],
-            vec![0.0; consistent_cells],
+            vec![1.0; grid.n_cells()],
             vec![0.0; consistent_cells],
         ),
         Some(robot) => {
@@ -217,5 +237,9 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
         mu_obstacle,
         mu_robot,
         robot_weight,
+        weighting: match scenario.robot {
+            None => Weighting::Uniform,
+            Some(_) => Weighting::Robot,
+        },
     }
 }

@@ -8,20 +8,31 @@ use crate::prob::Evaluation;
 
 /// `cell::eval::paper_model_saturates`.
 pub const PAPER_MODEL_SATURATES: &str = "cell::eval::paper_model_saturates";
+/// `cell::eval::sensor_sees_nothing`.
+pub const SENSOR_SEES_NOTHING: &str = "cell::eval::sensor_sees_nothing";
+
+/// Every code of this module, for docs/diagnostics.md (a test keeps the
+/// two in step).
+pub const CODES: &[&str] = &[PAPER_MODEL_SATURATES, SENSOR_SEES_NOTHING];
 
 /// The share of the robot-weighted volume with P_GA above
 /// `cost::SATURATED_P_GA` beyond which the paper's union aggregation is
 /// said to saturate.
 pub const SATURATION_SHARE: f64 = 0.5;
 
-/// The warnings an evaluation of `scenario` calls for: under the paper's
-/// union aggregation, the cells crossed by many rays pile up gray-area
-/// probability (`1 - prod(1 - P)` over dozens of slices) until most of the
-/// robot-weighted volume reads as hidden whatever the sensors see, and J no
-/// longer tells placements apart. The help names the consistent model.
+/// The warnings an evaluation of `scenario` calls for:
+///
+/// - a sensor that sees no cell at the evaluated placement (it looks away
+///   from the work cell, or the cell is out of its range): it adds nothing
+///   to J, and a search cannot tell its placements apart;
+/// - under the paper's union aggregation, the cells crossed by many rays
+///   pile up gray-area probability (`1 - prod(1 - P)` over dozens of
+///   slices) until most of the robot-weighted volume reads as hidden
+///   whatever the sensors see, and J no longer tells placements apart. The
+///   help names the consistent model.
 pub fn evaluation_warnings(scenario: &Scenario, evaluation: &Evaluation) -> Vec<Diagnostic> {
     let objective = &scenario.objective;
-    let mut out = Vec::new();
+    let mut out = sensors_seeing_nothing(scenario, evaluation);
     let saturated = evaluation.coverage.saturated;
     if objective.model == Model::Paper
         && objective.aggregate == Aggregate::Union
@@ -48,4 +59,66 @@ pub fn evaluation_warnings(scenario: &Scenario, evaluation: &Evaluation) -> Vec<
         );
     }
     out
+}
+
+/// One warning per sensor that sees no cell at the evaluated placement, on
+/// the sensor's name.
+fn sensors_seeing_nothing(scenario: &Scenario, evaluation: &Evaluation) -> Vec<Diagnostic> {
+    let at: Vec<String> = scenario
+        .params
+        .iter()
+        .zip(&evaluation.s)
+        .map(|(p, &v)| format!("{} = {}", p.name, crate::units::show(v, &p.display_unit)))
+        .collect();
+    let at = if at.is_empty() {
+        String::new()
+    } else {
+        format!(" at {}", at.join(", "))
+    };
+    evaluation
+        .sensors
+        .iter()
+        .filter(|placement| placement.n_seen == 0)
+        .filter_map(|placement| {
+            let sensor = scenario.sensors.iter().find(|s| s.name == placement.name)?;
+            let range = match sensor.range_m {
+                Some((low, high)) => format!(
+                    "its range is {} to {}",
+                    crate::units::show(low, "m"),
+                    crate::units::show(high, "m")
+                ),
+                None => "it sees the whole work cell's depth".to_string(),
+            };
+            Some(
+                Diagnostic::warning(
+                    SENSOR_SEES_NOTHING,
+                    format!(
+                        "sensor `{}` sees no cell of the work cell{at}, so it adds nothing to J",
+                        sensor.name
+                    ),
+                    sensor.span.unwrap_or_default(),
+                    "sees no cell at this placement",
+                )
+                .with_help(format!(
+                    "its focal centre is at {} m looking along {}, and {range}; point it at the \
+                     work cell, bring it within range, or change the placement",
+                    vector(placement.position_m),
+                    vector(placement.optical_axis)
+                )),
+            )
+        })
+        .collect()
+}
+
+/// `(1.25, 0, 0.5)`: a vector in messages, to the millimetre.
+fn vector(v: [f64; 3]) -> String {
+    let each: Vec<String> = v
+        .iter()
+        .map(|x| {
+            let text = format!("{:.3}", x);
+            let text = text.trim_end_matches('0').trim_end_matches('.');
+            if text == "-0" { "0".to_string() } else { text.to_string() }
+        })
+        .collect();
+    format!("({})", each.join(", "))
 }

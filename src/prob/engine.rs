@@ -11,7 +11,7 @@
 
 use crate::ir::{ModelInfo, Objective, Scenario, Sensor, Vec3};
 use crate::lower::incidence::RangeAndSlices;
-use crate::lower::{Grid, Incidence, Priors, SensorPose, attitude};
+use crate::lower::{Grid, Incidence, Priors, SensorPose, Weighting, attitude};
 use crate::polytope::{Polytope, RowOrigin};
 use crate::prob::cells::{Aggregation, SensorCells, attenuations, complements, sensor_cells};
 use crate::prob::cost::{CellFields, Coverage, Quadrature, VolumeWeights, fuse_and_cost};
@@ -97,6 +97,12 @@ pub enum EvalError {
     Pose { sensor: String, message: String },
     #[error("the scenario cannot be evaluated: {message}")]
     Scenario { message: String },
+    /// Every cell's weight [24] is 0, so J would be 0 (plus the separation
+    /// penalty) for every placement: a cost that tells nothing.
+    #[error(
+        "the robot-weighted volume is 0: no cell has a weight, so J is 0 for every placement. {reason}"
+    )]
+    ZeroWeight { reason: String },
 }
 
 fn describe_violations(violated: &[ViolatedConstraint]) -> String {
@@ -161,6 +167,9 @@ pub struct Evaluation {
     pub uo: f64,
     pub penalty: f64,
     pub coverage: Coverage,
+    /// What the cells' weights stand for: the robot's, or 1 everywhere for
+    /// a scenario without a robot.
+    pub weighting: Weighting,
     /// The model J was computed with.
     pub model: ModelInfo,
     /// The parameters, SI units, declaration order.
@@ -266,17 +275,22 @@ impl Evaluator {
         let aggregation = Aggregation::of(&scenario.objective);
         let consistent = aggregation == Aggregation::ChordMean;
         let covers = |v: &Vec<f64>| v.len() == n_cells;
+        let uniform = priors.weighting == Weighting::Uniform;
         if !covers(&priors.p_obstacle)
             || !covers(&priors.p_robot)
-            || (consistent
-                && !(covers(&priors.mu_obstacle)
-                    && covers(&priors.mu_robot)
-                    && covers(&priors.robot_weight)))
+            || ((consistent || uniform) && !covers(&priors.robot_weight))
+            || (consistent && !(covers(&priors.mu_obstacle) && covers(&priors.mu_robot)))
         {
             return Err(EvalError::Scenario {
                 message: "the priors do not cover the grid".into(),
             });
         }
+        let quadrature = if consistent {
+            Quadrature::Volume(VolumeWeights::of(&scenario.workcell))
+        } else {
+            Quadrature::Cells
+        };
+        refuse_zero_weight(scenario, &priors, consistent, &quadrature)?;
         let values = if consistent {
             attenuations(&priors.mu_obstacle, &priors.mu_robot)
         } else {
@@ -295,11 +309,7 @@ impl Evaluator {
             priors,
             values,
             aggregation,
-            quadrature: if consistent {
-                Quadrature::Volume(VolumeWeights::of(&scenario.workcell))
-            } else {
-                Quadrature::Cells
-            },
+            quadrature,
             lowering,
             evaluations: AtomicUsize::new(0),
             lowerings: AtomicUsize::new(0),
@@ -484,7 +494,8 @@ impl Evaluator {
         let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells).collect();
         let started = Instant::now();
         let objective = &self.scenario.objective;
-        let robot_weight = (self.aggregation == Aggregation::ChordMean)
+        let consistent = self.aggregation == Aggregation::ChordMean;
+        let robot_weight = uses_robot_weight(&self.priors, consistent)
             .then_some(self.priors.robot_weight.as_slice());
         let (terms, fields) = fuse_and_cost(
             &views,
@@ -518,6 +529,7 @@ impl Evaluator {
             uo: terms.uo,
             penalty,
             coverage: terms.coverage,
+            weighting: self.priors.weighting,
             model: objective.model_info(),
             s: s.to_vec(),
             sensors: placements,
@@ -525,6 +537,61 @@ impl Evaluator {
         };
         Ok((evaluation, fields))
     }
+}
+
+/// Whether the cost weighs the cells by `Priors::robot_weight` (the
+/// consistent model's rule, or 1 everywhere without a robot) rather than by
+/// the paper's `P_R` where `P_R <= 1 - eps`.
+fn uses_robot_weight(priors: &Priors, consistent: bool) -> bool {
+    consistent || priors.weighting == Weighting::Uniform
+}
+
+/// Refuses priors in which every cell weighs 0: J would then be 0 (plus
+/// the separation penalty) whatever the sensors see, and a search would
+/// stop at its start with a meaningless J* = 0. `cellc check` finds the
+/// causes it can decide from the geometry (`cell::check::zero_weight`);
+/// this catches the rest. The sum is in cell order, so its verdict does not
+/// depend on the thread count.
+fn refuse_zero_weight(
+    scenario: &Scenario,
+    priors: &Priors,
+    consistent: bool,
+    quadrature: &Quadrature,
+) -> Result<(), EvalError> {
+    let weight_limit = 1.0 - scenario.objective.eps;
+    let weighed = |cell: usize| -> f64 {
+        let w = if uses_robot_weight(priors, consistent) {
+            priors.robot_weight[cell]
+        } else if priors.p_robot[cell] <= weight_limit {
+            priors.p_robot[cell]
+        } else {
+            0.0
+        };
+        match quadrature {
+            Quadrature::Cells => w,
+            Quadrature::Volume(v) => w * v.weight(cell),
+        }
+    };
+    if (0..priors.p_robot.len()).any(|cell| weighed(cell) > 0.0) {
+        return Ok(());
+    }
+    let eps = scenario.objective.eps;
+    let reason = match &scenario.robot {
+        None => "The weights are 1 without a robot, so the priors are not the scenario's.".into(),
+        Some(robot) if priors.p_robot.iter().all(|&p| p == 0.0) => format!(
+            "Robot `{}` fills no cell in any of its sampled configurations: move its base into \
+             the work cell or widen the extent.",
+            robot.name
+        ),
+        Some(robot) => format!(
+            "Every point robot `{}` reaches is inside it in more than 1 - eps = {} of its \
+             sampled configurations (eps {eps}): it never moves enough to leave a weight. Sample \
+             more configurations, check that its joints move its links, or lower `eps`.",
+            robot.name,
+            1.0 - eps
+        ),
+    };
+    Err(EvalError::ZeroWeight { reason })
 }
 
 /// Locks a cache; a panic on another thread while it held the lock leaves

@@ -16,7 +16,8 @@ pub mod stage3;
 /// The version of the cost model: bump it when J(s) changes for the same
 /// scenario (a new recurrence, another fusion), so that `cellc solve
 /// --resume` refuses checkpoints whose values came from the old model.
-pub const MODEL_VERSION: u32 = 1;
+/// 2: a scenario without a robot weighs every cell 1 (it weighed none).
+pub const MODEL_VERSION: u32 = 2;
 
 pub use cells::SensorCells;
 pub use cost::{CellFields, Coverage};

@@ -248,6 +248,7 @@ pub fn priors_with_attenuation(p_obstacle: Vec<f64>, p_robot: Vec<f64>) -> Prior
             .collect(),
         p_obstacle,
         p_robot,
+        weighting: cellc::lower::Weighting::Robot,
     }
 }
 
