@@ -139,11 +139,11 @@ impl Polytope {
         let zero_hessian = CscMatrix::<f64>::zeros((self.dim, self.dim));
         let q = vec![0.0; self.dim];
         match self.solve_over(&zero_hessian, &q, &[], None) {
-            Outcome::Solved(x) => Feasibility::Feasible(x),
-            Outcome::Infeasible => Feasibility::Infeasible {
+            Solution::Solved(x) => Feasibility::Feasible(x),
+            Solution::Infeasible => Feasibility::Infeasible {
                 involved: self.irreducible_infeasible_rows(),
             },
-            Outcome::Other(status) => Feasibility::Unknown(status),
+            Solution::Other(status) => Feasibility::Unknown(status),
         }
     }
 
@@ -163,7 +163,7 @@ impl Polytope {
             }
             let zero_hessian = CscMatrix::<f64>::zeros((self.dim, self.dim));
             match trial.solve_over(&zero_hessian, &vec![0.0; self.dim], &[], None) {
-                Outcome::Infeasible => kept = trial,
+                Solution::Infeasible => kept = trial,
                 _ => i += 1,
             }
         }
@@ -212,6 +212,13 @@ impl Polytope {
         self.minimize_quadratic_over(h, g, &[], Some((centre, radius)))
     }
 
+    /// As `minimize_quadratic` over the polytope alone, telling an empty
+    /// polytope (`Solution::Infeasible`, a certificate) from a failure of
+    /// clarabel, for callers that draw conclusions from emptiness.
+    pub fn solve_quadratic(&self, h: &[Vec<f64>], g: &[f64]) -> Solution {
+        self.solve_over(&upper_triangle(h, self.dim), g, &[], None)
+    }
+
     fn minimize_quadratic_over(
         &self,
         h: &[Vec<f64>],
@@ -219,24 +226,8 @@ impl Polytope {
         extra: &[Row],
         ball: Option<(&[f64], f64)>,
     ) -> Option<Vec<f64>> {
-        let n = self.dim;
-        // clarabel takes the upper triangle of P, column by column.
-        let mut colptr = vec![0usize];
-        let mut rowval = Vec::new();
-        let mut nzval = Vec::new();
-        for j in 0..n {
-            for (i, row) in h.iter().enumerate().take(j + 1) {
-                let v = 0.5 * (row[j] + h[j][i]);
-                if v != 0.0 {
-                    rowval.push(i);
-                    nzval.push(v);
-                }
-            }
-            colptr.push(rowval.len());
-        }
-        let p = CscMatrix::new(n, n, colptr, rowval, nzval);
-        match self.solve_over(&p, g, extra, ball) {
-            Outcome::Solved(x) => Some(x),
+        match self.solve_over(&upper_triangle(h, self.dim), g, extra, ball) {
+            Solution::Solved(x) => Some(x),
             _ => None,
         }
     }
@@ -247,7 +238,7 @@ impl Polytope {
         q: &[f64],
         extra: &[Row],
         ball: Option<(&[f64], f64)>,
-    ) -> Outcome {
+    ) -> Solution {
         let n = self.dim;
         // Equalities first (zero cone), then inequalities (nonnegative cone),
         // as clarabel reads the cones in order: A x + slack = b.
@@ -294,30 +285,54 @@ impl Polytope {
             .build()
         {
             Ok(s) => s,
-            Err(e) => return Outcome::Other(format!("clarabel settings: {e}")),
+            Err(e) => return Solution::Other(format!("clarabel settings: {e}")),
         };
         let mut solver = match DefaultSolver::new(p, q, &a, &b, &cones, settings) {
             Ok(s) => s,
-            Err(e) => return Outcome::Other(format!("clarabel setup: {e:?}")),
+            Err(e) => return Solution::Other(format!("clarabel setup: {e:?}")),
         };
         solver.solve();
         let status = solver.solution.status;
         match status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                Outcome::Solved(solver.solution.x.clone())
+                Solution::Solved(solver.solution.x.clone())
             }
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                Outcome::Infeasible
+                Solution::Infeasible
             }
-            other => Outcome::Other(format!("{other:?}")),
+            other => Solution::Other(format!("{other:?}")),
         }
     }
 }
 
-enum Outcome {
+/// The outcome of a convex program over a polytope.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Solution {
+    /// A minimiser (within clarabel's tolerance).
     Solved(Vec<f64>),
+    /// The feasible set is empty (clarabel's certificate).
     Infeasible,
+    /// Clarabel stopped without a verdict.
     Other(String),
+}
+
+/// The upper triangle of the symmetric part of `h`, column by column, as
+/// clarabel takes P.
+fn upper_triangle(h: &[Vec<f64>], n: usize) -> CscMatrix<f64> {
+    let mut colptr = vec![0usize];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for j in 0..n {
+        for (i, row) in h.iter().enumerate().take(j + 1) {
+            let v = 0.5 * (row[j] + h[j][i]);
+            if v != 0.0 {
+                rowval.push(i);
+                nzval.push(v);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(n, n, colptr, rowval, nzval)
 }
 
 #[cfg(test)]

@@ -36,6 +36,11 @@ pub const GRID_TOO_LARGE: &str = "cell::check::grid_too_large";
 pub const SAMPLES_IN_OBSTACLE: &str = "cell::check::samples_in_obstacle";
 pub const NO_FREE_SAMPLE: &str = "cell::check::no_free_sample";
 pub const MOUNTING_NOT_TOUCHED: &str = "cell::check::mounting_not_touched";
+pub const LOOK_AT_MOUNT: &str = "cell::check::look_at_mount";
+pub const SENSOR_SEES_NOTHING: &str = "cell::check::sensor_sees_nothing";
+pub const OUTSIDE_WORKCELL: &str = "cell::check::outside_workcell";
+pub const NO_ROBOT: &str = "cell::check::no_robot";
+pub const ZERO_WEIGHT: &str = "cell::check::zero_weight";
 
 /// Every code with its summary, in the order of docs/diagnostics.md.
 pub const ALL: &[(&str, &str)] = &[
@@ -107,7 +112,24 @@ pub const ALL: &[(&str, &str)] = &[
     (SAMPLE_MISMATCH, "a sampling that does not fit the joints"),
     (
         MOUNT_IN_OBSTACLE,
-        "a mount that can put the sensor inside a static obstacle (warning)",
+        "a mount that can put the sensor inside a static obstacle (warning; an error when it always does)",
+    ),
+    (
+        LOOK_AT_MOUNT,
+        "a `look at` target on the focal centre (an error for a fixed mount)",
+    ),
+    (
+        SENSOR_SEES_NOTHING,
+        "a sensor that can see no cell of the work cell (warning)",
+    ),
+    (
+        OUTSIDE_WORKCELL,
+        "an obstacle or occupancy source entirely outside the work cell (warning)",
+    ),
+    (NO_ROBOT, "no robot: every cell weighs 1 (warning)"),
+    (
+        ZERO_WEIGHT,
+        "every cell's weight is 0, so J is 0 for every placement",
     ),
     (
         SAMPLES_IN_OBSTACLE,

@@ -7,7 +7,10 @@
 //! Warnings do not block the IR.
 
 mod codes;
+mod convex;
+mod extent;
 mod load;
+mod mounts;
 mod objective;
 mod overrides;
 mod params;
@@ -19,6 +22,8 @@ mod samples;
 mod scene;
 mod sensor;
 mod values;
+mod views;
+mod weights;
 
 pub use codes::ALL as CODES;
 pub use overrides::{AtRole, COMMAND_LINE, Overrides};
@@ -186,6 +191,13 @@ pub struct Checker {
     had_parse_errors: bool,
     /// Where the robot's parts are written, for the checks of its samples.
     robot_spans: samples::RobotSpans,
+    /// Whether the files declare a robot (which may have had errors).
+    robot_written: bool,
+    /// Where the objective's `eps` is written.
+    eps_span: Option<Span>,
+    /// Where each occupancy source's distribution and height band are
+    /// written, by name.
+    occupancy_spans: HashMap<String, (Span, Option<Span>)>,
     /// The command-line values to apply, and their place in the
     /// `<command line>` source.
     overrides: Option<(Overrides, overrides::Placed)>,
@@ -362,6 +374,7 @@ impl Checker {
             .iter()
             .filter_map(|o| self.occupancy(o))
             .collect();
+        self.robot_written = !robots.is_empty();
         let robot = match robots.as_slice() {
             [] => None,
             [first, rest @ ..] => {

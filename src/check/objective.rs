@@ -36,6 +36,7 @@ impl Checker {
                 }
                 ast::ObjectiveStmt::Eps(q, span) => {
                     self.once(&mut seen[1], (), *span, "`eps`");
+                    self.eps_span.get_or_insert(*span);
                     if let Some(v) = self.probability(q, "`eps`") {
                         out.eps = v;
                     }

@@ -6,23 +6,33 @@ use super::params::fmt_in;
 use super::{Checker, codes};
 use crate::diag::Diagnostic;
 use crate::ir::{self, ConstraintKind, Scenario};
+use crate::lower::robot::sample_contacts;
 use crate::polytope::{Feasibility, Polytope};
 
 /// The lowering is refused above this estimate of its memory.
 pub const MAX_LOWERING_BYTES: f64 = 16.0 * (1u64 << 30) as f64;
 
-/// Values per parameter when sampling a mount for the obstacle check.
-const MOUNT_SAMPLES_ONE: usize = 129;
-const MOUNT_SAMPLES_MANY: usize = 17;
-
 impl Checker {
     pub(super) fn post_checks(&mut self, scenario: &Scenario) {
-        // The start cannot satisfy constraints that nothing satisfies.
+        // The start cannot satisfy constraints that nothing satisfies, and
+        // no placement can put a mount anywhere.
         if self.check_feasibility(scenario) {
             self.check_start(scenario);
+            let placements = Polytope::from_scenario(scenario);
+            self.check_mounts(scenario, &placements);
+            self.check_views(scenario, &placements);
         }
-        self.check_mounts(scenario);
-        self.check_robot_samples(scenario);
+        match &scenario.robot {
+            Some(robot) => {
+                let contacts = sample_contacts(robot, &scenario.obstacles);
+                self.check_robot_samples(scenario, &contacts);
+                self.check_weights(scenario, robot, &contacts);
+            }
+            // A robot with errors is not missing.
+            None if !self.robot_written => self.report_no_robot(scenario),
+            None => {}
+        }
+        self.check_extent(scenario);
         self.check_memory(scenario);
     }
 
@@ -160,86 +170,6 @@ impl Checker {
                 }
             }
             self.push(d);
-        }
-    }
-
-    fn check_mounts(&mut self, scenario: &Scenario) {
-        if scenario.obstacles.is_empty() {
-            return;
-        }
-        let start = scenario.start();
-        for sensor in &scenario.sensors {
-            let used = sensor.mount.params_used();
-            let per = if used.len() <= 1 {
-                MOUNT_SAMPLES_ONE
-            } else {
-                MOUNT_SAMPLES_MANY
-            };
-            let total = per.pow(used.len() as u32);
-            // Only the constraints on this mount's parameters can change
-            // along the samples (the start satisfies the others), so only
-            // they are evaluated, sparsely.
-            let rows: Vec<SparseRow> = scenario
-                .constraints
-                .iter()
-                .filter(|c| used.iter().any(|&i| c.coeffs[i] != 0.0))
-                .map(SparseRow::new)
-                .collect();
-            let mut hits: Vec<Option<Vec<f64>>> = vec![None; scenario.obstacles.len()];
-            let mut s = start.clone();
-            for k in 0..total {
-                let mut rest = k;
-                for &i in &used {
-                    let p = &scenario.params[i];
-                    let t = (rest % per) as f64 / (per - 1) as f64;
-                    rest /= per;
-                    s[i] = p.lower + t * (p.upper - p.lower);
-                }
-                if !rows.iter().all(|r| r.holds(&s)) {
-                    continue;
-                }
-                // A degenerate mount (a zero circle normal) is the pose's
-                // own diagnostic, not this check's.
-                let Ok(position) = crate::lower::pose::mount_position(sensor, &s) else {
-                    continue;
-                };
-                for (o, obstacle) in scenario.obstacles.iter().enumerate() {
-                    if hits[o].is_none() && crate::lower::shape::contains(&obstacle.shape, position)
-                    {
-                        hits[o] = Some(s.clone());
-                    }
-                }
-            }
-            for (o, hit) in hits.iter().enumerate() {
-                let Some(s) = hit else { continue };
-                let obstacle = &scenario.obstacles[o];
-                let at: Vec<String> = used
-                    .iter()
-                    .map(|&i| {
-                        format!(
-                            "{} = {}",
-                            scenario.params[i].name,
-                            fmt_in(s[i], &scenario.params[i].display_unit)
-                        )
-                    })
-                    .collect();
-                let at = if at.is_empty() {
-                    String::new()
-                } else {
-                    format!(" (for example at {})", at.join(", "))
-                };
-                let mut d = Diagnostic::warning(
-                    codes::MOUNT_IN_OBSTACLE,
-                    format!("sensor `{}` can be placed inside obstacle `{}`{at}", sensor.name, obstacle.name),
-                    self.sensor_spans.get(&sensor.name).map(|s| s.mount).or(sensor.span).unwrap_or_default(),
-                    "this mount",
-                )
-                .with_help("move the mount, narrow its parameters' bounds, or add a constraint that keeps it out");
-                if let Some(span) = obstacle.span {
-                    d = d.with_secondary(span, "the obstacle");
-                }
-                self.push(d);
-            }
         }
     }
 
@@ -397,44 +327,6 @@ fn largest_image(scenario: &Scenario) -> ImageFit {
     }
     let (width, height) = at(lo);
     ImageFit::Largest(width, height)
-}
-
-/// A constraint row with its non-zero coefficients only.
-struct SparseRow {
-    terms: Vec<(usize, f64)>,
-    rhs: f64,
-    equality: bool,
-    tolerance: f64,
-}
-
-impl SparseRow {
-    fn new(c: &ir::Constraint) -> Self {
-        let terms: Vec<(usize, f64)> = c
-            .coeffs
-            .iter()
-            .copied()
-            .enumerate()
-            .filter(|t| t.1 != 0.0)
-            .collect();
-        // The relative tolerance of `Polytope::violations`.
-        let scale = 1.0 + c.rhs.abs() + terms.iter().map(|t| t.1.abs()).sum::<f64>();
-        SparseRow {
-            terms,
-            rhs: c.rhs,
-            equality: c.kind == ConstraintKind::Equal,
-            tolerance: 1e-9 * scale,
-        }
-    }
-
-    fn holds(&self, s: &[f64]) -> bool {
-        let lhs: f64 = self.terms.iter().map(|&(i, a)| a * s[i]).sum();
-        let excess = if self.equality {
-            (lhs - self.rhs).abs()
-        } else {
-            lhs - self.rhs
-        };
-        excess <= self.tolerance
-    }
 }
 
 /// `4,008,005,001` for a float count.

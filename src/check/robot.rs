@@ -73,6 +73,9 @@ impl Checker {
                 }
             }
         }
+        self.robot_spans.name = Some(r.name.span);
+        self.robot_spans.base = base.as_ref().map(|(_, span)| *span);
+        self.robot_spans.joints = joints.as_ref().map(|(_, span)| *span);
         let Some((joint_decls, _)) = joints else {
             self.missing(
                 r.span,

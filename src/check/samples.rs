@@ -8,7 +8,7 @@ use super::params::fmt_in;
 use super::{Checker, codes};
 use crate::diag::Diagnostic;
 use crate::ir::{JointKind, Robot, Scenario, Span};
-use crate::lower::robot::{SampleContacts, sample_contacts};
+use crate::lower::robot::SampleContacts;
 
 /// Where the robot's parts are written (empty when the robot has errors).
 #[derive(Debug, Clone, Default)]
@@ -18,25 +18,30 @@ pub(super) struct RobotSpans {
     pub sample: Option<Span>,
     /// The names of `mounted on`, in order.
     pub mounted: Vec<Span>,
+    /// The robot's name, its `base` statement and its `joints` block.
+    pub name: Option<Span>,
+    pub base: Option<Span>,
+    pub joints: Option<Span>,
 }
 
 impl Checker {
-    pub(super) fn check_robot_samples(&mut self, scenario: &Scenario) {
+    /// The checks of the robot's samples against the static obstacles;
+    /// `contacts` are `sample_contacts` of the scenario's robot.
+    pub(super) fn check_robot_samples(&mut self, scenario: &Scenario, contacts: &SampleContacts) {
         let Some(robot) = &scenario.robot else { return };
         if scenario.obstacles.is_empty() {
             return;
         }
-        let contacts = sample_contacts(robot, &scenario.obstacles);
         let n = contacts.configs.len();
         if n == 0 {
             return;
         }
-        self.check_mountings(scenario, robot, &contacts);
+        self.check_mountings(scenario, robot, contacts);
         let n_free = contacts.n_free();
         if n_free == 0 {
-            self.report_no_free_sample(scenario, robot, &contacts);
+            self.report_no_free_sample(scenario, robot, contacts);
         } else if n_free < n {
-            self.report_dropped_samples(scenario, robot, &contacts);
+            self.report_dropped_samples(scenario, robot, contacts);
         }
     }
 

@@ -263,6 +263,12 @@ impl Checker {
                 }
             }
         }
+        if let Some((_, span)) = distribution {
+            self.occupancy_spans.insert(
+                o.name.value.clone(),
+                (span, height.as_ref().map(|(_, span)| *span)),
+            );
+        }
         let Some((distribution, _)) = distribution else {
             self.missing(
                 o.span,

@@ -128,27 +128,7 @@ pub fn mount_position(sensor: &Sensor, s: &[f64]) -> Result<Vec3, PoseError> {
     };
     let position_m = match &sensor.mount {
         Mount::Point { coords } => [coords[0].eval(s), coords[1].eval(s), coords[2].eval(s)],
-        Mount::Circle {
-            centre_m,
-            radius_m,
-            normal,
-            start_dir,
-            from_rad,
-            to_rad,
-            at,
-        } => {
-            let normal = normalize(*normal).ok_or_else(|| degenerate("the circle normal"))?;
-            // The start direction is made perpendicular to the normal, so a
-            // slightly tilted one still gives a point on the circle.
-            let u = normalize(sub(*start_dir, scale(normal, dot(*start_dir, normal))))
-                .ok_or_else(|| degenerate("the circle start direction"))?;
-            let v = cross(normal, u);
-            let t = from_rad + at.eval(s) * (to_rad - from_rad);
-            add(
-                *centre_m,
-                scale(add(scale(u, t.cos()), scale(v, t.sin())), *radius_m),
-            )
-        }
+        Mount::Circle { at, .. } => return circle_position(sensor, at.eval(s)),
         Mount::Rectangle {
             origin_m,
             u,
@@ -157,6 +137,44 @@ pub fn mount_position(sensor: &Sensor, s: &[f64]) -> Result<Vec3, PoseError> {
             b,
         } => add(*origin_m, add(scale(*u, a.eval(s)), scale(*v, b.eval(s)))),
     };
+    if position_m.iter().all(|c| c.is_finite()) {
+        Ok(position_m)
+    } else {
+        Err(degenerate("the mount position"))
+    }
+}
+
+/// The focal centre of a sensor on a circle or arc at the position
+/// `at_value` along it (0 at its start, 1 at its end), whatever parameters
+/// give that value; an error for a sensor not on a circle.
+pub fn circle_position(sensor: &Sensor, at_value: f64) -> Result<Vec3, PoseError> {
+    let degenerate = |what| PoseError::Degenerate {
+        sensor: sensor.name.clone(),
+        what,
+    };
+    let Mount::Circle {
+        centre_m,
+        radius_m,
+        normal,
+        start_dir,
+        from_rad,
+        to_rad,
+        ..
+    } = &sensor.mount
+    else {
+        return Err(degenerate("the circle of a mount that is not one"));
+    };
+    let normal = normalize(*normal).ok_or_else(|| degenerate("the circle normal"))?;
+    // The start direction is made perpendicular to the normal, so a
+    // slightly tilted one still gives a point on the circle.
+    let u = normalize(sub(*start_dir, scale(normal, dot(*start_dir, normal))))
+        .ok_or_else(|| degenerate("the circle start direction"))?;
+    let v = cross(normal, u);
+    let t = from_rad + at_value * (to_rad - from_rad);
+    let position_m = add(
+        *centre_m,
+        scale(add(scale(u, t.cos()), scale(v, t.sin())), *radius_m),
+    );
     if position_m.iter().all(|c| c.is_finite()) {
         Ok(position_m)
     } else {

@@ -64,6 +64,13 @@ impl ViewRegion {
         })
     }
 
+    /// The unit inward normals of the four planes through the focal centre
+    /// that bound the image: the sensor views directions d with
+    /// `n . d >= 0` for each of them (the cone of its field of view).
+    pub fn inward_normals(&self) -> [Vec3; 4] {
+        self.normals
+    }
+
     /// Whether the sensor views the point `p`.
     #[inline]
     pub fn holds(&self, p: Vec3) -> bool {
