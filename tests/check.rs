@@ -102,6 +102,13 @@ fn every_code_is_documented() {
             "docs/diagnostics.md lacks an entry for {code}"
         );
     }
+    // The warnings an evaluation raises (`cellc eval`, `cellc solve`).
+    for code in cellc::prob::advice::CODES {
+        assert!(
+            docs.contains(&format!("### `{code}`")),
+            "docs/diagnostics.md lacks an entry for {code}"
+        );
+    }
 }
 
 #[test]

@@ -224,9 +224,26 @@ pub(super) fn range_over(placements: &Polytope, value: &Affine) -> Option<(f64, 
     Some((value.constant + low, value.constant + high.max(low)))
 }
 
-/// A feasible s at which `value(s)` is nearest to `target` (a QP), for the
-/// example of a message.
-pub(super) fn placement_where(placements: &Polytope, value: &Affine, target: f64) -> Option<Vec<f64>> {
+/// A feasible s at which `value(s)` is nearest to `target`, for the
+/// example of a message: `start` with the one parameter of `value` set to
+/// give `target` exactly when that is feasible, else the solution of a QP.
+pub(super) fn placement_where(
+    placements: &Polytope,
+    start: &[f64],
+    value: &Affine,
+    target: f64,
+) -> Option<Vec<f64>> {
+    if let [(i, a)] = value.terms.as_slice()
+        && *a != 0.0
+        && *i < start.len()
+    {
+        let mut s = start.to_vec();
+        s[*i] = (target - value.constant) / a;
+        // The relative tolerance of the evaluator's feasibility check.
+        if placements.contains(&s, 1e-9) {
+            return Some(s);
+        }
+    }
     let program = Program::over(placements, 0);
     let mut row = vec![0.0; placements.dim];
     for &(i, a) in &value.terms {

@@ -158,6 +158,7 @@ impl Loader {
             .iter()
             .any(|d| [codes::IO, codes::NOT_UTF8, codes::TOO_LARGE_FILE].contains(&d.code));
         checker.had_parse_errors = self.diagnostics.iter().any(|d| d.code == codes::PARSE);
+        checker.had_load_errors = self.diagnostics.iter().any(Diagnostic::is_error);
         checker.broken_blocks = std::mem::take(&mut self.broken_blocks);
         checker
             .poisoned_params

@@ -189,6 +189,9 @@ pub struct Checker {
     sensor_spans: HashMap<String, SensorSpans>,
     /// A missing item may only have failed to parse: do not report it again.
     had_parse_errors: bool,
+    /// Reading or parsing the files gave errors (an item may be missing
+    /// because of them).
+    had_load_errors: bool,
     /// Where the robot's parts are written, for the checks of its samples.
     robot_spans: samples::RobotSpans,
     /// Whether the files declare a robot (which may have had errors).

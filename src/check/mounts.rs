@@ -66,7 +66,7 @@ impl Checker {
                         None => Reach::Never,
                     })
                     .collect(),
-                None => circle_reach(placements, sensor, &interiors),
+                None => circle_reach(placements, &scenario.start(), sensor, &interiors),
             };
             for (o, reach) in reaches.into_iter().enumerate() {
                 self.report_mount(scenario, sensor, o, reach);
@@ -320,7 +320,12 @@ fn nearest_inside(placements: &Polytope, mount: &AffineMount, inner: &Shape) -> 
 
 /// Per obstacle, whether a circle mount reaches its interior: the interval
 /// of `at` over the placements, sampled every `ARC_STEP_M` of arc.
-fn circle_reach(placements: &Polytope, sensor: &Sensor, interiors: &[Option<Shape>]) -> Vec<Reach> {
+fn circle_reach(
+    placements: &Polytope,
+    start: &[f64],
+    sensor: &Sensor,
+    interiors: &[Option<Shape>],
+) -> Vec<Reach> {
     let never = || vec![Reach::Never; interiors.len()];
     let Mount::Circle {
         radius_m,
@@ -367,7 +372,7 @@ fn circle_reach(placements: &Polytope, sensor: &Sensor, interiors: &[Option<Shap
             let Some(value) = hit else {
                 return Reach::Never;
             };
-            let Some(s) = placement_where(placements, at, *value) else {
+            let Some(s) = placement_where(placements, start, at, *value) else {
                 return Reach::Never;
             };
             if count == samples {

@@ -28,12 +28,20 @@ impl Checker {
                 self.check_robot_samples(scenario, &contacts);
                 self.check_weights(scenario, robot, &contacts);
             }
-            // A robot with errors is not missing.
-            None if !self.robot_written => self.report_no_robot(scenario),
             None => {}
         }
         self.check_extent(scenario);
         self.check_memory(scenario);
+        // What J means without a robot, once the scenario can be used (a
+        // robot with errors, or one that may not have parsed, is not
+        // missing).
+        if scenario.robot.is_none()
+            && !self.robot_written
+            && !self.had_load_errors
+            && !self.diagnostics.iter().any(Diagnostic::is_error)
+        {
+            self.report_no_robot(scenario);
+        }
     }
 
     /// False when the constraints are infeasible (reported).

@@ -120,7 +120,7 @@ impl Checker {
                     _ => return false,
                 }
             }
-            Mounts::Circle { .. } => match circle_through(sensor, *target_m, placements) {
+            Mounts::Circle { .. } => match circle_through(scenario, sensor, *target_m, placements) {
                 Some(s) => s,
                 None => return false,
             },
@@ -391,7 +391,12 @@ fn farthest_over_affine(
 
 /// A feasible s that puts a circle mount's focal centre on `target`, when
 /// the target lies on the circle within the arc the placements reach.
-fn circle_through(sensor: &Sensor, target: Vec3, placements: &Polytope) -> Option<Vec<f64>> {
+fn circle_through(
+    scenario: &Scenario,
+    sensor: &Sensor,
+    target: Vec3,
+    placements: &Polytope,
+) -> Option<Vec<f64>> {
     let Mount::Circle {
         centre_m,
         radius_m,
@@ -430,5 +435,5 @@ fn circle_through(sensor: &Sensor, target: Vec3, placements: &Polytope) -> Optio
     if t > t_high + slack {
         return None;
     }
-    super::convex::placement_where(placements, at, (t - from_rad) / span)
+    super::convex::placement_where(placements, &scenario.start(), at, (t - from_rad) / span)
 }

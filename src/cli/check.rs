@@ -87,7 +87,7 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
     let d = s.workcell.dims();
     let robot = match &s.robot {
         Some(r) => format!("robot `{}` ({})", r.name, plural(r.joints.len(), "joint")),
-        None => "no robot".to_string(),
+        None => "no robot (every cell weighs 1)".to_string(),
     };
     let mut text = format!(
         "{path}: ok{}\n  \"{}\": {} cells ({} x {} x {} of {} cm)\n  {}, {}, {}, {}, {}, {}\n",
