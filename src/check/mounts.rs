@@ -56,17 +56,20 @@ impl Checker {
             .iter()
             .map(|o| interior(&o.shape, MOUNT_DEPTH_M))
             .collect();
+        let start = scenario.start();
         for sensor in &scenario.sensors {
             let reaches: Vec<Reach> = match AffineMount::of(&sensor.mount, scenario.params.len()) {
                 Some(mount) => interiors
                     .iter()
                     .zip(&scenario.obstacles)
                     .map(|(inner, obstacle)| match inner {
-                        Some(inner) => affine_reach(placements, &mount, inner, &obstacle.shape),
+                        Some(inner) => {
+                            affine_reach(placements, &start, &mount, inner, &obstacle.shape)
+                        }
                         None => Reach::Never,
                     })
                     .collect(),
-                None => circle_reach(placements, &scenario.start(), sensor, &interiors),
+                None => circle_reach(placements, &start, sensor, &interiors),
             };
             for (o, reach) in reaches.into_iter().enumerate() {
                 self.report_mount(scenario, sensor, o, reach);
@@ -181,7 +184,13 @@ pub(super) fn interior(shape: &Shape, depth_m: f64) -> Option<Shape> {
 /// image and `inner` (one convex program), and when it is 0 whether the
 /// whole image lies in `inner` (its bounding box in the obstacle's frame,
 /// six LPs: exact for a box, sufficient for the round shapes).
-fn affine_reach(placements: &Polytope, mount: &AffineMount, inner: &Shape, shape: &Shape) -> Reach {
+fn affine_reach(
+    placements: &Polytope,
+    start: &[f64],
+    mount: &AffineMount,
+    inner: &Shape,
+    shape: &Shape,
+) -> Reach {
     let n = placements.dim;
     if mount.is_fixed() {
         let s = placements_point(placements);
@@ -198,6 +207,7 @@ fn affine_reach(placements: &Polytope, mount: &AffineMount, inner: &Shape, shape
     if !contains(shape, mount.at(&s)) {
         return Reach::Never;
     }
+    let s = entry_from(start, &s, placements, |z| contains(inner, mount.at(z)));
     let (origin, frame) = match inner {
         Shape::Box {
             centre_m, rotation, ..
@@ -230,6 +240,42 @@ fn affine_reach(placements: &Polytope, mount: &AffineMount, inner: &Shape, shape
     } else {
         Reach::Sometimes(s)
     }
+}
+
+/// The first point inside the obstacle on the way from `start` to
+/// `inside` (a point inside it), for the example of a message: it does not
+/// depend on which point inside the solver found, only on the direction,
+/// and it reads as where the mount enters the obstacle. `inside` itself
+/// when the start is not a feasible placement (reported on its own) or is
+/// inside already.
+fn entry_from(
+    start: &[f64],
+    inside: &[f64],
+    placements: &Polytope,
+    is_inside: impl Fn(&[f64]) -> bool,
+) -> Vec<f64> {
+    let at = |lambda: f64| -> Vec<f64> {
+        start
+            .iter()
+            .zip(inside)
+            .map(|(a, b)| a + lambda * (b - a))
+            .collect()
+    };
+    if start.len() != inside.len() || !placements.contains(start, 1e-9) || is_inside(start) {
+        return inside.to_vec();
+    }
+    // The points of the segment inside the (convex) obstacle are an
+    // interval that ends at 1.
+    let (mut outside, mut within) = (0.0, 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (outside + within);
+        if is_inside(&at(mid)) {
+            within = mid;
+        } else {
+            outside = mid;
+        }
+    }
+    at(within)
 }
 
 /// Some feasible placement (none is needed without parameters).

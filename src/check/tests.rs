@@ -107,8 +107,11 @@ proptest! {
         let range = if prismatic { "-3 m .. 3 m" } else { "-4 rad .. 4 rad" };
         let text = format!(
             "{WORKCELL}robot r {{\n dh {convention} {{ j: {a:?} m {alpha:?} rad {d:?} m {theta:?} rad }}\n \
-             joints {{ j in {range} }}\n links {{ 1: capsule radius 1 cm }}\n sample grid 2\n}}\n"
+             joints {{ j in {range} }}\n links {{ 1: capsule radius 1 cm }}\n sample grid 2\n}}\n\
+             objective {{ eps 0 }}\n"
         );
+        // (`eps 0`: with a = 0 a revolute joint moves no link, which with
+        // a positive eps would leave every cell's weight 0.)
         let s = scenario(&text);
         let robot = s.robot.unwrap();
         prop_assert_eq!(robot.frames.len(), 1);

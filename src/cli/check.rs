@@ -222,7 +222,9 @@ mod tests {
             "workcell \"w\" { extent x 0 m .. 1 m, y 0 m .. 1 m, z 0 m .. 1 m; cell 10 cm }\n";
         let checked = crate::check::check_source("w.cell", text);
         let summary = summary_text("w.cell", &checked);
-        assert!(summary.starts_with("w.cell: ok\n"), "{summary}");
+        // The one warning: without a robot every cell weighs 1.
+        assert!(summary.starts_with("w.cell: ok with 1 warning\n"), "{summary}");
+        assert!(summary.contains("no robot (every cell weighs 1)"), "{summary}");
         assert!(
             summary.contains("1,331 cells (11 x 11 x 11 of 10 cm)"),
             "{summary}"
