@@ -7,7 +7,10 @@
 //! Warnings do not block the IR.
 
 mod codes;
+mod convex;
+mod extent;
 mod load;
+mod mounts;
 mod objective;
 mod overrides;
 mod params;
@@ -19,6 +22,8 @@ mod samples;
 mod scene;
 mod sensor;
 mod values;
+mod views;
+mod weights;
 
 pub use codes::ALL as CODES;
 pub use overrides::{AtRole, COMMAND_LINE, Overrides};
@@ -179,17 +184,40 @@ pub struct Checker {
     poisoned_params: std::collections::HashSet<String>,
     /// Blocks with a statement that did not parse (see `ast::File`).
     broken_blocks: Vec<Span>,
-    /// The span of each sensor's `mount` statement, by sensor name.
-    mount_spans: HashMap<String, Span>,
+    /// Where each sensor's mount, orientation and range are written, by
+    /// sensor name.
+    sensor_spans: HashMap<String, SensorSpans>,
     /// A missing item may only have failed to parse: do not report it again.
     had_parse_errors: bool,
+    /// Reading or parsing the files gave errors (an item may be missing
+    /// because of them).
+    had_load_errors: bool,
     /// Where the robot's parts are written, for the checks of its samples.
     robot_spans: samples::RobotSpans,
+    /// Whether the files declare a robot (which may have had errors).
+    robot_written: bool,
+    /// Where the objective's `eps` is written.
+    eps_span: Option<Span>,
+    /// Where each occupancy source's distribution and height band are
+    /// written, by name.
+    occupancy_spans: HashMap<String, (Span, Option<Span>)>,
     /// The command-line values to apply, and their place in the
     /// `<command line>` source.
     overrides: Option<(Overrides, overrides::Placed)>,
     /// The overrides applied, for the labels of the whole-scenario checks.
     applied: overrides::Applied,
+}
+
+/// Where a sensor's parts are written.
+#[derive(Debug, Clone, Copy)]
+struct SensorSpans {
+    /// The `mount` statement.
+    mount: Span,
+    /// The `look` (or `pan ... tilt`) statement.
+    look: Span,
+    /// The `range` statement, or the `preset` that gave the range; `None`
+    /// for a presence sensor's default range.
+    range: Option<Span>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -349,6 +377,7 @@ impl Checker {
             .iter()
             .filter_map(|o| self.occupancy(o))
             .collect();
+        self.robot_written = !robots.is_empty();
         let robot = match robots.as_slice() {
             [] => None,
             [first, rest @ ..] => {

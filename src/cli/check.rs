@@ -87,7 +87,7 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
     let d = s.workcell.dims();
     let robot = match &s.robot {
         Some(r) => format!("robot `{}` ({})", r.name, plural(r.joints.len(), "joint")),
-        None => "no robot".to_string(),
+        None => "no robot (every cell weighs 1)".to_string(),
     };
     let mut text = format!(
         "{path}: ok{}\n  \"{}\": {} cells ({} x {} x {} of {} cm)\n  {}, {}, {}, {}, {}, {}\n",
@@ -222,7 +222,9 @@ mod tests {
             "workcell \"w\" { extent x 0 m .. 1 m, y 0 m .. 1 m, z 0 m .. 1 m; cell 10 cm }\n";
         let checked = crate::check::check_source("w.cell", text);
         let summary = summary_text("w.cell", &checked);
-        assert!(summary.starts_with("w.cell: ok\n"), "{summary}");
+        // The one warning: without a robot every cell weighs 1.
+        assert!(summary.starts_with("w.cell: ok with 1 warning\n"), "{summary}");
+        assert!(summary.contains("no robot (every cell weighs 1)"), "{summary}");
         assert!(
             summary.contains("1,331 cells (11 x 11 x 11 of 10 cm)"),
             "{summary}"
