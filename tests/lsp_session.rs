@@ -20,6 +20,22 @@ sensor cam: depth {
     mount circle centre (50 cm, 50 cm, 50 cm) radius 80 cm normal z at s
     look at (50 cm, 50 cm, 0 cm)
 }
+robot arm {
+    base at (50 cm, 50 cm, 0 cm)
+    dh standard {
+        q1:    0 cm     90 deg    30 cm    0 deg
+        q2:    30 cm    0 deg     0 cm     0 deg
+    }
+    links {
+        1: capsule radius 5 cm
+        2: capsule radius 5 cm
+    }
+    joints {
+        q1 in -180 deg .. 180 deg
+        q2 in 0 deg .. 90 deg
+    }
+    sample grid 6 x 3
+}
 "#;
 
 struct Client {
@@ -260,7 +276,7 @@ fn scripted_session() {
         .iter()
         .map(|s| s["name"].as_str().unwrap())
         .collect();
-    assert_eq!(names, vec!["é𝔸 cell", "s", "cam"]);
+    assert_eq!(names, vec!["é𝔸 cell", "s", "cam", "arm"]);
 
     // Completion: keywords, units and declared names.
     let items = client.request("textDocument/completion", at(URI, 4, 0));

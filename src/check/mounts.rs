@@ -77,7 +77,13 @@ impl Checker {
         }
     }
 
-    fn report_mount(&mut self, scenario: &Scenario, sensor: &Sensor, obstacle: usize, reach: Reach) {
+    fn report_mount(
+        &mut self,
+        scenario: &Scenario,
+        sensor: &Sensor,
+        obstacle: usize,
+        reach: Reach,
+    ) {
         let obstacle = &scenario.obstacles[obstacle];
         let used = sensor.mount.params_used();
         let example = |s: &[f64]| -> String {
@@ -170,9 +176,7 @@ pub(super) fn interior(shape: &Shape, depth_m: f64) -> Option<Shape> {
     let solid = match &inner {
         Shape::Box { half_extent_m, .. } => half_extent_m.iter().all(|&h| h > 0.0),
         Shape::Cylinder {
-            length_m,
-            radius_m,
-            ..
+            length_m, radius_m, ..
         } => *length_m > 0.0 && *radius_m > 0.0,
         Shape::Sphere { radius_m, .. } | Shape::Capsule { radius_m, .. } => *radius_m > 0.0,
     };
@@ -405,7 +409,10 @@ fn circle_reach(
             return never();
         };
         for (o, inner) in interiors.iter().enumerate() {
-            if inner.as_ref().is_some_and(|inner| contains(inner, position)) {
+            if inner
+                .as_ref()
+                .is_some_and(|inner| contains(inner, position))
+            {
                 hits[o] += 1;
                 first_hit[o].get_or_insert(value);
             }

@@ -22,13 +22,10 @@ impl Checker {
             self.check_mounts(scenario, &placements);
             self.check_views(scenario, &placements);
         }
-        match &scenario.robot {
-            Some(robot) => {
-                let contacts = sample_contacts(robot, &scenario.obstacles);
-                self.check_robot_samples(scenario, &contacts);
-                self.check_weights(scenario, robot, &contacts);
-            }
-            None => {}
+        if let Some(robot) = &scenario.robot {
+            let contacts = sample_contacts(robot, &scenario.obstacles);
+            self.check_robot_samples(scenario, &contacts);
+            self.check_weights(scenario, robot, &contacts);
         }
         self.check_extent(scenario);
         self.check_memory(scenario);

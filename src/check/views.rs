@@ -34,7 +34,10 @@ enum Mounts {
     Affine(AffineMount),
     /// On a circle: for the views, the point `centre + e` with e in a
     /// polygon that holds the circle (`circle_hull`).
-    Circle { hull: AffineMount, polygon: Polytope },
+    Circle {
+        hull: AffineMount,
+        polygon: Polytope,
+    },
 }
 
 /// Sides of the polygon circumscribed about a circle mount: the polygon
@@ -120,10 +123,12 @@ impl Checker {
                     _ => return false,
                 }
             }
-            Mounts::Circle { .. } => match circle_through(scenario, sensor, *target_m, placements) {
-                Some(s) => s,
-                None => return false,
-            },
+            Mounts::Circle { .. } => {
+                match circle_through(scenario, sensor, *target_m, placements) {
+                    Some(s) => s,
+                    None => return false,
+                }
+            }
         };
         let at: Vec<String> = sensor
             .mount
@@ -131,7 +136,11 @@ impl Checker {
             .iter()
             .map(|&i| {
                 let p = &scenario.params[i];
-                format!("{} = {}", p.name, super::params::fmt_in(example[i], &p.display_unit))
+                format!(
+                    "{} = {}",
+                    p.name,
+                    super::params::fmt_in(example[i], &p.display_unit)
+                )
             })
             .collect();
         self.push(
@@ -155,11 +164,7 @@ impl Checker {
         let spans = self.sensor_spans.get(&sensor.name).copied();
         let name = sensor.span.unwrap_or_default();
         let fixed = matches!(mounts, Mounts::Affine(m) if m.is_fixed());
-        let placement = if fixed {
-            ""
-        } else {
-            " at any placement"
-        };
+        let placement = if fixed { "" } else { " at any placement" };
         let range_text = |(low, high): (f64, f64)| {
             if high.is_finite() {
                 format!("{} .. {}", show_m(low), show_m(high))

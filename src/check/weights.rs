@@ -61,13 +61,12 @@ impl Checker {
         }
         let eps = scenario.objective.eps;
         let consequence = "so every cell's weight is 0 and J is 0 for every placement";
-        let sample_span = self
-            .robot_spans
-            .sample
-            .or(robot.span)
-            .unwrap_or_default();
+        let sample_span = self.robot_spans.sample.or(robot.span).unwrap_or_default();
         if eps >= 1.0 {
-            let span = self.eps_span.or(scenario.objective.span).unwrap_or_default();
+            let span = self
+                .eps_span
+                .or(scenario.objective.span)
+                .unwrap_or_default();
             self.push(
                 Diagnostic::error(
                     codes::ZERO_WEIGHT,
@@ -174,7 +173,9 @@ impl Checker {
             let why = if robot.joints.is_empty() {
                 "it declares no joints".to_string()
             } else {
-                format!("its links are in the same place in all {n} free sampled configurations of {joints}")
+                format!(
+                    "its links are in the same place in all {n} free sampled configurations of {joints}"
+                )
             };
             self.push(
                 Diagnostic::error(
@@ -210,7 +211,9 @@ pub(super) fn grid_box(grid: &Grid) -> Shape {
         centre_m: std::array::from_fn(|a| {
             grid.origin_m[a] + 0.5 * (grid.dims[a] - 1) as f64 * grid.cell_m
         }),
-        half_extent_m: std::array::from_fn(|a| 0.5 * (grid.dims[a] - 1) as f64 * grid.cell_m + half),
+        half_extent_m: std::array::from_fn(|a| {
+            0.5 * (grid.dims[a] - 1) as f64 * grid.cell_m + half
+        }),
         rotation: crate::ir::IDENTITY,
     }
 }

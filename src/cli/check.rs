@@ -223,8 +223,14 @@ mod tests {
         let checked = crate::check::check_source("w.cell", text);
         let summary = summary_text("w.cell", &checked);
         // The one warning: without a robot every cell weighs 1.
-        assert!(summary.starts_with("w.cell: ok with 1 warning\n"), "{summary}");
-        assert!(summary.contains("no robot (every cell weighs 1)"), "{summary}");
+        assert!(
+            summary.starts_with("w.cell: ok with 1 warning\n"),
+            "{summary}"
+        );
+        assert!(
+            summary.contains("no robot (every cell weighs 1)"),
+            "{summary}"
+        );
         assert!(
             summary.contains("1,331 cells (11 x 11 x 11 of 10 cm)"),
             "{summary}"

@@ -227,7 +227,9 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
     out += &format!("at {}\n", s.join(", "));
     let c = &e.coverage;
     let volume = match e.weighting {
-        crate::lower::Weighting::Robot => format!("robot-weighted volume ({:.1} cells)", c.weight_cells),
+        crate::lower::Weighting::Robot => {
+            format!("robot-weighted volume ({:.1} cells)", c.weight_cells)
+        }
         crate::lower::Weighting::Uniform => format!(
             "work cell volume ({:.1} cells; no robot, so every cell weighs 1)",
             c.weight_cells

@@ -117,7 +117,11 @@ fn vector(v: [f64; 3]) -> String {
         .map(|x| {
             let text = format!("{:.3}", x);
             let text = text.trim_end_matches('0').trim_end_matches('.');
-            if text == "-0" { "0".to_string() } else { text.to_string() }
+            if text == "-0" {
+                "0".to_string()
+            } else {
+                text.to_string()
+            }
         })
         .collect();
     format!("({})", each.join(", "))
