@@ -6,7 +6,8 @@
 use std::time::Instant;
 
 use cellc::solve::analytic::{Analytic, Family, Recorder};
-use cellc::solve::{Objective, Options, Silent, solve};
+use cellc::solve::multimodal::{Landscape, Multimodal};
+use cellc::solve::{Global, Objective, Options, Refine, Silent, solve};
 
 /// The LINCOA figures for the same test (quadratic n = 4, 8, 12;
 /// Rosenbrock n = 2, 4).
@@ -89,6 +90,72 @@ fn main() {
     );
     println!("total: distinct evaluations until the mesh fell below 0.01 (search/compass)");
     parallel_polls();
+    best_basin();
+}
+
+/// The default search of `cellc solve` for `n` free parameters: the global
+/// phase and screening (docs/solver.md).
+fn default_global(n: usize, seed: u64) -> Options {
+    Options {
+        seed,
+        global: Some(Global::sized(n, 2000)),
+        starts: Global::DEFAULT_STARTS,
+        refine: Some(Refine::default_for(0.01, 0.25)),
+        ..Options::default()
+    }
+}
+
+/// How often each search ends in the best basin of the multimodal problems,
+/// over 20 seeds, and its mean evaluations.
+fn best_basin() {
+    const SEEDS: u64 = 20;
+    println!();
+    println!("best basin over {SEEDS} seeds (fraction of seeds, mean evaluations)");
+    println!(
+        "{:<10} {:>3} {:>16} {:>18} {:>18}",
+        "problem", "n", "local (start)", "3 design starts", "global (default)"
+    );
+    for landscape in Landscape::ALL {
+        for n in [2, 4, 6, 8] {
+            let m = Multimodal::new(landscape, n);
+            let objective = |s: &[f64]| m.value(s);
+            let mut cells = Vec::new();
+            for variant in 0..3 {
+                let mut found = 0;
+                let mut evaluations = 0;
+                for seed in 0..SEEDS {
+                    let options = match variant {
+                        0 => Options {
+                            seed,
+                            ..Options::default()
+                        },
+                        1 => Options {
+                            seed,
+                            starts: 3,
+                            ..Options::default()
+                        },
+                        _ => default_global(n, seed),
+                    };
+                    let result =
+                        solve(&m.problem, &objective, &options, &mut Silent).expect("feasible");
+                    found += m.in_best_basin(&result.best_point) as usize;
+                    evaluations += result.evaluations;
+                }
+                cells.push(format!(
+                    "{:.2} ({:.0})",
+                    found as f64 / SEEDS as f64,
+                    evaluations as f64 / SEEDS as f64
+                ));
+            }
+            println!(
+                "{:<10} {n:>3} {:>16} {:>18} {:>18}",
+                landscape.name(),
+                cells[0],
+                cells[1],
+                cells[2]
+            );
+        }
+    }
 }
 
 /// An objective that waits about `micros` per call, as a stand-in for an

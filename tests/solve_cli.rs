@@ -286,3 +286,100 @@ fn progress_is_written_as_plain_lines_when_stderr_is_not_a_terminal() {
     assert_eq!(code, 0, "{stderr}");
     assert!(stderr.contains("cube: 21 of 21 points, "), "{stderr}");
 }
+
+#[test]
+fn the_global_phase_and_coarse_to_fine_are_in_the_result() {
+    const CUBE: &str = "tests/data/cli/cube.cell";
+    // Two free parameters on a small grid: the global phase is on by
+    // default (its sample a fifth of the file's budget of 40), coarse-to-fine
+    // is not.
+    let (code, stdout, stderr) = solve_file(CUBE, &["--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let result: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(result["search"]["samples"], 8);
+    assert!(result["search"]["coarse"].is_null());
+    assert_eq!(
+        result["search"]["level_evaluations"]
+            .as_array()
+            .unwrap()
+            .len(),
+        1
+    );
+    assert!(result["history"][0]["step"] == "sample");
+    // Coarse-to-fine asked for: both resolutions, and the value from the fine one.
+    let (code, stdout, stderr) = solve_file(
+        CUBE,
+        &["--json", "--coarse", "on", "--coarse-image", "16x12"],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let result: Value = serde_json::from_str(&stdout).unwrap();
+    let search = &result["search"];
+    assert_eq!(search["coarse"]["cell_m"], 0.3);
+    assert_eq!(
+        search["coarse"]["images"]["cam"],
+        serde_json::json!([16, 12])
+    );
+    assert_eq!(search["final"]["cell_m"], 0.15);
+    assert_eq!(search["best_level"], 1);
+    let levels = search["level_evaluations"].as_array().unwrap();
+    assert_eq!(levels.len(), 2);
+    assert!(levels[0].as_u64().unwrap() > 0 && levels[1].as_u64().unwrap() > 0);
+    assert_eq!(
+        levels[0].as_u64().unwrap() + levels[1].as_u64().unwrap(),
+        result["evaluations"].as_u64().unwrap()
+    );
+    // The table says it too.
+    let (code, stdout, _) = solve_file(CUBE, &["--coarse", "on"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("coarse      30 cm, cam 8x8"), "{stdout}");
+    assert!(stdout.contains("global      8 sample points"), "{stdout}");
+    // Off is the plain local search.
+    let (code, stdout, _) = solve_file(CUBE, &["--json", "--global", "off"]);
+    assert_eq!(code, 0);
+    let result: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(result["search"]["samples"], 0);
+    assert_eq!(result["starts"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn contradictory_search_settings_are_refused() {
+    const CUBE: &str = "tests/data/cli/cube.cell";
+    for (args, expected) in [
+        (
+            vec!["--global", "off", "--samples", "10"],
+            "--global off turns off",
+        ),
+        (
+            vec!["--coarse", "off", "--coarse-cell", "30cm"],
+            "--coarse off turns off",
+        ),
+        (
+            vec!["--coarse", "on", "--model", "paper"],
+            "needs the consistent model",
+        ),
+        (
+            vec!["--global", "off", "--switch-mesh", "0.05"],
+            "which are both off",
+        ),
+        (
+            vec!["--switch-mesh", "0.001"],
+            "must lie above the tolerance",
+        ),
+        (
+            vec!["--coarse", "on", "--coarse-cell", "5cm"],
+            "at least the scenario's",
+        ),
+        (
+            vec!["--coarse", "on", "--coarse-image", "16by12"],
+            "WIDTHxHEIGHT expected",
+        ),
+    ] {
+        let mut all = args.clone();
+        all.push("--max-evaluations");
+        all.push("5");
+        let (code, stdout, stderr) = solve_file(CUBE, &all);
+        assert_ne!(code, 0, "{args:?}");
+        assert!(stdout.is_empty(), "{args:?}");
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+    }
+}

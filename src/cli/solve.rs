@@ -17,9 +17,26 @@ use crate::cli::common::{ProgressLine, ScenarioArgs};
 use crate::ir::{ConstraintKind, Scenario};
 use crate::prob::{Evaluation, Evaluator};
 use crate::solve::{
-    Checkpoint, ContextEntry, Objective, Observer, Options, Polling, Problem, Progress, SolveError,
-    SolveResult, StopReason, digest,
+    Checkpoint, ContextEntry, Global, Objective, Observer, Options, Polling, Problem, Progress,
+    Refine, SolveError, SolveResult, StopReason, digest,
 };
+
+/// `auto`, `on` or `off`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Switch {
+    Auto,
+    On,
+    Off,
+}
+
+/// Grids at least this large are solved coarse-to-fine by default.
+pub const COARSE_TO_FINE_CELLS: usize = 200_000;
+/// The coarse images divide each side by this (example C at full
+/// resolution: 320 x 240 coarse images took 590 evaluations of 75 ms, 160 x
+/// 120 ones 845 of 25 ms, for the same J).
+const COARSE_IMAGE_DIVISOR: u32 = 4;
+/// Coarse images keep at least this many pixels a side.
+const COARSE_IMAGE_MIN_PX: u32 = 8;
 
 /// Find the placement s* that minimises J(s) subject to the constraints.
 #[derive(Debug, clap::Args)]
@@ -43,12 +60,43 @@ pub struct Args {
     /// instead of refusing it.
     #[arg(long)]
     pub project_start: bool,
-    /// Number of starts: the scenario's start, then N - 1 seeded points.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
-    pub starts: u64,
-    /// Seed of the extra starts.
+    /// Number of local searches: with the global phase, from its best N
+    /// distinct sample points (default 5); without it, from the scenario's
+    /// start and N - 1 points of a seeded space-filling design (default 1).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub starts: Option<u64>,
+    /// Seed of the space-filling design (sample and extra starts).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// The global phase (a space-filling sample before the local searches):
+    /// auto turns it on for more than one free parameter.
+    #[arg(long, value_enum, default_value_t = Switch::Auto)]
+    pub global: Switch,
+    /// Points of the global phase's sample (default 10 (n + 1) for n free
+    /// parameters, at most a fifth of the budget).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub samples: Option<u64>,
+    /// Coarse-to-fine: the global phase and the early iterations at a
+    /// coarser resolution. auto turns it on under the consistent model for
+    /// grids of 200,000 cells or more.
+    #[arg(long, value_enum, default_value_t = Switch::Auto)]
+    pub coarse: Switch,
+    /// The coarse cell size (default twice the scenario's).
+    #[arg(long, value_name = "LENGTH")]
+    pub coarse_cell: Option<String>,
+    /// The coarse image size of every sensor (default each sensor's with
+    /// every side divided by 4, at least 8 pixels).
+    #[arg(long, value_name = "WxH")]
+    pub coarse_image: Option<String>,
+    /// The mesh size at which the screening local searches stop and the
+    /// finalists go on (at the scenario's resolution, with coarse-to-fine);
+    /// default twice the tolerance, at most 0.25.
+    #[arg(long, value_name = "X")]
+    pub switch_mesh: Option<f64>,
+    /// How many of the best distinct screening results are searched on to
+    /// the tolerance (default 1).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=100))]
+    pub finalists: Option<u64>,
     /// Evaluation budget, 1 to 100,000,000 (default: the scenario's
     /// `solver { evaluations N }`, else 2000).
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
@@ -258,6 +306,7 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
     // The overrides (`--at`, `--tolerance`, `--max-evaluations`) are in the
     // checked scenario.
     let problem = Problem::from_scenario(&scenario);
+    let plan = plan(args, &scenario, &problem)?;
     let stop = Arc::new(AtomicBool::new(false));
     install_ctrlc(stop.clone());
     let options = Options {
@@ -269,12 +318,20 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
             },
             None => Polling::Complete,
         },
-        starts: args.starts as usize,
+        starts: plan.starts,
         seed: args.seed,
+        global: plan.global,
+        refine: plan.refine,
         threads: args.threads,
         project_start: args.project_start,
         stop: Some(stop.clone()),
-        context: scenario_context(&scenario),
+        context: {
+            let mut context = scenario_context(&scenario);
+            if let Some(coarse) = &plan.coarse {
+                context.push(ContextEntry::new("coarse resolution", resolution(coarse)));
+            }
+            context
+        },
         ..Options::default()
     };
     // A checkpoint of another run is refused before the priors are computed.
@@ -304,22 +361,41 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         evaluator: &evaluator,
         status: &status,
     };
+    let coarse_evaluator = match &plan.coarse {
+        Some(coarse) => Some(crate::cli::common::evaluator(coarse, true)?),
+        None => None,
+    };
+    let coarse_cost = coarse_evaluator.as_ref().map(|evaluator| Cost {
+        evaluator,
+        status: &status,
+    });
     let mut observer = Reporter {
         status: &status,
         checkpoint_path: args.checkpoint.clone().or(args.resume.clone()),
         write_error: None,
     };
-    let outcome = match &checkpoint {
-        Some((path, checkpoint)) => {
-            eprintln!(
-                "resuming from {} ({} iterations, {} evaluations done)",
-                path.display(),
-                checkpoint.iterations(),
-                checkpoint.evaluations()
-            );
+    if let Some((path, checkpoint)) = &checkpoint {
+        eprintln!(
+            "resuming from {} ({} iterations, {} evaluations done)",
+            path.display(),
+            checkpoint.iterations(),
+            checkpoint.evaluations()
+        );
+    }
+    let checkpoint = checkpoint.as_ref().map(|(_, c)| c);
+    let outcome = match (&coarse_cost, checkpoint) {
+        (Some(coarse), checkpoint) => crate::solve::solve_coarse_to_fine(
+            &problem,
+            coarse,
+            &cost,
+            &options,
+            &mut observer,
+            checkpoint,
+        ),
+        (None, Some(checkpoint)) => {
             crate::solve::resume(&problem, &cost, &options, &mut observer, checkpoint)
         }
-        None => crate::solve::solve(&problem, &cost, &options, &mut observer),
+        (None, None) => crate::solve::solve(&problem, &cost, &options, &mut observer),
     };
     if let Ok(mut status) = status.lock() {
         if status.line.is_plain() && outcome.is_ok() {
@@ -343,7 +419,19 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         &crate::prob::advice::evaluation_warnings(&scenario, &evaluation),
     );
     let seconds = clock.elapsed().as_secs_f64();
-    let document = result_json(&scenario, &problem, &result, &evaluation, seconds);
+    if result.best_level + 1 < result.level_evaluations.len() {
+        eprintln!(
+            "warning: the search stopped before it reached the scenario's resolution; s* is the coarse search's best point (J* is evaluated at the scenario's resolution)"
+        );
+    }
+    let document = result_json(
+        &scenario,
+        &problem,
+        &result,
+        &evaluation,
+        plan.coarse.as_ref(),
+        seconds,
+    );
     if let Some(path) = &args.out {
         let text = serde_json::to_string_pretty(&document).unwrap_or_default();
         std::fs::write(path, text + "\n")
@@ -352,7 +440,13 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
     let output = if args.json {
         serde_json::to_string_pretty(&document).unwrap_or_default() + "\n"
     } else {
-        result_table(&scenario, &result, &evaluation, seconds)
+        result_table(
+            &scenario,
+            &result,
+            &evaluation,
+            plan.coarse.as_ref(),
+            seconds,
+        )
     };
     // A closed pipe (`cellc solve f | head`) is not an error of ours.
     let _ = std::io::stdout().write_all(output.as_bytes());
@@ -366,6 +460,173 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The search beyond the scenario's solver settings: the local searches, the
+/// global phase and the coarse scenario of coarse-to-fine.
+struct Plan {
+    starts: usize,
+    global: Option<Global>,
+    refine: Option<Refine>,
+    coarse: Option<Scenario>,
+}
+
+/// Free parameters: those with a range, less one per equality.
+fn free_parameters(problem: &Problem) -> usize {
+    let ranged = (0..problem.dim())
+        .filter(|&i| problem.upper[i] > problem.lower[i])
+        .count();
+    ranged.saturating_sub(problem.polytope.equalities.len())
+}
+
+fn plan(args: &Args, scenario: &Scenario, problem: &Problem) -> Result<Plan, String> {
+    let free = free_parameters(problem);
+    let budget = scenario.solver.max_evaluations;
+    let sized = |samples: Option<u64>| {
+        let mut global = Global::sized(free, budget);
+        if let Some(n) = samples {
+            global.samples = n as usize;
+        }
+        global
+    };
+    let large = scenario.workcell.n_cells() >= COARSE_TO_FINE_CELLS;
+    let consistent = scenario.objective.model == crate::ir::Model::Consistent;
+    let asked = args.coarse_cell.is_some() || args.coarse_image.is_some();
+    let wanted = match args.coarse {
+        Switch::Off if asked => {
+            return Err(
+                "--coarse-cell and --coarse-image set up coarse-to-fine, which --coarse off turns off"
+                    .into(),
+            );
+        }
+        Switch::Off => false,
+        Switch::On | Switch::Auto if asked || args.coarse == Switch::On => {
+            if !consistent {
+                return Err(
+                    "coarse-to-fine needs the consistent model: the paper's model answers differently at every resolution (docs/model.md section 10)"
+                        .into(),
+                );
+            }
+            true
+        }
+        _ => consistent && large && free > 0,
+    };
+    let global = match (args.global, args.samples) {
+        (Switch::Off, Some(_)) => {
+            return Err("--samples sizes the global phase, which --global off turns off".into());
+        }
+        (Switch::Off, None) => None,
+        (Switch::On, samples) => Some(sized(samples)),
+        (Switch::Auto, Some(samples)) => Some(sized(Some(samples))),
+        // On a large grid a sample point costs a full evaluation: the
+        // global phase comes by default only with coarse-to-fine there.
+        (Switch::Auto, None) if wanted || !large => Global::auto(free, budget),
+        (Switch::Auto, None) => None,
+    };
+    let starts = match args.starts {
+        Some(n) => n as usize,
+        None if global.is_some() => Global::DEFAULT_STARTS,
+        None => 1,
+    };
+    // Screening (the local searches stop at the switch mesh, the best go
+    // on) comes with the global phase and with coarse-to-fine.
+    let refine = if wanted || global.is_some() {
+        let tolerance = scenario.solver.mesh_tolerance;
+        let initial = Options::default().initial_mesh;
+        let defaults = Refine::default_for(tolerance, initial);
+        let switch_mesh = args.switch_mesh.unwrap_or(defaults.switch_mesh);
+        if !(switch_mesh > tolerance && switch_mesh <= initial) {
+            return Err(format!(
+                "--switch-mesh {switch_mesh}: the switch mesh must lie above the tolerance {tolerance} and at most at {initial}"
+            ));
+        }
+        Some(Refine {
+            switch_mesh,
+            finalists: args.finalists.map_or(defaults.finalists, |n| n as usize),
+        })
+    } else if args.switch_mesh.is_some() || args.finalists.is_some() {
+        return Err(
+            "--switch-mesh and --finalists shape the global phase and coarse-to-fine, which are both off"
+                .into(),
+        );
+    } else {
+        None
+    };
+    let coarse = if wanted {
+        Some(coarse_scenario(args, scenario)?)
+    } else {
+        None
+    };
+    Ok(Plan {
+        starts,
+        global,
+        refine,
+        coarse,
+    })
+}
+
+/// The scenario at the coarse resolution.
+fn coarse_scenario(args: &Args, scenario: &Scenario) -> Result<Scenario, String> {
+    let fine = scenario.workcell.cell_m;
+    let cell_m = match &args.coarse_cell {
+        Some(text) => crate::units::parse_quantity(text, crate::ir::Dimension::Length)
+            .map_err(|e| format!("--coarse-cell: {e}"))?,
+        None => 2.0 * fine,
+    };
+    if !(cell_m >= fine && cell_m.is_finite()) {
+        return Err(format!(
+            "--coarse-cell {}: the coarse cell must be at least the scenario's {}",
+            crate::units::show(cell_m, "cm"),
+            crate::units::show(fine, "cm")
+        ));
+    }
+    let image = match &args.coarse_image {
+        Some(text) => Some(parse_image(text).ok_or_else(|| {
+            format!("--coarse-image `{text}`: WIDTHxHEIGHT expected, 1 to 20000 pixels each")
+        })?),
+        None => None,
+    };
+    let mut coarse = scenario.clone().with_cell_size(cell_m);
+    for sensor in &mut coarse.sensors {
+        (sensor.width_px, sensor.height_px) = match image {
+            Some(size) => size,
+            None => {
+                let side = |px: u32| {
+                    px.div_ceil(COARSE_IMAGE_DIVISOR)
+                        .max(COARSE_IMAGE_MIN_PX.min(px))
+                };
+                (side(sensor.width_px), side(sensor.height_px))
+            }
+        };
+    }
+    Ok(coarse)
+}
+
+fn parse_image(text: &str) -> Option<(u32, u32)> {
+    let (w, h) = text.trim().split_once(['x', 'X'])?;
+    let (w, h): (u32, u32) = (w.trim().parse().ok()?, h.trim().parse().ok()?);
+    ((1..=20_000).contains(&w) && (1..=20_000).contains(&h)).then_some((w, h))
+}
+
+/// `3 cm, depth_cam 640x480, ...`: a scenario's resolution, for people.
+fn resolution(scenario: &Scenario) -> String {
+    let mut parts = vec![crate::units::show(scenario.workcell.cell_m, "cm")];
+    parts.extend(
+        scenario
+            .sensors
+            .iter()
+            .map(|s| format!("{} {}x{}", s.name, s.width_px, s.height_px)),
+    );
+    parts.join(", ")
+}
+
+fn resolution_json(scenario: &Scenario) -> Value {
+    let images: Map<String, Value> = scenario
+        .sensors
+        .iter()
+        .map(|s| (s.name.clone(), json!([s.width_px, s.height_px])))
+        .collect();
+    json!({"cell_m": scenario.workcell.cell_m, "images": images})
 }
 
 /// The first Ctrl-C raises the stop flag (the search ends after the
@@ -507,6 +768,7 @@ pub fn result_json(
     problem: &Problem,
     result: &SolveResult,
     evaluation: &Evaluation,
+    coarse: Option<&Scenario>,
     seconds: f64,
 ) -> Value {
     let parameters: Vec<Value> = scenario
@@ -565,6 +827,7 @@ pub fn result_json(
             json!({
                 "iteration": h.iteration,
                 "start": h.start,
+                "level": h.level,
                 "evaluations": h.evaluations,
                 "cache_hits": h.cache_hits,
                 "best_J": h.best_value,
@@ -582,6 +845,8 @@ pub fn result_json(
                 "best": named(scenario, &s.best_point),
                 "J": s.best_value,
                 "iterations": s.iterations,
+                "level": s.level,
+                "merged_into": s.merged_into,
             })
         })
         .collect();
@@ -601,6 +866,13 @@ pub fn result_json(
         "seconds": seconds,
         "history": history,
         "starts": starts,
+        "search": {
+            "samples": result.samples,
+            "level_evaluations": result.level_evaluations,
+            "best_level": result.best_level,
+            "coarse": coarse.map(resolution_json),
+            "final": resolution_json(scenario),
+        },
         "problem": {
             "parameters": parameters,
             "A": a,
@@ -619,6 +891,7 @@ pub fn result_table(
     scenario: &Scenario,
     result: &SolveResult,
     evaluation: &Evaluation,
+    coarse: Option<&Scenario>,
     seconds: f64,
 ) -> String {
     let mut out = String::new();
@@ -636,10 +909,7 @@ pub fn result_table(
         "  {:<16} {:>14} {:<5} {:>12} {:>12} {:>12}\n",
         "parameter", "s*", "unit", "lower", "upper", "start"
     ));
-    let start = result
-        .starts
-        .first()
-        .map_or(&result.best_point, |s| &s.start_point);
+    let start = scenario.start();
     for (i, p) in scenario.params.iter().enumerate() {
         out.push_str(&format!(
             "  {:<16} {:>14.6} {:<5} {:>12.4} {:>12.4} {:>12.4}\n",
@@ -674,6 +944,27 @@ pub fn result_table(
         result.starts.len(),
         seconds
     ));
+    if result.samples > 0 {
+        let merged = result
+            .starts
+            .iter()
+            .filter(|s| s.merged_into.is_some())
+            .count();
+        out.push_str(&format!(
+            "  global      {} sample points, {} local search(es), {merged} stopped in a basin already explored\n",
+            result.samples,
+            result.starts.iter().filter(|s| s.level == 0).count(),
+        ));
+    }
+    if let (Some(coarse), [coarse_evaluations, fine_evaluations]) =
+        (coarse, result.level_evaluations.as_slice())
+    {
+        out.push_str(&format!(
+            "  coarse      {} ({coarse_evaluations} evaluations), then {} ({fine_evaluations})\n",
+            resolution(coarse),
+            resolution(scenario),
+        ));
+    }
     out.push('\n');
     for line in crate::cli::common::sensors_text(&evaluation.sensors).lines() {
         out.push_str("  ");

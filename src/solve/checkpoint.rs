@@ -10,7 +10,7 @@ use super::engine::State;
 use super::{Options, Polling, Problem};
 use serde::{Deserialize, Serialize};
 
-pub(crate) const FORMAT: &str = "cellc-solve-checkpoint-2";
+pub(crate) const FORMAT: &str = "cellc-solve-checkpoint-3";
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Checkpoint {
@@ -96,7 +96,7 @@ pub(crate) fn mismatch(
     }
     if differences.is_empty() && checkpoint.fingerprint != fingerprint {
         differences.push(
-            "the parameters' bounds, the start, the constraints or the search options (polling, starts, seed, initial mesh, model search, projection of the start) differ".to_string(),
+            "the parameters' bounds, the start, the constraints or the search options (polling, starts, seed, initial mesh, model search, projection of the start, the global phase, coarse-to-fine) differ".to_string(),
         );
     }
     (!differences.is_empty()).then(|| differences.join("; "))
@@ -142,6 +142,24 @@ pub(crate) fn fingerprint(problem: &Problem, options: &Options) -> String {
     hash.number(options.starts as u64);
     hash.number(options.seed);
     hash.number(options.project_start as u64);
+    match options.global {
+        None => hash.number(0),
+        Some(global) => {
+            // Not the sample size: its default follows the budget, which
+            // may change on resume; the sample itself is in the state.
+            hash.number(1);
+            hash.float(global.distinct);
+            hash.float(global.basin_radius);
+        }
+    }
+    match options.refine {
+        None => hash.number(0),
+        Some(refine) => {
+            hash.number(1);
+            hash.float(refine.switch_mesh);
+            hash.number(refine.finalists as u64);
+        }
+    }
     for entry in &options.context {
         hash.text(&entry.what);
         hash.text(&entry.value);

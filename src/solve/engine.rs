@@ -1,8 +1,17 @@
-//! Stage 5 (solve): the search loop. Each iteration tries the model step;
-//! when it does not improve, it polls the tangent-cone directions at the
-//! mesh size, expanding the mesh after a successful poll and halving it
-//! after an unsuccessful one. A start ends when the mesh falls below the
-//! tolerance; the next start (if any) begins from its own point.
+//! Stage 5 (solve): the search loop, in up to three phases.
+//!
+//! 1. *Global* (optional): the objective at a space-filling sample, in
+//!    chunks; the best distinct sample points become the local starts.
+//! 2. *Local*: each iteration tries the model step; when it does not
+//!    improve, it polls the tangent-cone directions at the mesh size,
+//!    expanding the mesh after a successful poll and halving it after an
+//!    unsuccessful one. A start ends when the mesh falls below the
+//!    tolerance, or (with a global phase) when it enters the basin where an
+//!    earlier start ended; the next start begins from its own point.
+//! 3. *Final* (coarse-to-fine only): phases 1 and 2 ran on the coarse
+//!    objective down to the switch mesh; the best coarse results are
+//!    searched again on the fine objective, from the switch mesh down to the
+//!    tolerance, with a cache of their own.
 //!
 //! **Determinism.** Every decision depends only on the state (never on
 //! timing or thread count): a batch of points is evaluated in parallel and
@@ -17,9 +26,10 @@ use serde::{Deserialize, Serialize};
 
 use super::cache::Cache;
 use super::checkpoint::{self, Checkpoint};
+use super::design::feasible_points;
 use super::directions::{favour, poll_directions};
 use super::model;
-use super::space::{Space, dot, feasible_start, pull_inside};
+use super::space::{Space, dot, feasible_start};
 use super::{
     HistoryEntry, Objective, Observer, Options, Polling, Problem, Progress, SolveError,
     SolveResult, StartSummary, StepKind, StopReason,
@@ -39,6 +49,22 @@ const SEARCH_TRIES: usize = 5;
 /// model. Measured on the benchmark: 2 gave 50 evaluations to the target on
 /// the 12-D quadratic, 3 gives 32; 4 is no better and hurts Rosenbrock.
 const MODEL_REACH: f64 = 3.0;
+/// Sample points of the global phase evaluated together (one history entry
+/// and one checkpoint each). Fixed, so that a budget cut falls at the same
+/// point whatever the thread count.
+const SAMPLE_CHUNK: usize = 16;
+/// The finalists of coarse-to-fine lie at least this far apart (scaled
+/// units) when there is no global phase to say.
+const FINALIST_DISTANCE: f64 = 0.2;
+
+/// Where the search is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum Phase {
+    Global,
+    Local,
+    Final,
+}
 
 /// The state of the start being searched.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -68,9 +94,22 @@ pub(crate) struct State {
     pub guard_rejections: usize,
     pub iterations: usize,
     pub history: Vec<HistoryEntry>,
-    /// Index of the current start.
+    pub phase: Phase,
+    /// The objective in use (an index into the engine's objectives).
+    pub level: usize,
+    /// The global phase's sample (reduced), the start first; empty
+    /// without. Kept in the state so that a resumed run (whose budget, and
+    /// so whose default sample size, may differ) goes on with the same one.
+    pub sample: Vec<Vec<f64>>,
+    /// Sample points of the global phase evaluated so far.
+    pub samples_done: usize,
+    /// The starts of the current phase (reduced coordinates).
+    pub start_points: Vec<Vec<f64>>,
+    /// Index of the current start in `start_points`.
     pub start: usize,
     pub run: Option<Run>,
+    /// Distinct evaluations per objective.
+    pub level_evaluations: Vec<usize>,
     /// Cache index of the best point over all starts.
     pub best: Option<usize>,
     pub summaries: Vec<StartSummary>,
@@ -78,10 +117,12 @@ pub(crate) struct State {
 
 pub(crate) struct Engine<'a> {
     problem: &'a Problem,
-    objective: &'a dyn Objective,
+    /// One objective, or the coarse and the fine one.
+    objectives: Vec<&'a dyn Objective>,
     options: &'a Options,
     space: Space,
-    start_points: Vec<Vec<f64>>,
+    /// The (feasible) start, reduced.
+    origin: Vec<f64>,
     state: State,
     pool: Option<rayon::ThreadPool>,
     fingerprint: String,
@@ -100,7 +141,7 @@ fn better(a: Option<f64>, b: Option<f64>) -> bool {
 impl<'a> Engine<'a> {
     pub fn new(
         problem: &'a Problem,
-        objective: &'a dyn Objective,
+        objectives: Vec<&'a dyn Objective>,
         options: &'a Options,
         checkpoint: Option<&Checkpoint>,
     ) -> Result<Self, SolveError> {
@@ -112,11 +153,51 @@ impl<'a> Engine<'a> {
                 "the mesh tolerance and the initial mesh must be positive".into(),
             ));
         }
+        match (objectives.len(), options.refine) {
+            (1, None) => {}
+            (1 | 2, Some(refine)) => {
+                if !(refine.switch_mesh > options.mesh_tolerance
+                    && refine.switch_mesh <= options.initial_mesh
+                    && refine.finalists > 0)
+                {
+                    return Err(SolveError::Malformed(format!(
+                        "the switch mesh {} must lie above the tolerance {} and at most at the initial mesh {}, with at least one finalist",
+                        refine.switch_mesh, options.mesh_tolerance, options.initial_mesh
+                    )));
+                }
+            }
+            _ => {
+                return Err(SolveError::Malformed(
+                    "two objectives (coarse, fine) need refine options".into(),
+                ));
+            }
+        }
+        if let Some(global) = options.global
+            && !(global.samples > 0 && global.distinct >= 0.0 && global.basin_radius >= 0.0)
+        {
+            return Err(SolveError::Malformed(
+                "the global phase needs samples, and distances that are not negative".into(),
+            ));
+        }
         let (s0, warnings) = feasible_start(problem, options.project_start)?;
         let space = Space::new(problem, &s0);
-        let start_points = (0..options.starts.max(1))
-            .map(|k| space.to_y(&start_point(problem, &s0, options.seed, k)))
-            .collect();
+        let origin = space.to_y(&s0);
+        let global = options.global.filter(|_| space.dim() > 0);
+        // The design's points: the sample, or the extra starts.
+        let extra = match global {
+            Some(g) => g.samples - 1,
+            None => options.starts.max(1) - 1,
+        };
+        let mut points = vec![origin.clone()];
+        points.extend(
+            feasible_points(problem, extra, options.seed)
+                .iter()
+                .map(|s| space.to_y(s)),
+        );
+        let (phase, sample, start_points) = match global {
+            Some(_) => (Phase::Global, points, Vec::new()),
+            None => (Phase::Local, Vec::new(), points),
+        };
         let fingerprint = checkpoint::fingerprint(problem, options);
         let state = match checkpoint {
             Some(c) => {
@@ -137,8 +218,14 @@ impl<'a> Engine<'a> {
                 guard_rejections: 0,
                 iterations: 0,
                 history: Vec::new(),
+                phase,
+                level: 0,
+                sample,
+                samples_done: 0,
+                start_points,
                 start: 0,
                 run: None,
+                level_evaluations: vec![0; objectives.len()],
                 best: None,
                 summaries: Vec::new(),
             },
@@ -149,10 +236,10 @@ impl<'a> Engine<'a> {
         };
         Ok(Engine {
             problem,
-            objective,
+            objectives,
             options,
             space,
-            start_points,
+            origin,
             state,
             pool,
             fingerprint,
@@ -165,21 +252,46 @@ impl<'a> Engine<'a> {
             if self.stopped() {
                 break StopReason::Interrupted;
             }
+            if self.state.phase == Phase::Global {
+                if self.state.samples_done < self.state.sample.len() {
+                    match self.sample_chunk() {
+                        Ok(()) => self.record(StepKind::Sample, observer),
+                        Err(reason) => break reason,
+                    }
+                } else {
+                    self.choose_starts();
+                }
+                continue;
+            }
+            // The final phase keeps a quarter of the budget: screening ends
+            // when the rest is spent.
+            if self.screening_spent() {
+                if self.state.run.is_some() {
+                    self.close_start(None);
+                }
+                self.state.start = self.state.start_points.len();
+            }
             if self.state.run.is_none() {
-                if self.state.start >= self.start_points.len() {
+                if self.state.start >= self.state.start_points.len() {
+                    if self.state.phase == Phase::Local && self.options.refine.is_some() {
+                        self.switch_to_fine();
+                        continue;
+                    }
                     break StopReason::MeshBelowTolerance;
                 }
                 if let Err(reason) = self.begin_start() {
                     break reason;
                 }
             }
-            if self
-                .state
-                .run
-                .as_ref()
-                .is_some_and(|r| r.mesh < self.options.mesh_tolerance)
-            {
-                self.close_start();
+            let tolerance = self.tolerance();
+            if self.state.run.as_ref().is_some_and(|r| r.mesh < tolerance) {
+                self.close_start(None);
+                continue;
+            }
+            // Decided from the state alone, so that a resumed run decides
+            // the same.
+            if let Some(earlier) = self.explored_basin() {
+                self.close_start(Some(earlier));
                 continue;
             }
             if self.state.evaluations >= self.options.max_evaluations {
@@ -200,13 +312,143 @@ impl<'a> Engine<'a> {
             .is_some_and(|flag| flag.load(Ordering::SeqCst))
     }
 
+    /// The mesh size that ends a start in the current phase.
+    fn tolerance(&self) -> f64 {
+        match (self.state.phase, self.options.refine) {
+            (Phase::Local, Some(refine)) => refine.switch_mesh,
+            _ => self.options.mesh_tolerance,
+        }
+    }
+
+    /// Whether the local (screening) phase has spent its share of the
+    /// budget, three quarters, when a final phase follows.
+    fn screening_spent(&self) -> bool {
+        let max = self.options.max_evaluations;
+        self.state.phase == Phase::Local
+            && self.options.refine.is_some()
+            && self.state.evaluations >= max - max / 4
+    }
+
+    /// The largest mesh of the current phase: the final phase polishes, so
+    /// its mesh never grows beyond the switch mesh it starts from.
+    fn max_mesh(&self) -> f64 {
+        match (self.state.phase, self.options.refine) {
+            (Phase::Final, Some(refine)) => refine.switch_mesh,
+            _ => self.options.initial_mesh,
+        }
+    }
+
+    /// The largest trust radius of the current phase (twice the largest
+    /// mesh in the final phase).
+    fn max_radius(&self) -> f64 {
+        match self.state.phase {
+            Phase::Final => (2.0 * self.max_mesh()).min(MAX_RADIUS),
+            _ => MAX_RADIUS,
+        }
+    }
+
+    /// Evaluates the next chunk of the global phase's sample.
+    fn sample_chunk(&mut self) -> Result<(), StopReason> {
+        let from = self.state.samples_done;
+        let to = (from + SAMPLE_CHUNK).min(self.state.sample.len());
+        let chunk = self.state.sample[from..to].to_vec();
+        self.evaluate(&chunk)?;
+        self.state.samples_done = to;
+        Ok(())
+    }
+
+    /// The local starts from the evaluated sample: best first (ties to the
+    /// earlier point), each at least `distinct` from those taken before.
+    fn choose_starts(&mut self) {
+        let global = self.options.global.expect("a global phase");
+        let valued: Vec<(usize, f64)> = self
+            .state
+            .sample
+            .iter()
+            .enumerate()
+            .filter_map(|(i, y)| {
+                let index = self.state.cache.lookup(&Cache::key(y))?;
+                Some((i, self.state.cache.values[index]?))
+            })
+            .collect();
+        let candidates: Vec<(Vec<f64>, Option<f64>)> = valued
+            .iter()
+            .map(|&(i, v)| (self.state.sample[i].clone(), Some(v)))
+            .collect();
+        let mut starts = pick_distinct(candidates, self.options.starts.max(1), global.distinct);
+        if starts.is_empty() {
+            starts.push(self.origin.clone());
+        }
+        self.state.start_points = starts;
+        self.state.start = 0;
+        self.state.phase = Phase::Local;
+    }
+
+    /// The final phase: the best `finalists` distinct results of the local
+    /// phase become the starts. With a coarse and a fine objective, the cache
+    /// and the best point start anew (their values belong to the coarse
+    /// one); with one objective the local searches were screening runs and
+    /// the finalists go on with the same cache.
+    fn switch_to_fine(&mut self) {
+        let refine = self.options.refine.expect("refine options");
+        let distinct = self
+            .options
+            .global
+            .map_or(FINALIST_DISTANCE, |g| g.distinct);
+        let candidates: Vec<(Vec<f64>, Option<f64>)> = self
+            .state
+            .summaries
+            .iter()
+            .filter(|summary| summary.level == 0 && summary.merged_into.is_none())
+            .map(|summary| (self.space.to_y(&summary.best_point), summary.best_value))
+            .collect();
+        let mut starts = pick_distinct(candidates, refine.finalists, distinct);
+        if starts.is_empty() {
+            starts.push(match self.state.best {
+                Some(b) => self.state.cache.points[b].clone(),
+                None => self.origin.clone(),
+            });
+        }
+        self.state.start_points = starts;
+        self.state.start = 0;
+        self.state.phase = Phase::Final;
+        let level = self.objectives.len() - 1;
+        if level != self.state.level {
+            self.state.level = level;
+            self.state.cache = Cache::default();
+            self.state.best = None;
+        }
+    }
+
+    /// With a global phase, in the local phase: the earlier start (of this
+    /// objective) within the basin radius of whose end the current
+    /// incumbent lies, without being better than it.
+    fn explored_basin(&self) -> Option<usize> {
+        let global = self.options.global?;
+        if self.state.phase != Phase::Local {
+            return None;
+        }
+        let run = self.state.run.as_ref()?;
+        self.state
+            .summaries
+            .iter()
+            .enumerate()
+            .find(|(_, summary)| {
+                summary.level == self.state.level
+                    && summary.merged_into.is_none()
+                    && distance(&self.space.to_y(&summary.best_point), &run.y) < global.basin_radius
+                    && !better(run.value, summary.best_value)
+            })
+            .map(|(i, _)| i)
+    }
+
     fn begin_start(&mut self) -> Result<(), StopReason> {
-        let y = self.start_points[self.state.start].clone();
+        let y = self.state.start_points[self.state.start].clone();
         let value = self.evaluate(std::slice::from_ref(&y))?[0];
-        let mesh = if self.space.dim() == 0 {
-            0.0
-        } else {
-            self.options.initial_mesh
+        let mesh = match (self.space.dim(), self.state.phase, self.options.refine) {
+            (0, _, _) => 0.0,
+            (_, Phase::Final, Some(refine)) => refine.switch_mesh,
+            _ => self.options.initial_mesh,
         };
         self.state.run = Some(Run {
             start_y: y.clone(),
@@ -221,9 +463,11 @@ impl<'a> Engine<'a> {
         Ok(())
     }
 
-    fn close_start(&mut self) {
+    fn close_start(&mut self, merged_into: Option<usize>) {
         if let Some(run) = self.state.run.take() {
-            self.state.summaries.push(self.summary(&run));
+            let mut summary = self.summary(&run);
+            summary.merged_into = merged_into;
+            self.state.summaries.push(summary);
         }
         self.state.start += 1;
     }
@@ -234,6 +478,8 @@ impl<'a> Engine<'a> {
             best_point: self.space.to_s(&run.y),
             best_value: run.value,
             iterations: run.iterations,
+            level: self.state.level,
+            merged_into: None,
         }
     }
 
@@ -330,12 +576,12 @@ impl<'a> Engine<'a> {
         if success {
             let ratio = (f_incumbent - value.unwrap_or(f_incumbent)) / predicted;
             if ratio >= 0.75 && step_inf >= 0.5 * run.radius {
-                run.radius = (2.0 * run.radius).min(MAX_RADIUS);
+                run.radius = (2.0 * run.radius).min(self.max_radius());
             } else if ratio < 0.1 {
                 run.radius = (0.5 * run.radius).max(0.1 * self.options.mesh_tolerance);
             }
             if step_inf >= run.mesh {
-                run.mesh = (2.0 * run.mesh).min(self.options.initial_mesh);
+                run.mesh = (2.0 * run.mesh).min(self.max_mesh());
             }
             run.last_step = Some(candidate.iter().zip(&run.y).map(|(a, b)| a - b).collect());
             run.y = candidate;
@@ -381,7 +627,7 @@ impl<'a> Engine<'a> {
                 run.last_step = Some(point.iter().zip(&run.y).map(|(a, b)| a - b).collect());
                 run.y = point;
                 run.value = value;
-                run.mesh = (2.0 * run.mesh).min(self.options.initial_mesh);
+                run.mesh = (2.0 * run.mesh).min(self.max_mesh());
                 run.radius = run.radius.max(run.mesh);
                 Ok(true)
             }
@@ -433,7 +679,7 @@ impl<'a> Engine<'a> {
             jobs.push((*i, s));
         }
         let stop = self.options.stop.clone();
-        let objective = self.objective;
+        let objective = self.objectives[self.state.level];
         let evaluate_one = |s: &Vec<f64>| -> Option<Result<f64, String>> {
             if stop
                 .as_ref()
@@ -467,6 +713,7 @@ impl<'a> Engine<'a> {
                 }
             };
             self.state.evaluations += 1;
+            self.state.level_evaluations[self.state.level] += 1;
             let index = self.state.cache.insert(points[*i].clone(), value);
             if better(
                 value,
@@ -500,14 +747,17 @@ impl<'a> Engine<'a> {
     fn best_point(&self) -> Vec<f64> {
         match self.state.best {
             Some(b) => self.space.to_s(&self.state.cache.points[b]),
-            None => self.space.to_s(&self.start_points[0]),
+            None => self
+                .space
+                .to_s(self.state.start_points.first().unwrap_or(&self.origin)),
         }
     }
 
     fn record(&mut self, step: StepKind, observer: &mut dyn Observer) {
         let entry = HistoryEntry {
             iteration: self.state.iterations,
-            start: self.state.start,
+            start: self.state.summaries.len(),
+            level: self.state.level,
             evaluations: self.state.evaluations,
             cache_hits: self.state.cache_hits,
             best_value: self.best_value(),
@@ -549,36 +799,45 @@ impl<'a> Engine<'a> {
             history: self.state.history.clone(),
             stop_reason,
             starts,
+            samples: self.state.samples_done,
+            level_evaluations: self.state.level_evaluations.clone(),
+            best_level: self.state.level,
             warnings: self.warnings,
         }
     }
 }
 
-/// Start k: the problem's (feasible) start for k = 0, else a point drawn
-/// uniformly in the box from `(seed, k)` by SplitMix64 and pulled into the
-/// polytope when it lies outside.
-fn start_point(problem: &Problem, s0: &[f64], seed: u64, k: usize) -> Vec<f64> {
-    if k == 0 {
-        return s0.to_vec();
+/// Euclidean distance (reduced coordinates are scaled units).
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Up to `count` of `candidates`, best value first (failures last, ties to
+/// the earlier candidate), each at least `min_distance` from those taken.
+fn pick_distinct(
+    mut candidates: Vec<(Vec<f64>, Option<f64>)>,
+    count: usize,
+    min_distance: f64,
+) -> Vec<Vec<f64>> {
+    // A stable sort keeps the earlier of equal values first.
+    candidates.sort_by(|a, b| match (a.1, b.1) {
+        (Some(x), Some(y)) => x.total_cmp(&y),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => std::cmp::Ordering::Equal,
+    });
+    let mut picked: Vec<Vec<f64>> = Vec::new();
+    for (y, value) in candidates {
+        if picked.len() == count {
+            break;
+        }
+        if value.is_some() && picked.iter().all(|p| distance(p, &y) >= min_distance) {
+            picked.push(y);
+        }
     }
-    let mut state = seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    let mut next = || {
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let n = problem.dim();
-    let s: Vec<f64> = (0..n)
-        .map(|i| problem.lower[i] + next() * (problem.upper[i] - problem.lower[i]))
-        .collect();
-    if problem.polytope.contains(&s, super::space::START_TOLERANCE) {
-        return s;
-    }
-    let scale: Vec<f64> = (0..n)
-        .map(|i| (problem.upper[i] - problem.lower[i]).max(1e-12))
-        .collect();
-    pull_inside(problem, &s, &scale).unwrap_or_else(|| s0.to_vec())
+    picked
 }

@@ -22,9 +22,11 @@
 pub mod analytic;
 mod cache;
 pub mod checkpoint;
+mod design;
 mod directions;
 mod engine;
 mod model;
+pub mod multimodal;
 mod space;
 
 use std::sync::Arc;
@@ -164,10 +166,16 @@ pub struct Options {
     pub polling: Polling,
     /// Whether to run the quadratic-model search step before each poll.
     pub model_search: bool,
-    /// Number of starts: the problem's start, then `starts - 1` points drawn
-    /// from `seed` (deterministically) and pulled into the polytope.
+    /// Number of local searches. Without a global phase: the problem's
+    /// start, then `starts - 1` points of a space-filling design drawn from
+    /// `seed` (feasible by rejection, else projection). With one: the best
+    /// `starts` distinct points of its sample.
     pub starts: usize,
     pub seed: u64,
+    /// The global phase before the local searches (None: off).
+    pub global: Option<Global>,
+    /// Coarse-to-fine solving (used with two objectives, coarse then fine).
+    pub refine: Option<Refine>,
     /// Threads for the poll evaluations (0: rayon's default). Results do not
     /// depend on it.
     pub threads: usize,
@@ -182,6 +190,73 @@ pub struct Options {
     /// the model version). Stored in checkpoints; `resume` refuses a
     /// checkpoint whose context differs and names each entry that does.
     pub context: Vec<ContextEntry>,
+}
+
+/// The global phase: the objective at `samples` space-filling feasible
+/// points (the problem's start first, then a scrambled Sobol design drawn
+/// from the seed), then local searches from the best `Options::starts` of
+/// them that lie at least `distinct` apart. Every local search but the
+/// first stops as soon as its incumbent comes within `basin_radius` of
+/// where an earlier one ended without being better than it: it is falling
+/// into a basin already explored. Distances are in scaled units (each
+/// parameter's range is 1), Euclidean.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Global {
+    pub samples: usize,
+    pub distinct: f64,
+    pub basin_radius: f64,
+}
+
+impl Global {
+    /// Local searches of the default global phase.
+    pub const DEFAULT_STARTS: usize = 5;
+
+    /// The default: on for more than one free parameter (example B, with
+    /// two, hides its best basin in a narrow valley), with `10 (n + 1)`
+    /// samples, never more than a fifth of the budget. Measured on the
+    /// paper's examples and the solver benchmark (docs/solver.md).
+    pub fn auto(free_parameters: usize, budget: usize) -> Option<Global> {
+        (free_parameters > 1).then(|| Global::sized(free_parameters, budget))
+    }
+
+    /// The default sizes for `free_parameters` and `budget`.
+    pub fn sized(free_parameters: usize, budget: usize) -> Global {
+        Global {
+            samples: (10 * (free_parameters + 1)).min(budget / 5).max(1),
+            distinct: 0.2,
+            basin_radius: 0.1,
+        }
+    }
+}
+
+/// Screening, and coarse-to-fine solving: the local searches stop when
+/// their mesh falls below `switch_mesh`; then the best `finalists` distinct
+/// results are searched again from a mesh of `switch_mesh` down to the
+/// tolerance. With one objective this screens many starts cheaply and
+/// refines only the best. With two (`solve_coarse_to_fine`), the global
+/// phase and the screening use the coarse one and the finalists the fine
+/// one, whose values alone make the result.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Refine {
+    pub switch_mesh: f64,
+    pub finalists: usize,
+}
+
+impl Refine {
+    /// The switch mesh is this many times the tolerance by default
+    /// (measured on example C at full resolution: 4 gave 142 evaluations in
+    /// the final phase, 2 gives 85, with as good a J).
+    pub const SWITCH_FACTOR: f64 = 2.0;
+    /// Finalists by default.
+    pub const DEFAULT_FINALISTS: usize = 1;
+
+    /// The defaults for a mesh tolerance and an initial mesh.
+    pub fn default_for(tolerance: f64, initial_mesh: f64) -> Refine {
+        Refine {
+            switch_mesh: (Self::SWITCH_FACTOR * tolerance).min(initial_mesh),
+            finalists: Self::DEFAULT_FINALISTS,
+        }
+    }
 }
 
 /// One labelled part of what the objective depends on: a value people can
@@ -211,6 +286,8 @@ impl Default for Options {
             model_search: true,
             starts: 1,
             seed: 0,
+            global: None,
+            refine: None,
             threads: 0,
             project_start: false,
             stop: None,
@@ -241,6 +318,8 @@ pub enum StepKind {
     Poll,
     /// Neither improved: the mesh contracted.
     Unsuccessful,
+    /// A chunk of the global phase's sample was evaluated.
+    Sample,
 }
 
 /// One entry per iteration.
@@ -248,6 +327,8 @@ pub enum StepKind {
 pub struct HistoryEntry {
     pub iteration: usize,
     pub start: usize,
+    /// The objective in use: 0, or with coarse-to-fine 0 coarse and 1 fine.
+    pub level: usize,
     /// Cumulative distinct evaluations after the iteration.
     pub evaluations: usize,
     pub cache_hits: usize,
@@ -265,6 +346,10 @@ pub struct StartSummary {
     pub best_point: Vec<f64>,
     pub best_value: Option<f64>,
     pub iterations: usize,
+    /// The objective searched (see `HistoryEntry::level`).
+    pub level: usize,
+    /// The earlier search whose basin this one fell into (it was stopped).
+    pub merged_into: Option<usize>,
 }
 
 /// The result of a search.
@@ -290,6 +375,12 @@ pub struct SolveResult {
     pub history: Vec<HistoryEntry>,
     pub stop_reason: StopReason,
     pub starts: Vec<StartSummary>,
+    /// Points evaluated by the global phase (0 without one).
+    pub samples: usize,
+    /// Distinct evaluations per objective (one entry, or coarse and fine).
+    pub level_evaluations: Vec<usize>,
+    /// The objective `best_value` comes from (the fine one once reached).
+    pub best_level: usize,
     /// Warnings, for example that the start was projected onto the polytope.
     pub warnings: Vec<String>,
 }
@@ -341,7 +432,26 @@ pub fn solve(
     options: &Options,
     observer: &mut dyn Observer,
 ) -> Result<SolveResult, SolveError> {
-    engine::Engine::new(problem, objective, options, None)?.run(observer)
+    engine::Engine::new(problem, vec![objective], options, None)?.run(observer)
+}
+
+/// Minimises `fine` coarse-to-fine (`options.refine`): the global phase and
+/// the local searches on `coarse`, the last iterations on `fine`; resumes
+/// from `checkpoint` when one is given.
+pub fn solve_coarse_to_fine(
+    problem: &Problem,
+    coarse: &dyn Objective,
+    fine: &dyn Objective,
+    options: &Options,
+    observer: &mut dyn Observer,
+    checkpoint: Option<&Checkpoint>,
+) -> Result<SolveResult, SolveError> {
+    if options.refine.is_none() {
+        return Err(SolveError::Malformed(
+            "coarse-to-fine solving needs refine options".into(),
+        ));
+    }
+    engine::Engine::new(problem, vec![coarse, fine], options, checkpoint)?.run(observer)
 }
 
 /// Continues a search from a checkpoint written by `Observer::checkpoint`.
@@ -355,5 +465,5 @@ pub fn resume(
     observer: &mut dyn Observer,
     checkpoint: &Checkpoint,
 ) -> Result<SolveResult, SolveError> {
-    engine::Engine::new(problem, objective, options, Some(checkpoint))?.run(observer)
+    engine::Engine::new(problem, vec![objective], options, Some(checkpoint))?.run(observer)
 }
