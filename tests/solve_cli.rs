@@ -328,6 +328,14 @@ fn the_global_phase_and_coarse_to_fine_are_in_the_result() {
         levels[0].as_u64().unwrap() + levels[1].as_u64().unwrap(),
         result["evaluations"].as_u64().unwrap()
     );
+    assert_eq!(search["switch_mesh"], 0.02);
+    let switched = search["switched_at_iteration"].as_u64().unwrap() as usize;
+    let history = result["history"].as_array().unwrap();
+    assert!(
+        history
+            .iter()
+            .all(|h| (h["level"] == 1) == (h["iteration"].as_u64().unwrap() as usize >= switched))
+    );
     // The table says it too.
     let (code, stdout, _) = solve_file(CUBE, &["--coarse", "on"]);
     assert_eq!(code, 0);

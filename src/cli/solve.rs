@@ -430,6 +430,7 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         &result,
         &evaluation,
         plan.coarse.as_ref(),
+        plan.refine.map(|r| r.switch_mesh),
         seconds,
     );
     if let Some(path) = &args.out {
@@ -769,6 +770,7 @@ pub fn result_json(
     result: &SolveResult,
     evaluation: &Evaluation,
     coarse: Option<&Scenario>,
+    switch_mesh: Option<f64>,
     seconds: f64,
 ) -> Value {
     let parameters: Vec<Value> = scenario
@@ -868,6 +870,13 @@ pub fn result_json(
         "starts": starts,
         "search": {
             "samples": result.samples,
+            // The first iteration at the scenario's resolution.
+            "switched_at_iteration": result
+                .history
+                .iter()
+                .find(|h| h.level == 1)
+                .map(|h| h.iteration),
+            "switch_mesh": switch_mesh,
             "level_evaluations": result.level_evaluations,
             "best_level": result.best_level,
             "coarse": coarse.map(resolution_json),
