@@ -587,6 +587,14 @@ pub struct SolverSettings {
     pub mesh_tolerance: f64,
     /// Evaluation budget (cache hits apart).
     pub max_evaluations: usize,
+    /// `global on|off` (None: auto), docs/solver.md.
+    pub global: Option<bool>,
+    /// `samples N`: the global phase's sample size (None: its default).
+    pub samples: Option<usize>,
+    /// `starts N`: the number of local searches (None: the default).
+    pub starts: Option<usize>,
+    /// `coarse on|off` (None: auto).
+    pub coarse: Option<bool>,
     #[serde(skip)]
     pub span: Option<Span>,
 }
@@ -596,6 +604,10 @@ impl Default for SolverSettings {
         SolverSettings {
             mesh_tolerance: 0.01,
             max_evaluations: 2000,
+            global: None,
+            samples: None,
+            starts: None,
+            coarse: None,
             span: None,
         }
     }

@@ -350,12 +350,75 @@ fn the_global_phase_and_coarse_to_fine_are_in_the_result() {
 }
 
 #[test]
+fn the_files_search_settings_apply_and_the_command_line_overrides_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(format!(
+        "{}/tests/data/cli/cube.cell",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    assert!(text.contains("evaluations 40"));
+    let path = dir.path().join("settings.cell");
+    std::fs::write(
+        &path,
+        text.replacen(
+            "evaluations 40",
+            "evaluations 40\n    samples 6\n    starts 2",
+            1,
+        ),
+    )
+    .unwrap();
+    let file = path.display().to_string();
+    let (code, stdout, stderr) = solve_file(&file, &["--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let result: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(result["search"]["samples"], 6);
+    let screening = result["starts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["level"] == 0)
+        .count();
+    assert!(screening <= 3, "two searches and one finalist: {screening}");
+    let (code, stdout, _) = solve_file(&file, &["--json", "--samples", "9"]);
+    assert_eq!(code, 0);
+    let result: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(result["search"]["samples"], 9);
+    // `global off` in the file, and a bad value.
+    std::fs::write(
+        &path,
+        text.replacen("evaluations 40", "evaluations 40\n    global off", 1),
+    )
+    .unwrap();
+    let (code, stdout, _) = solve_file(&file, &["--json"]);
+    assert_eq!(code, 0);
+    let result: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(result["search"]["samples"], 0);
+    let (code, stdout, _) = solve_file(&file, &["--json", "--global", "on"]);
+    assert_eq!(code, 0);
+    let result: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(result["search"]["samples"], 8);
+    std::fs::write(
+        &path,
+        text.replacen("evaluations 40", "evaluations 40\n    starts 0", 1),
+    )
+    .unwrap();
+    let (code, stdout, stderr) = cellc(&["check", &file]);
+    assert_ne!(code, 0);
+    let shown = stdout + &stderr;
+    assert!(
+        shown.contains("number of local searches must be at least 1"),
+        "{shown}"
+    );
+}
+
+#[test]
 fn contradictory_search_settings_are_refused() {
     const CUBE: &str = "tests/data/cli/cube.cell";
     for (args, expected) in [
         (
             vec!["--global", "off", "--samples", "10"],
-            "--global off turns off",
+            "`global off` turns off",
         ),
         (
             vec!["--coarse", "off", "--coarse-cell", "30cm"],

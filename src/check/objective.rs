@@ -121,7 +121,7 @@ impl Checker {
             return out;
         };
         out.span = Some(block.span);
-        let mut seen: [Option<((), Span)>; 2] = [None; 2];
+        let mut seen: [Option<((), Span)>; 6] = [None; 6];
         for stmt in &block.stmts {
             match stmt {
                 ast::SolverStmt::MeshTolerance(q, span) => {
@@ -136,6 +136,26 @@ impl Checker {
                     {
                         out.max_evaluations = v as usize;
                     }
+                }
+                ast::SolverStmt::Global(v, span) => {
+                    self.once(&mut seen[2], (), *span, "the global phase");
+                    out.global = switch(&v.value);
+                }
+                ast::SolverStmt::Samples(n, span) => {
+                    self.once(&mut seen[3], (), *span, "the global phase's sample size");
+                    if let Some(v) = self.count(n, MAX_SAMPLES, "the global phase's sample size") {
+                        out.samples = Some(v as usize);
+                    }
+                }
+                ast::SolverStmt::Starts(n, span) => {
+                    self.once(&mut seen[4], (), *span, "the number of local searches");
+                    if let Some(v) = self.count(n, MAX_STARTS, "the number of local searches") {
+                        out.starts = Some(v as usize);
+                    }
+                }
+                ast::SolverStmt::Coarse(v, span) => {
+                    self.once(&mut seen[5], (), *span, "coarse-to-fine");
+                    out.coarse = switch(&v.value);
                 }
             }
         }
@@ -159,5 +179,19 @@ impl Checker {
             .with_help("the tolerance is a fraction of each parameter's range (the search starts at 0.25); the paper uses 0.01"),
         );
         None
+    }
+}
+
+/// The largest `samples` (as `cellc solve --samples`).
+pub const MAX_SAMPLES: u64 = 100_000;
+/// The largest `starts` (as `cellc solve --starts`).
+pub const MAX_STARTS: u64 = 1000;
+
+/// `auto` is None, `on` and `off` are themselves.
+fn switch(value: &str) -> Option<bool> {
+    match value {
+        "on" => Some(true),
+        "off" => Some(false),
+        _ => None,
     }
 }

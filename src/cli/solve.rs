@@ -69,18 +69,20 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The global phase (a space-filling sample before the local searches):
-    /// auto turns it on for more than one free parameter.
-    #[arg(long, value_enum, default_value_t = Switch::Auto)]
-    pub global: Switch,
+    /// auto turns it on for more than one free parameter (default: the
+    /// scenario's `solver { global ... }`, else auto).
+    #[arg(long, value_enum)]
+    pub global: Option<Switch>,
     /// Points of the global phase's sample (default 10 (n + 1) for n free
     /// parameters, at most a fifth of the budget).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=100_000))]
     pub samples: Option<u64>,
     /// Coarse-to-fine: the global phase and the early iterations at a
     /// coarser resolution. auto turns it on under the consistent model for
-    /// grids of 200,000 cells or more.
-    #[arg(long, value_enum, default_value_t = Switch::Auto)]
-    pub coarse: Switch,
+    /// grids of 200,000 cells or more (default: the scenario's `solver {
+    /// coarse ... }`, else auto).
+    #[arg(long, value_enum)]
+    pub coarse: Option<Switch>,
     /// The coarse cell size (default twice the scenario's).
     #[arg(long, value_name = "LENGTH")]
     pub coarse_cell: Option<String>,
@@ -480,8 +482,21 @@ fn free_parameters(problem: &Problem) -> usize {
     ranged.saturating_sub(problem.polytope.equalities.len())
 }
 
+/// A setting of the command line, else of the file, else auto.
+fn setting(flag: Option<Switch>, file: Option<bool>) -> Switch {
+    flag.unwrap_or(match file {
+        Some(true) => Switch::On,
+        Some(false) => Switch::Off,
+        None => Switch::Auto,
+    })
+}
+
 fn plan(args: &Args, scenario: &Scenario, problem: &Problem) -> Result<Plan, String> {
     let free = free_parameters(problem);
+    let settings = &scenario.solver;
+    let global_switch = setting(args.global, settings.global);
+    let coarse_switch = setting(args.coarse, settings.coarse);
+    let samples = args.samples.or(settings.samples.map(|n| n as u64));
     let budget = scenario.solver.max_evaluations;
     let sized = |samples: Option<u64>| {
         let mut global = Global::sized(free, budget);
@@ -493,7 +508,7 @@ fn plan(args: &Args, scenario: &Scenario, problem: &Problem) -> Result<Plan, Str
     let large = scenario.workcell.n_cells() >= COARSE_TO_FINE_CELLS;
     let consistent = scenario.objective.model == crate::ir::Model::Consistent;
     let asked = args.coarse_cell.is_some() || args.coarse_image.is_some();
-    let wanted = match args.coarse {
+    let wanted = match coarse_switch {
         Switch::Off if asked => {
             return Err(
                 "--coarse-cell and --coarse-image set up coarse-to-fine, which --coarse off turns off"
@@ -501,7 +516,7 @@ fn plan(args: &Args, scenario: &Scenario, problem: &Problem) -> Result<Plan, Str
             );
         }
         Switch::Off => false,
-        Switch::On | Switch::Auto if asked || args.coarse == Switch::On => {
+        Switch::On | Switch::Auto if asked || coarse_switch == Switch::On => {
             if !consistent {
                 return Err(
                     "coarse-to-fine needs the consistent model: the paper's model answers differently at every resolution (docs/model.md section 10)"
@@ -512,9 +527,12 @@ fn plan(args: &Args, scenario: &Scenario, problem: &Problem) -> Result<Plan, Str
         }
         _ => consistent && large && free > 0,
     };
-    let global = match (args.global, args.samples) {
+    let global = match (global_switch, samples) {
         (Switch::Off, Some(_)) => {
-            return Err("--samples sizes the global phase, which --global off turns off".into());
+            return Err(
+                "--samples (or the file's `samples`) sizes the global phase, which `global off` turns off"
+                    .into(),
+            );
         }
         (Switch::Off, None) => None,
         (Switch::On, samples) => Some(sized(samples)),
@@ -524,7 +542,7 @@ fn plan(args: &Args, scenario: &Scenario, problem: &Problem) -> Result<Plan, Str
         (Switch::Auto, None) if wanted || !large => Global::auto(free, budget),
         (Switch::Auto, None) => None,
     };
-    let starts = match args.starts {
+    let starts = match args.starts.or(settings.starts.map(|n| n as u64)) {
         Some(n) => n as usize,
         None if global.is_some() => Global::DEFAULT_STARTS,
         None => 1,

@@ -487,6 +487,12 @@ pub struct Objective {
 pub enum SolverStmt {
     MeshTolerance(Quantity, Span),
     Evaluations(Spanned<String>, Span),
+    /// `global auto|on|off`.
+    Global(Spanned<String>, Span),
+    Samples(Spanned<String>, Span),
+    Starts(Spanned<String>, Span),
+    /// `coarse auto|on|off`.
+    Coarse(Spanned<String>, Span),
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -420,6 +420,12 @@ impl Builder {
                     Rule::mesh_tolerance => {
                         SolverStmt::MeshTolerance(self.quantity(next(&mut parts)), s_span)
                     }
+                    Rule::solver_global => SolverStmt::Global(self.text(&next(&mut parts)), s_span),
+                    Rule::solver_samples => {
+                        SolverStmt::Samples(self.text(&next(&mut parts)), s_span)
+                    }
+                    Rule::solver_starts => SolverStmt::Starts(self.text(&next(&mut parts)), s_span),
+                    Rule::solver_coarse => SolverStmt::Coarse(self.text(&next(&mut parts)), s_span),
                     _ => SolverStmt::Evaluations(self.text(&next(&mut parts)), s_span),
                 }
             })
