@@ -328,7 +328,7 @@ fn the_global_phase_and_coarse_to_fine_are_in_the_result() {
         levels[0].as_u64().unwrap() + levels[1].as_u64().unwrap(),
         result["evaluations"].as_u64().unwrap()
     );
-    assert_eq!(search["switch_mesh"], 0.02);
+    assert_eq!(search["switch_mesh"], 0.04);
     let switched = search["switched_at_iteration"].as_u64().unwrap() as usize;
     let history = result["history"].as_array().unwrap();
     assert!(

@@ -92,7 +92,7 @@ pub struct Args {
     pub coarse_image: Option<String>,
     /// The mesh size at which the screening local searches stop and the
     /// finalists go on (at the scenario's resolution, with coarse-to-fine);
-    /// default twice the tolerance, at most 0.25.
+    /// default 4 times the tolerance, at most 0.25.
     #[arg(long, value_name = "X")]
     pub switch_mesh: Option<f64>,
     /// How many of the best distinct screening results are searched on to

@@ -243,10 +243,14 @@ pub struct Refine {
 }
 
 impl Refine {
-    /// The switch mesh is this many times the tolerance by default
-    /// (measured on example C at full resolution: 4 gave 142 evaluations in
-    /// the final phase, 2 gives 85, with as good a J).
-    pub const SWITCH_FACTOR: f64 = 2.0;
+    /// The switch mesh is this many times the tolerance by default.
+    /// Measured with the final phase's mesh capped at the switch mesh:
+    /// example C at full resolution, 4 gives 535 coarse and 73 fine
+    /// evaluations (49 s), 2 gave 845 and 85 (63 to 74 s) for a J 0.002 %
+    /// higher; on scenarios/table-two-operators.cell 2 stopped 2 % above the
+    /// plain local search (a valley 2 cm wide that its last polls stepped
+    /// over), 4 ends 0.14 % below it.
+    pub const SWITCH_FACTOR: f64 = 4.0;
     /// Finalists by default.
     pub const DEFAULT_FINALISTS: usize = 1;
 
