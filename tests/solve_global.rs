@@ -311,3 +311,62 @@ fn malformed_settings_are_refused() {
     };
     assert!(solve(&m.problem, &plain, &empty, &mut Silent).is_err());
 }
+
+#[test]
+fn the_final_phase_keeps_a_quarter_of_the_budget() {
+    let m = Multimodal::new(Landscape::Wells, 3);
+    let coarse = counted(&m, 0.01);
+    let fine = counted(&m, 0.0);
+    for budget in [1, 2, 5, 20, 37] {
+        let options = Options {
+            max_evaluations: budget,
+            ..refine_options(3)
+        };
+        let result =
+            solve_coarse_to_fine(&m.problem, &coarse, &fine, &options, &mut Silent, None).unwrap();
+        assert!(result.evaluations <= budget, "{budget}");
+        // The fine objective is always reached, and gives the value.
+        assert_eq!(result.best_level, 1, "{budget}");
+        assert!(result.level_evaluations[1] >= 1, "{budget}");
+        assert!(
+            result.level_evaluations[0] <= budget - budget.div_ceil(4),
+            "{budget}"
+        );
+        assert!(result.best_value.is_some(), "{budget}");
+    }
+}
+
+#[test]
+fn checkpoints_of_another_number_of_objectives_are_refused_and_the_tolerance_may_change() {
+    let m = Multimodal::new(Landscape::Wells, 3);
+    let plain = |s: &[f64]| m.value(s);
+    let options = Options {
+        threads: 1,
+        ..refine_options(3)
+    };
+    let mut keeper = Keeper::default();
+    let whole = solve(&m.problem, &plain, &options, &mut keeper).unwrap();
+    let checkpoint = Checkpoint::from_json(&keeper.checkpoints[5]).unwrap();
+    let coarse = counted(&m, 0.01);
+    let refused = solve_coarse_to_fine(
+        &m.problem,
+        &coarse,
+        &plain,
+        &options,
+        &mut Silent,
+        Some(&checkpoint),
+    );
+    assert!(refused.is_err());
+    // A smaller tolerance on resume (and with it another default switch
+    // mesh) is accepted; the switch mesh in force stays the checkpoint's.
+    let tighter = Options {
+        mesh_tolerance: 0.005,
+        refine: Some(Refine {
+            switch_mesh: 0.02,
+            finalists: 1,
+        }),
+        ..options.clone()
+    };
+    let resumed = resume(&m.problem, &plain, &tighter, &mut Silent, &checkpoint).unwrap();
+    assert!(resumed.best_value.unwrap() <= whole.best_value.unwrap() + 1e-12);
+}

@@ -182,8 +182,9 @@ impl Checker {
     }
 }
 
-/// The largest `samples` (as `cellc solve --samples`).
-pub const MAX_SAMPLES: u64 = 100_000;
+/// The largest `samples` (as `cellc solve --samples`: the scrambled Sobol
+/// sequence's length).
+pub const MAX_SAMPLES: u64 = 65_536;
 /// The largest `starts` (as `cellc solve --starts`).
 pub const MAX_STARTS: u64 = 1000;
 

@@ -75,7 +75,7 @@ pub struct Args {
     pub global: Option<Switch>,
     /// Points of the global phase's sample (default 10 (n + 1) for n free
     /// parameters, at most a fifth of the budget).
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=65_536))]
     pub samples: Option<u64>,
     /// Coarse-to-fine: the global phase and the early iterations at a
     /// coarser resolution. auto turns it on under the consistent model for
@@ -554,15 +554,28 @@ fn plan(args: &Args, scenario: &Scenario, problem: &Problem) -> Result<Plan, Str
         let initial = Options::default().initial_mesh;
         let defaults = Refine::default_for(tolerance, initial);
         let switch_mesh = args.switch_mesh.unwrap_or(defaults.switch_mesh);
-        if !(switch_mesh > tolerance && switch_mesh <= initial) {
-            return Err(format!(
-                "--switch-mesh {switch_mesh}: the switch mesh must lie above the tolerance {tolerance} and at most at {initial}"
-            ));
+        if args.switch_mesh.is_none() && switch_mesh <= tolerance && !wanted {
+            // A tolerance of a quarter of the range or more leaves no room
+            // for screening: the local searches run to the tolerance.
+            None
+        } else {
+            if !(switch_mesh > tolerance && switch_mesh <= initial) {
+                let which = if args.switch_mesh.is_some() {
+                    format!("--switch-mesh {switch_mesh}")
+                } else {
+                    format!(
+                        "the default switch mesh {switch_mesh} (4 times the tolerance, at most {initial})"
+                    )
+                };
+                return Err(format!(
+                    "{which}: the switch mesh must lie above the tolerance {tolerance} and at most at {initial}; give another --switch-mesh or a smaller --tolerance, or --coarse off"
+                ));
+            }
+            Some(Refine {
+                switch_mesh,
+                finalists: args.finalists.map_or(defaults.finalists, |n| n as usize),
+            })
         }
-        Some(Refine {
-            switch_mesh,
-            finalists: args.finalists.map_or(defaults.finalists, |n| n as usize),
-        })
     } else if args.switch_mesh.is_some() || args.finalists.is_some() {
         return Err(
             "--switch-mesh and --finalists shape the global phase and coarse-to-fine, which are both off"
@@ -867,6 +880,7 @@ pub fn result_json(
                 "iterations": s.iterations,
                 "level": s.level,
                 "merged_into": s.merged_into,
+                "finalist": s.finalist,
             })
         })
         .collect();
@@ -980,7 +994,7 @@ pub fn result_table(
         out.push_str(&format!(
             "  global      {} sample points, {} local search(es), {merged} stopped in a basin already explored\n",
             result.samples,
-            result.starts.iter().filter(|s| s.level == 0).count(),
+            result.starts.iter().filter(|s| !s.finalist).count(),
         ));
     }
     if let (Some(coarse), [coarse_evaluations, fine_evaluations]) =

@@ -155,8 +155,9 @@ pub(crate) fn fingerprint(problem: &Problem, options: &Options) -> String {
     match options.refine {
         None => hash.number(0),
         Some(refine) => {
+            // Not the switch mesh: its default follows the tolerance, which
+            // may change on resume; the state keeps the one in force.
             hash.number(1);
-            hash.float(refine.switch_mesh);
             hash.number(refine.finalists as u64);
         }
     }

@@ -110,6 +110,10 @@ pub(crate) struct State {
     pub run: Option<Run>,
     /// Distinct evaluations per objective.
     pub level_evaluations: Vec<usize>,
+    /// The switch mesh of screening and coarse-to-fine, fixed when the
+    /// search began (its default follows the tolerance, which may change on
+    /// resume).
+    pub switch_mesh: f64,
     /// Cache index of the best point over all starts.
     pub best: Option<usize>,
     pub summaries: Vec<StartSummary>,
@@ -189,10 +193,13 @@ impl<'a> Engine<'a> {
             None => options.starts.max(1) - 1,
         };
         let mut points = vec![origin.clone()];
+        // A projected point may sit 1e-9 outside a face: only those the
+        // guard would take without counting them infeasible are kept.
         points.extend(
             feasible_points(problem, extra, options.seed)
                 .iter()
-                .map(|s| space.to_y(s)),
+                .map(|s| space.to_y(s))
+                .filter(|y| problem.polytope.contains(&space.to_s(y), STRICT_TOLERANCE)),
         );
         let (phase, sample, start_points) = match global {
             Some(_) => (Phase::Global, points, Vec::new()),
@@ -205,6 +212,13 @@ impl<'a> Engine<'a> {
                     return Err(SolveError::CheckpointMismatch(why));
                 }
                 let mut state = c.state.clone();
+                if state.level_evaluations.len() != objectives.len() {
+                    return Err(SolveError::CheckpointMismatch(format!(
+                        "the checkpoint was written by a search with {} objective(s), this one has {} (coarse-to-fine on one side only)",
+                        state.level_evaluations.len(),
+                        objectives.len()
+                    )));
+                }
                 state.cache.rebuild_index();
                 state
             }
@@ -226,6 +240,7 @@ impl<'a> Engine<'a> {
                 start: 0,
                 run: None,
                 level_evaluations: vec![0; objectives.len()],
+                switch_mesh: options.refine.map_or(0.0, |r| r.switch_mesh),
                 best: None,
                 summaries: Vec::new(),
             },
@@ -253,9 +268,12 @@ impl<'a> Engine<'a> {
                 break StopReason::Interrupted;
             }
             if self.state.phase == Phase::Global {
-                if self.state.samples_done < self.state.sample.len() {
+                if self.state.samples_done < self.state.sample.len() && !self.screening_spent() {
                     match self.sample_chunk() {
                         Ok(()) => self.record(StepKind::Sample, observer),
+                        // The final phase's reserve reached: a chunk cut
+                        // short is not recorded (a resume replays it).
+                        Err(StopReason::EvaluationBudget) if self.screening_spent() => {}
                         Err(reason) => break reason,
                     }
                 } else {
@@ -299,6 +317,9 @@ impl<'a> Engine<'a> {
             }
             match self.iterate() {
                 Ok(step) => self.record(step, observer),
+                // Screening cut short by the final phase's reserve: the
+                // iteration is not recorded; the next turn closes the start.
+                Err(StopReason::EvaluationBudget) if self.screening_spent() => {}
                 Err(reason) => break reason,
             }
         };
@@ -315,7 +336,7 @@ impl<'a> Engine<'a> {
     /// The mesh size that ends a start in the current phase.
     fn tolerance(&self) -> f64 {
         match (self.state.phase, self.options.refine) {
-            (Phase::Local, Some(refine)) => refine.switch_mesh,
+            (Phase::Local, Some(_)) => self.state.switch_mesh,
             _ => self.options.mesh_tolerance,
         }
     }
@@ -323,17 +344,27 @@ impl<'a> Engine<'a> {
     /// Whether the local (screening) phase has spent its share of the
     /// budget, three quarters, when a final phase follows.
     fn screening_spent(&self) -> bool {
-        let max = self.options.max_evaluations;
-        self.state.phase == Phase::Local
+        self.state.phase != Phase::Final
             && self.options.refine.is_some()
-            && self.state.evaluations >= max - max / 4
+            && self.state.evaluations >= self.limit()
+    }
+
+    /// The evaluations the current phase may reach: the whole budget, less
+    /// a quarter (rounded up) before a final phase.
+    fn limit(&self) -> usize {
+        let max = self.options.max_evaluations;
+        if self.options.refine.is_some() && self.state.phase != Phase::Final {
+            max - max.div_ceil(4)
+        } else {
+            max
+        }
     }
 
     /// The largest mesh of the current phase: the final phase polishes, so
     /// its mesh never grows beyond the switch mesh it starts from.
     fn max_mesh(&self) -> f64 {
         match (self.state.phase, self.options.refine) {
-            (Phase::Final, Some(refine)) => refine.switch_mesh,
+            (Phase::Final, Some(_)) => self.state.switch_mesh,
             _ => self.options.initial_mesh,
         }
     }
@@ -447,7 +478,7 @@ impl<'a> Engine<'a> {
         let value = self.evaluate(std::slice::from_ref(&y))?[0];
         let mesh = match (self.space.dim(), self.state.phase, self.options.refine) {
             (0, _, _) => 0.0,
-            (_, Phase::Final, Some(refine)) => refine.switch_mesh,
+            (_, Phase::Final, Some(_)) => self.state.switch_mesh,
             _ => self.options.initial_mesh,
         };
         self.state.run = Some(Run {
@@ -480,6 +511,7 @@ impl<'a> Engine<'a> {
             iterations: run.iterations,
             level: self.state.level,
             merged_into: None,
+            finalist: self.state.phase == Phase::Final,
         }
     }
 
@@ -659,10 +691,7 @@ impl<'a> Engine<'a> {
                 pending.push((i, key));
             }
         }
-        let remaining = self
-            .options
-            .max_evaluations
-            .saturating_sub(self.state.evaluations);
+        let remaining = self.limit().saturating_sub(self.state.evaluations);
         let truncated = pending.len() > remaining;
         pending.truncate(remaining);
         // The guard: map to problem units and re-check every original row.

@@ -354,6 +354,8 @@ pub struct StartSummary {
     pub level: usize,
     /// The earlier search whose basin this one fell into (it was stopped).
     pub merged_into: Option<usize>,
+    /// A search of the final phase (else a screening or plain local one).
+    pub finalist: bool,
 }
 
 /// The result of a search.
