@@ -400,9 +400,16 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         (None, None) => crate::solve::solve(&problem, &cost, &options, &mut observer),
     };
     if let Ok(mut status) = status.lock() {
-        if status.line.is_plain() && outcome.is_ok() {
+        if status.line.is_plain()
+            && let Ok(result) = &outcome
+        {
             let message = status.message();
-            status.line.say(&format!("search finished at {message}"));
+            let verb = match result.stop_reason {
+                StopReason::Interrupted => "interrupted",
+                StopReason::EvaluationBudget => "stopped (evaluation budget spent)",
+                StopReason::MeshBelowTolerance => "finished",
+            };
+            status.line.say(&format!("search {verb} at {message}"));
         }
         status.line.finish();
     }
