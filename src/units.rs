@@ -161,6 +161,24 @@ pub fn show(value_si: f64, unit_name: &str) -> String {
     }
 }
 
+/// A point or vector for messages: `(1.5, -0.25, 0)`, three decimals at
+/// most, trailing zeros and a negative zero dropped.
+pub fn show_point(p: [f64; 3]) -> String {
+    let each: Vec<String> = p
+        .iter()
+        .map(|&x| {
+            let text = format!("{x:.3}");
+            let text = text.trim_end_matches('0').trim_end_matches('.');
+            if text == "-0" {
+                "0".to_string()
+            } else {
+                text.to_string()
+            }
+        })
+        .collect();
+    format!("({})", each.join(", "))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,24 +7,11 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use cellc::solve::analytic::{Analytic, Family};
 use cellc::solve::{
-    Checkpoint, Objective, Observer, Options, Polling, Problem, Silent, SolveResult, StopReason,
-    resume, solve,
+    Checkpoint, Objective, Options, Polling, Problem, Silent, SolveResult, StopReason, resume,
+    solve,
 };
 
-/// Keeps every checkpoint as JSON.
-#[derive(Default)]
-struct Keeper {
-    checkpoints: Vec<String>,
-}
-
-impl Observer for Keeper {
-    fn wants_checkpoints(&self) -> bool {
-        true
-    }
-    fn checkpoint(&mut self, checkpoint: &Checkpoint) {
-        self.checkpoints.push(checkpoint.to_json());
-    }
-}
+use cellc::solve::analytic::Keeper;
 
 fn rosenbrock4() -> Analytic {
     Analytic::new(Family::Rosenbrock, 4)

@@ -7,23 +7,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use cellc::solve::multimodal::{Landscape, Multimodal};
 use cellc::solve::{
-    Checkpoint, Global, Objective, Observer, Options, Refine, Silent, SolveResult, StepKind,
-    resume, solve, solve_coarse_to_fine,
+    Checkpoint, Global, Objective, Options, Refine, Silent, SolveResult, StepKind, resume, solve,
+    solve_coarse_to_fine,
 };
 
-#[derive(Default)]
-struct Keeper {
-    checkpoints: Vec<String>,
-}
-
-impl Observer for Keeper {
-    fn wants_checkpoints(&self) -> bool {
-        true
-    }
-    fn checkpoint(&mut self, checkpoint: &Checkpoint) {
-        self.checkpoints.push(checkpoint.to_json());
-    }
-}
+use cellc::solve::analytic::Keeper;
 
 fn global_options(n: usize) -> Options {
     Options {

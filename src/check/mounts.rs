@@ -152,21 +152,7 @@ impl Checker {
 }
 
 /// `(1.2, 0, 0.35)`, metres to the millimetre, for messages.
-pub(super) fn show_point(p: Vec3) -> String {
-    let each: Vec<String> = p
-        .iter()
-        .map(|&x| {
-            let text = format!("{x:.3}");
-            let text = text.trim_end_matches('0').trim_end_matches('.');
-            if text == "-0" {
-                "0".to_string()
-            } else {
-                text.to_string()
-            }
-        })
-        .collect();
-    format!("({})", each.join(", "))
-}
+pub(super) use crate::units::show_point;
 
 /// The points of `shape` at least `depth_m` inside it (itself a shape of
 /// the same kind: every `ir::Shape` erodes to one); `None` when nothing is

@@ -20,7 +20,7 @@ use super::{Checker, codes};
 use crate::diag::Diagnostic;
 use crate::ir::{Mount, Orientation, Scenario, Sensor, Span, Vec3};
 use crate::lower::Grid;
-use crate::lower::geom::{cross, dot, norm, normalize, scale, sub};
+use crate::lower::geom::{circle_axes, dot, norm, normalize, scale, sub};
 use crate::lower::incidence::RangeAndSlices;
 use crate::lower::view::ViewRegion;
 use crate::polytope::Polytope;
@@ -306,8 +306,7 @@ fn circle_hull(sensor: &Sensor) -> Option<(AffineMount, Polytope)> {
         return None;
     };
     let normal = normalize(*normal)?;
-    let u = normalize(sub(*start_dir, scale(normal, dot(*start_dir, normal))))?;
-    let v = cross(normal, u);
+    let (u, v) = circle_axes(normal, *start_dir)?;
     let row = |coeffs: Vec3, rhs: f64| crate::polytope::Row {
         coeffs: coeffs.to_vec(),
         rhs,
@@ -415,8 +414,7 @@ fn circle_through(
         return None;
     };
     let normal = normalize(*normal)?;
-    let u = normalize(sub(*start_dir, scale(normal, dot(*start_dir, normal))))?;
-    let v = cross(normal, u);
+    let (u, v) = circle_axes(normal, *start_dir)?;
     let d = sub(target, *centre_m);
     let (x, y) = (dot(d, u), dot(d, v));
     if dot(d, normal).abs() > TARGET_TOLERANCE_M

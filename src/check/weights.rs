@@ -48,13 +48,7 @@ impl Checker {
         robot: &Robot,
         contacts: &SampleContacts,
     ) {
-        let free: Vec<&Vec<f64>> = contacts
-            .configs
-            .iter()
-            .zip(&contacts.collisions)
-            .filter(|(_, collision)| collision.is_none())
-            .map(|(q, _)| q)
-            .collect();
+        let free = contacts.free_configs();
         let n = free.len();
         if n == 0 {
             return; // `no_free_sample`, when there are configurations at all

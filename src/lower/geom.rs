@@ -46,6 +46,14 @@ pub fn normalize(a: Vec3) -> Option<Vec3> {
     }
 }
 
+/// The in-plane axes `(u, v)` of a circle with unit `normal`: `u` is
+/// `start_dir` made perpendicular to the normal (so a slightly tilted one
+/// still gives a point on the circle), `v = normal x u`.
+pub fn circle_axes(normal: Vec3, start_dir: Vec3) -> Option<(Vec3, Vec3)> {
+    let u = normalize(sub(start_dir, scale(normal, dot(start_dir, normal))))?;
+    Some((u, cross(normal, u)))
+}
+
 /// `m * v` for a row-major matrix.
 pub fn mat_vec(m: &Mat3, v: Vec3) -> Vec3 {
     [dot(m[0], v), dot(m[1], v), dot(m[2], v)]

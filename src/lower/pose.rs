@@ -3,7 +3,7 @@
 //! sensor-separation penalty of the cost (docs/model.md section 7).
 
 use super::SensorPose;
-use super::geom::{add, cross, dot, from_columns, norm, normalize, scale, sub};
+use super::geom::{add, circle_axes, cross, from_columns, norm, normalize, scale, sub};
 use crate::ir::{Mount, Objective, Orientation, Scenario, Sensor, Vec3};
 
 /// Why a sensor has no pose at some s.
@@ -165,11 +165,8 @@ pub fn circle_position(sensor: &Sensor, at_value: f64) -> Result<Vec3, PoseError
         return Err(degenerate("the circle of a mount that is not one"));
     };
     let normal = normalize(*normal).ok_or_else(|| degenerate("the circle normal"))?;
-    // The start direction is made perpendicular to the normal, so a
-    // slightly tilted one still gives a point on the circle.
-    let u = normalize(sub(*start_dir, scale(normal, dot(*start_dir, normal))))
-        .ok_or_else(|| degenerate("the circle start direction"))?;
-    let v = cross(normal, u);
+    let (u, v) =
+        circle_axes(normal, *start_dir).ok_or_else(|| degenerate("the circle start direction"))?;
     let t = from_rad + at_value * (to_rad - from_rad);
     let position_m = add(
         *centre_m,
@@ -207,7 +204,7 @@ pub fn separation_penalty(positions_m: &[Vec3], objective: &Objective) -> f64 {
 mod tests {
     use super::*;
     use crate::ir::{Affine, SensorKind};
-    use crate::lower::geom::{column, mat_vec};
+    use crate::lower::geom::{column, dot, mat_vec};
     use crate::lower::testing;
 
     fn one_sensor(sensor: Sensor) -> Scenario {

@@ -295,10 +295,29 @@ pub struct SampleContacts {
     pub n_obstacles: usize,
 }
 
+/// The shapes of the obstacles the robot is `mounted on`.
+fn mounting_shapes<'a>(robot: &Robot, obstacles: &'a [crate::ir::Obstacle]) -> Vec<&'a Shape> {
+    robot
+        .mounted_on
+        .iter()
+        .filter_map(|&o| obstacles.get(o).map(|o| &o.shape))
+        .collect()
+}
+
 impl SampleContacts {
     /// The samples that count in P_R.
     pub fn n_free(&self) -> usize {
         self.collisions.iter().filter(|c| c.is_none()).count()
+    }
+
+    /// The configurations that count in P_R (free of collisions), in order.
+    pub fn free_configs(&self) -> Vec<&Vec<f64>> {
+        self.configs
+            .iter()
+            .zip(&self.collisions)
+            .filter(|(_, collision)| collision.is_none())
+            .map(|(q, _)| q)
+            .collect()
     }
 
     /// The (body, obstacle) pairs that meet in every sample, the obstacle
@@ -412,18 +431,8 @@ pub fn robot_prior(
     on_sample: &(dyn Fn() + Sync),
 ) -> Vec<f64> {
     let contacts = sample_contacts(robot, obstacles);
-    let mounts: Vec<&Shape> = robot
-        .mounted_on
-        .iter()
-        .filter_map(|&o| obstacles.get(o).map(|o| &o.shape))
-        .collect();
-    let samples: Vec<&Vec<f64>> = contacts
-        .configs
-        .iter()
-        .zip(&contacts.collisions)
-        .filter(|(_, collision)| collision.is_none())
-        .map(|(q, _)| q)
-        .collect();
+    let mounts = mounting_shapes(robot, obstacles);
+    let samples = contacts.free_configs();
     // The dropped samples are done too, as far as a progress bar goes.
     for _ in samples.len()..contacts.collisions.len() {
         on_sample();
@@ -520,18 +529,11 @@ pub fn robot_prior_volume(
     // As `robot_prior`: only the collision-free samples count, and a
     // fastened body's part inside its mounting obstacle is the obstacle's.
     let contacts = sample_contacts(robot, obstacles);
-    let mounts: Vec<Shape> = robot
-        .mounted_on
-        .iter()
-        .filter_map(|&o| obstacles.get(o).map(|o| o.shape.clone()))
+    let mounts: Vec<Shape> = mounting_shapes(robot, obstacles)
+        .into_iter()
+        .cloned()
         .collect();
-    let samples: Vec<&Vec<f64>> = contacts
-        .configs
-        .iter()
-        .zip(&contacts.collisions)
-        .filter(|(_, collision)| collision.is_none())
-        .map(|(q, _)| q)
-        .collect();
+    let samples = contacts.free_configs();
     let n_cells = grid.n_cells();
     let mut volume = RobotVolume {
         p_robot: vec![0.0; n_cells],

@@ -111,18 +111,4 @@ fn sensors_seeing_nothing(scenario: &Scenario, evaluation: &Evaluation) -> Vec<D
 }
 
 /// `(1.25, 0, 0.5)`: a vector in messages, to the millimetre.
-fn vector(v: [f64; 3]) -> String {
-    let each: Vec<String> = v
-        .iter()
-        .map(|x| {
-            let text = format!("{:.3}", x);
-            let text = text.trim_end_matches('0').trim_end_matches('.');
-            if text == "-0" {
-                "0".to_string()
-            } else {
-                text.to_string()
-            }
-        })
-        .collect();
-    format!("({})", each.join(", "))
-}
+use crate::units::show_point as vector;

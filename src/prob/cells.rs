@@ -132,11 +132,24 @@ trait Rule: Copy + Send + Sync {
     /// The accumulators' starting value.
     const NEUTRAL: f64;
     /// The entry's chord, when the rule uses it (else not even loaded).
-    fn chord(chords: &[f64], e: usize) -> f64;
-    /// The entry's complements `(1 - o, 1 - r)` from its cell's values.
-    fn complement(values: [f64; 2], chord_m: f64) -> [f64; 2];
+    #[inline(always)]
+    fn chord(_chords: &[f64], _e: usize) -> f64 {
+        0.0
+    }
+    /// The entry's complements `(1 - o, 1 - r)` from its cell's values
+    /// (the paper's rules gather the complements themselves).
+    #[inline(always)]
+    fn complement(values: [f64; 2], _chord_m: f64) -> [f64; 2] {
+        values
+    }
     fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, chord_m: f64);
-    fn merge(total: &mut Accumulator, a: &Accumulator);
+    /// Chunks' accumulators add up (the union overrides this: they multiply).
+    #[inline(always)]
+    fn merge(total: &mut Accumulator, a: &Accumulator) {
+        total.ga += a.ga;
+        total.vda += a.vda;
+        total.weight += a.weight;
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -148,14 +161,6 @@ struct ChordRule;
 
 impl Rule for UnionRule {
     const NEUTRAL: f64 = 1.0;
-    #[inline(always)]
-    fn chord(_: &[f64], _: usize) -> f64 {
-        0.0
-    }
-    #[inline(always)]
-    fn complement(values: [f64; 2], _: f64) -> [f64; 2] {
-        values
-    }
     #[inline(always)]
     fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, _: f64) {
         a.ga *= 1.0 - p_ga;
@@ -173,24 +178,10 @@ impl Rule for UnionRule {
 impl Rule for MeanRule {
     const NEUTRAL: f64 = 0.0;
     #[inline(always)]
-    fn chord(_: &[f64], _: usize) -> f64 {
-        0.0
-    }
-    #[inline(always)]
-    fn complement(values: [f64; 2], _: f64) -> [f64; 2] {
-        values
-    }
-    #[inline(always)]
     fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, _: f64) {
         a.ga += p_ga;
         a.vda += p_vda;
         a.weight += 1.0;
-    }
-    #[inline(always)]
-    fn merge(total: &mut Accumulator, a: &Accumulator) {
-        total.ga += a.ga;
-        total.vda += a.vda;
-        total.weight += a.weight;
     }
 }
 
@@ -214,12 +205,6 @@ impl Rule for ChordRule {
         a.ga += chord_m * p_ga;
         a.vda += chord_m * p_vda;
         a.weight += chord_m;
-    }
-    #[inline(always)]
-    fn merge(total: &mut Accumulator, a: &Accumulator) {
-        total.ga += a.ga;
-        total.vda += a.vda;
-        total.weight += a.weight;
     }
 }
 

@@ -194,3 +194,19 @@ impl super::Objective for Recorder<'_> {
         Ok(v)
     }
 }
+
+/// An observer that keeps every checkpoint as JSON, for the tests that
+/// resume from each of them.
+#[derive(Default)]
+pub struct Keeper {
+    pub checkpoints: Vec<String>,
+}
+
+impl super::Observer for Keeper {
+    fn wants_checkpoints(&self) -> bool {
+        true
+    }
+    fn checkpoint(&mut self, checkpoint: &super::Checkpoint) {
+        self.checkpoints.push(checkpoint.to_json());
+    }
+}
