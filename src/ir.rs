@@ -125,6 +125,17 @@ pub enum Shape {
         b_m: Vec3,
         radius_m: f64,
     },
+    /// A closed triangle mesh read from a file, as its voxel solid in the
+    /// mesh's own frame (`mesh::voxel::Solid`: every voxel the mesh
+    /// encloses or passes through, grown by any padding), placed in the
+    /// parent frame: a point `p` is inside when `rotation^T (p -
+    /// translation_m)` is inside the solid. The only shape that need not
+    /// be convex.
+    Mesh {
+        solid: std::sync::Arc<crate::mesh::voxel::Solid>,
+        rotation: Mat3,
+        translation_m: Vec3,
+    },
 }
 
 /// A static obstacle (wall, table, pillar): P_O = 1 for every cell whose
@@ -714,6 +725,10 @@ impl Robot {
                     Shape::Cylinder { radius_m, .. }
                     | Shape::Sphere { radius_m, .. }
                     | Shape::Capsule { radius_m, .. } => 2.0 * radius_m,
+                    // A mesh link's padding is in its solid already.
+                    Shape::Mesh { solid, .. } => {
+                        return solid.typical_thickness_m();
+                    }
                 },
             };
             core + 2.0 * padding_m

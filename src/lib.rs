@@ -16,6 +16,7 @@ pub mod ir;
 pub mod limits;
 pub mod lower;
 pub mod lsp;
+pub mod mesh;
 pub mod polytope;
 pub mod prob;
 pub mod report;

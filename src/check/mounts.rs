@@ -66,6 +66,12 @@ impl Checker {
                         Some(inner) => {
                             affine_reach(placements, &start, &mount, inner, &obstacle.shape)
                         }
+                        // A mesh: whether the start placement is inside.
+                        None if matches!(obstacle.shape, Shape::Mesh { .. })
+                            && contains(&obstacle.shape, mount.at(&start)) =>
+                        {
+                            Reach::Sometimes(start.clone())
+                        }
                         None => Reach::Never,
                     })
                     .collect(),
@@ -165,6 +171,9 @@ pub(super) fn interior(shape: &Shape, depth_m: f64) -> Option<Shape> {
             length_m, radius_m, ..
         } => *length_m > 0.0 && *radius_m > 0.0,
         Shape::Sphere { radius_m, .. } | Shape::Capsule { radius_m, .. } => *radius_m > 0.0,
+        // A mesh does not erode to a convex shape: its mounts are checked
+        // point by point (`check_mounts`).
+        Shape::Mesh { .. } => false,
     };
     solid.then_some(inner)
 }
@@ -284,6 +293,8 @@ fn placements_point(placements: &Polytope) -> Option<Vec<f64>> {
 fn nearest_inside(placements: &Polytope, mount: &AffineMount, inner: &Shape) -> Option<Vec<f64>> {
     let n = placements.dim;
     let (program, g, h, radius) = match inner {
+        // `interior` never erodes a mesh to a convex shape.
+        Shape::Mesh { .. } => return None,
         Shape::Sphere { centre_m, radius_m } => {
             let program = Program::over(placements, 0);
             let g: Vec<Vec<f64>> = (0..3).map(|a| mount.row_in(a, n)).collect();

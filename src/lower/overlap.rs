@@ -39,7 +39,53 @@ pub fn shapes_meet(a: &Shape, b: &Shape) -> bool {
     {
         return false;
     }
-    distance(a, b) <= CONTACT_TOLERANCE_M
+    match (a, b) {
+        (Shape::Mesh { .. }, _) => mesh_meets(a, b),
+        (_, Shape::Mesh { .. }) => mesh_meets(b, a),
+        _ => distance(a, b) <= CONTACT_TOLERANCE_M,
+    }
+}
+
+/// Whether the mesh `mesh` meets `other` (any shape, a mesh too): the
+/// occupied blocks of the mesh's voxel solid near `other` are tested as
+/// boxes, and in a block that meets it, each occupied voxel as a box
+/// (GJK for a convex `other`, the same descent into `other`'s voxels for
+/// a mesh).
+fn mesh_meets(mesh: &Shape, other: &Shape) -> bool {
+    let Shape::Mesh {
+        solid,
+        rotation,
+        translation_m,
+    } = mesh
+    else {
+        return false;
+    };
+    // `other`'s box in the mesh's frame.
+    let (lo, hi) = bounding_box(other);
+    let centre = scale(add(lo, hi), 0.5);
+    let half = scale(sub(hi, lo), 0.5);
+    let local_centre = super::geom::mat_t_vec(rotation, sub(centre, *translation_m));
+    let mut reach = [0.0; 3];
+    for (c, r) in reach.iter_mut().enumerate() {
+        *r = (0..3).map(|a| rotation[a][c].abs() * half[a]).sum();
+    }
+    let slack = CONTACT_TOLERANCE_M + solid.voxel_m;
+    let local_lo = std::array::from_fn(|a| local_centre[a] - reach[a] - slack);
+    let local_hi = std::array::from_fn(|a| local_centre[a] + reach[a] + slack);
+    let as_box = |local_centre: Vec3, half_m: f64| Shape::Box {
+        centre_m: add(*translation_m, super::geom::mat_vec(rotation, local_centre)),
+        half_extent_m: [half_m; 3],
+        rotation: *rotation,
+    };
+    let voxel_half = 0.5 * solid.voxel_m;
+    solid.any_block(local_lo, local_hi, |block_lo, block_hi, block| {
+        let block_centre = scale(add(block_lo, block_hi), 0.5);
+        let block_half = 0.5 * (block_hi[0] - block_lo[0]);
+        shapes_meet(&as_box(block_centre, block_half), other)
+            && solid.any_voxel_in_block(block, |voxel_centre| {
+                shapes_meet(&as_box(voxel_centre, voxel_half), other)
+            })
+    })
 }
 
 /// The Euclidean distance between two shapes, 0 when they meet. Degenerate
@@ -165,6 +211,8 @@ impl Core {
                     radius_m: 0.0,
                 }
             }
+            // Not convex: `shapes_meet` takes meshes apart into voxels.
+            Shape::Mesh { .. } => return None,
         };
         let points_finite = match &core.kind {
             Kind::Point(p) => finite(p),

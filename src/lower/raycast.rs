@@ -4,8 +4,11 @@
 //! with it (docs/collide.md); the consistent model's robot prior
 //! measures each cell's share inside the robot along lattice rows with it.
 //!
-//! Every shape of the IR is convex, so a line meets it in one closed interval
-//! (possibly a single point) or not at all. The functions here return that
+//! Every shape of the IR but a mesh is convex, so a line meets it in one
+//! closed interval (possibly a single point) or not at all; for a mesh the
+//! interval is the hull, from where the line first enters the solid to
+//! where it last leaves it (the collision check wants the nearest and the
+//! farthest point of a body on a ray, which the hull keeps). The functions here return that
 //! interval on the whole line, `origin + t dir` for every real t; callers clip
 //! it to `t >= 0` (the ray proper) and to the sensor range. With a unit `dir`,
 //! `t` is the Euclidean distance from the origin, which is the depth of
@@ -63,6 +66,17 @@ pub fn ray_interval(shape: &Shape, origin_m: Vec3, dir: Vec3) -> Option<Interval
         }
         Shape::Capsule { a_m, b_m, radius_m } => {
             capsule_interval(*a_m, *b_m, *radius_m, origin_m, dir)
+        }
+        Shape::Mesh {
+            solid,
+            rotation,
+            translation_m,
+        } => {
+            let o = mat_t_vec(rotation, sub(origin_m, *translation_m));
+            let d = mat_t_vec(rotation, dir);
+            solid
+                .line_hull_local(o, d)
+                .map(|(t_in, t_out)| Interval { t_in, t_out })
         }
     }
 }
@@ -310,6 +324,11 @@ impl Castable {
                     crate::lower::geom::add(*a_m, scale(ab, 0.5)),
                     0.5 * dot(ab, ab).sqrt() + radius_m,
                 )
+            }
+            Shape::Mesh { .. } => {
+                let (lo, hi) = crate::lower::shape::bounding_box(shape);
+                let half = scale(sub(hi, lo), 0.5);
+                (crate::lower::geom::add(lo, half), dot(half, half).sqrt())
             }
         };
         let radius_m = if radius_m.is_finite() {

@@ -116,6 +116,15 @@ pub fn shape_in_world(pose: &Isometry3<f64>, shape: &Shape) -> Shape {
             b_m: point(pose, *b_m),
             radius_m: *radius_m,
         },
+        Shape::Mesh {
+            solid,
+            rotation: local,
+            translation_m,
+        } => Shape::Mesh {
+            solid: solid.clone(),
+            rotation: mat_mul(&rotation, local),
+            translation_m: point(pose, *translation_m),
+        },
     }
 }
 
@@ -652,25 +661,19 @@ fn count_layer(
                     continue;
                 }
                 intervals.clear();
-                let along = |shape: &Shape| {
-                    super::raycast::ray_interval(shape, [0.0, y, z], [1.0, 0.0, 0.0])
-                        .map(|i| (i.t_in, i.t_out))
-                };
                 for (shape, fastened) in &shapes[first..] {
-                    let Some(interval) = along(shape) else {
-                        continue;
-                    };
                     if !*fastened {
-                        intervals.push(interval);
+                        row_intervals(grid, shape, y, z, intervals);
                         continue;
                     }
-                    // The part outside every mounting obstacle (the row
-                    // meets each, convex, in one interval).
-                    let mut pieces = vec![interval];
+                    // The part outside every mounting obstacle.
+                    let mut pieces = Vec::new();
+                    row_intervals(grid, shape, y, z, &mut pieces);
+                    let mut cuts = Vec::new();
                     for mount in mounts {
-                        let Some((c, d)) = along(mount) else {
-                            continue;
-                        };
+                        row_intervals(grid, mount, y, z, &mut cuts);
+                    }
+                    for &(c, d) in &cuts {
                         // [a, b] less [c, d]: what lies before c and after d.
                         pieces = pieces
                             .into_iter()
@@ -721,6 +724,43 @@ fn count_layer(
             }
         }
     }
+}
+
+/// Pushes the intervals of x where the lattice row `(y, z)` (a line
+/// along x) is inside `shape`: the one exact interval of a convex shape;
+/// for a mesh, the runs of the row's lattice points inside its solid,
+/// each from its first point to its last (so that `count_layer` counts
+/// exactly those points).
+fn row_intervals(grid: &Grid, shape: &Shape, y: f64, z: f64, out: &mut Vec<(f64, f64)>) {
+    let Shape::Mesh {
+        solid,
+        rotation,
+        translation_m,
+    } = shape
+    else {
+        if let Some(i) = super::raycast::ray_interval(shape, [0.0, y, z], [1.0, 0.0, 0.0]) {
+            out.push((i.t_in, i.t_out));
+        }
+        return;
+    };
+    let (lo, hi) = bounding_box(shape);
+    let Some((k0, k1)) = lattice_range(grid, 0, lo[0], hi[0]) else {
+        return;
+    };
+    // The row in the mesh's frame: the local point of x is base + x * dx.
+    let base = super::geom::mat_t_vec(rotation, sub([0.0, y, z], *translation_m));
+    let dx = super::geom::mat_t_vec(rotation, [1.0, 0.0, 0.0]);
+    let mut run: Option<(f64, f64)> = None;
+    for k in k0..=k1 {
+        let x = lattice_coordinate(grid, 0, k);
+        let local = [base[0] + x * dx[0], base[1] + x * dx[1], base[2] + x * dx[2]];
+        if solid.contains_local(local) {
+            run = Some(run.map_or((x, x), |(a, _)| (a, x)));
+        } else if let Some(done) = run.take() {
+            out.push(done);
+        }
+    }
+    out.extend(run);
 }
 
 /// The lattice coordinate `k` along axis `a`: the point `(k mod 3) - 1`

@@ -21,6 +21,11 @@ pub fn contains(shape: &Shape, point_m: Vec3) -> bool {
         } => cylinder_contains(*base_m, *axis, *length_m, *radius_m, point_m),
         Shape::Sphere { centre_m, radius_m } => sphere_contains(*centre_m, *radius_m, point_m),
         Shape::Capsule { a_m, b_m, radius_m } => capsule_contains(*a_m, *b_m, *radius_m, point_m),
+        Shape::Mesh {
+            solid,
+            rotation,
+            translation_m,
+        } => solid.contains_local(mat_t_vec(rotation, sub(point_m, *translation_m))),
     }
 }
 
@@ -120,6 +125,25 @@ pub fn bounding_box(shape: &Shape) -> (Vec3, Vec3) {
             }
             (lo, hi)
         }
+        Shape::Mesh {
+            solid,
+            rotation,
+            translation_m,
+        } => {
+            // The local box of the occupied voxels, turned: the box of a
+            // box is its centre plus the turned half extents' reach.
+            let Some((lo, hi)) = solid.local_bounds() else {
+                return ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            };
+            let centre = std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]));
+            let half: Vec3 = std::array::from_fn(|a| 0.5 * (hi[a] - lo[a]));
+            let centre = add(*translation_m, super::geom::mat_vec(rotation, centre));
+            let mut reach = [0.0; 3];
+            for (a, r) in reach.iter_mut().enumerate() {
+                *r = (0..3).map(|c| rotation[a][c].abs() * half[c]).sum();
+            }
+            (sub(centre, reach), add(centre, reach))
+        }
     }
 }
 
@@ -128,6 +152,10 @@ pub fn bounding_box(shape: &Shape) -> (Vec3, Vec3) {
 /// padding in radius and at both ends: a superset of the exact inflation
 /// (whose edges would be rounded) that stays an `ir::Shape`, so the on-line
 /// collision check can reuse it. A zero padding returns the shape unchanged.
+/// A mesh is returned unchanged: its padding is applied when its voxel
+/// solid is built (the checker builds a robot's mesh links with the
+/// robot's padding), since growing a solid is too costly to repeat for
+/// every configuration.
 pub fn inflate(shape: &Shape, padding_m: f64) -> Shape {
     if padding_m == 0.0 {
         return shape.clone();
@@ -165,6 +193,7 @@ pub fn inflate(shape: &Shape, padding_m: f64) -> Shape {
             b_m: *b_m,
             radius_m: radius_m + padding_m,
         },
+        Shape::Mesh { .. } => shape.clone(),
     }
 }
 
