@@ -249,6 +249,20 @@ pub enum Elementary {
         axis: Axis,
         offset: f64,
     },
+    /// A fixed transform: the translation, then the rotation (a URDF
+    /// joint's `origin`: `xyz`, then roll, pitch, yaw about the parent's
+    /// fixed x, y, z axes).
+    Origin { translation_m: Vec3, rotation: Mat3 },
+    /// The joint variable about (revolute) or along (prismatic) a unit axis
+    /// of the current frame, scaled and offset: `multiplier * q[joint] +
+    /// offset` (a URDF joint's `axis`, and `mimic` for a joint that follows
+    /// another).
+    JointAxis {
+        joint: usize,
+        axis: Vec3,
+        multiplier: f64,
+        offset: f64,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -291,6 +305,55 @@ pub enum Sampling {
     List { configs: Vec<Vec<f64>> },
 }
 
+/// A robot read from a URDF file: the file and what came from it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UrdfSource {
+    /// The path as the scenario writes it.
+    pub path: String,
+    /// The path read.
+    #[serde(skip)]
+    pub resolved: String,
+    /// The robot's name in the file.
+    pub robot_name: String,
+    /// The links, by frame: `links[i]` is frame i's link.
+    pub links: Vec<String>,
+    /// Every joint of the file, as the file gives it.
+    pub joints: Vec<UrdfJoint>,
+    /// The mesh files the collision geometry names, as resolved.
+    pub meshes: Vec<String>,
+    /// Collision meshes that were read and visual meshes that were missing
+    /// (not an error: only the collision geometry counts).
+    pub missing_visual: usize,
+}
+
+/// A joint as a URDF file declares it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UrdfJoint {
+    pub name: String,
+    /// `revolute`, `continuous`, `prismatic`, `fixed`.
+    pub kind: String,
+    /// The file's limits (radians or metres); `None` for fixed and
+    /// continuous joints.
+    pub limits: Option<(f64, f64)>,
+    /// The joint it follows (`mimic`).
+    pub mimic: Option<String>,
+}
+
+/// Timed configurations of what the robot does: each configuration stands
+/// for the time from halfway since the previous one to halfway to the
+/// next (the first and the last for half their interval), so its weight
+/// is its share of the cycle. `share` is the task's share of the robot's
+/// time beside the uniform `sampling` (1 when the task is all it does).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Task {
+    pub path: String,
+    pub configs: Vec<Vec<f64>>,
+    /// Sum to 1.
+    pub weights: Vec<f64>,
+    pub share: f64,
+    pub duration_s: f64,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Robot {
     pub name: String,
@@ -298,9 +361,20 @@ pub struct Robot {
     pub base_position_m: Vec3,
     pub base_rotation: Mat3,
     pub joints: Vec<Joint>,
-    /// Frame `i` (i >= 1) is the product of `frames[0..i]`: `frames[i - 1]`
-    /// is the list of elementary transforms from frame i-1 to frame i.
+    /// Frame `i` (i >= 1) is frame `parent(i)` times `frames[i - 1]`, the
+    /// list of elementary transforms from the parent frame to frame i.
     pub frames: Vec<Vec<Elementary>>,
+    /// The parent frame of each frame i >= 1 (`parents[i - 1] < i`), for a
+    /// tree (a URDF's links); empty for a chain, where frame i's parent is
+    /// frame i - 1.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub parents: Vec<usize>,
+    /// Where the robot was read from, when it came from a URDF file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<UrdfSource>,
+    /// The timed configurations of a task, when the scenario gives one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub task: Option<Task>,
     pub bodies: Vec<Body>,
     /// Every body is inflated by this much.
     pub padding_m: f64,

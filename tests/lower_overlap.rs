@@ -88,6 +88,7 @@ fn normalize(a: Vec3) -> Vec3 {
 /// The distance from a point to a shape, in closed form (0 inside).
 fn point_distance(shape: &Shape, p: Vec3) -> f64 {
     match shape {
+        Shape::Mesh { .. } => unreachable!("the random shapes here are convex"),
         Shape::Sphere { centre_m, radius_m } => {
             let w = sub(p, *centre_m);
             (dot(w, w).sqrt() - radius_m).max(0.0)

@@ -41,6 +41,11 @@ pub const SENSOR_SEES_NOTHING: &str = "cell::check::sensor_sees_nothing";
 pub const OUTSIDE_WORKCELL: &str = "cell::check::outside_workcell";
 pub const NO_ROBOT: &str = "cell::check::no_robot";
 pub const ZERO_WEIGHT: &str = "cell::check::zero_weight";
+pub const MESH_UNREADABLE: &str = "cell::check::mesh_unreadable";
+pub const MESH_NOT_CLOSED: &str = "cell::check::mesh_not_closed";
+pub const URDF_UNREADABLE: &str = "cell::check::urdf_unreadable";
+pub const URDF_UNSUPPORTED: &str = "cell::check::urdf_unsupported";
+pub const TASK_FILE: &str = "cell::check::task_file";
 
 /// Every code with its summary, in the order of docs/diagnostics.md.
 pub const ALL: &[(&str, &str)] = &[
@@ -110,6 +115,20 @@ pub const ALL: &[(&str, &str)] = &[
         "a link attached to a frame the chain does not have",
     ),
     (SAMPLE_MISMATCH, "a sampling that does not fit the joints"),
+    (
+        MESH_UNREADABLE,
+        "a mesh file that cannot be read or voxelised",
+    ),
+    (MESH_NOT_CLOSED, "a mesh that does not bound a solid"),
+    (
+        URDF_UNREADABLE,
+        "a URDF file that cannot be read, or a `package://` path not found",
+    ),
+    (
+        URDF_UNSUPPORTED,
+        "a URDF construct cellc does not model (xacro, floating joints, loops)",
+    ),
+    (TASK_FILE, "a task file that cannot be read or does not fit the joints"),
     (
         MOUNT_IN_OBSTACLE,
         "a mount that can put the sensor inside a static obstacle (warning; an error when it always does)",

@@ -10,6 +10,7 @@ mod codes;
 mod convex;
 mod extent;
 mod load;
+mod meshes;
 mod mounts;
 mod objective;
 mod overrides;
@@ -18,7 +19,9 @@ mod post;
 mod presets;
 mod robot;
 mod robot_links;
+mod urdf;
 mod samples;
+mod task;
 mod scene;
 mod sensor;
 mod values;
@@ -206,6 +209,9 @@ pub struct Checker {
     overrides: Option<(Overrides, overrides::Placed)>,
     /// The overrides applied, for the labels of the whole-scenario checks.
     applied: overrides::Applied,
+    /// The path of each source file (`Span::file` indexes it), to read the
+    /// files a scenario names (meshes, URDF, tasks) relative to it.
+    source_paths: Vec<String>,
 }
 
 /// Where a sensor's parts are written.
@@ -310,6 +316,7 @@ impl Checker {
         main_name: &str,
         sources: &Sources,
     ) -> Option<Scenario> {
+        self.source_paths = sources.files.iter().map(|f| f.path.clone()).collect();
         let mut workcells = Vec::new();
         let mut obstacles = Vec::new();
         let mut occupancies = Vec::new();

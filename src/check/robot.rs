@@ -34,6 +34,9 @@ impl Checker {
         let mut sample: Option<(&Sample, Span)> = None;
         let mut thickness: Option<(Option<f64>, Span)> = None;
         let mut mounted: Option<(Option<Vec<usize>>, Span)> = None;
+        let mut packages: Vec<ast::Spanned<String>> = Vec::new();
+        let mut voxel: Option<(Option<f64>, Span)> = None;
+        let mut task: Option<((&ast::Spanned<String>, Option<&ast::Quantity>), Span)> = None;
         for stmt in &r.stmts {
             match stmt {
                 RobotStmt::Base {
@@ -71,48 +74,114 @@ impl Checker {
                     }
                     self.once(&mut mounted, m, *span, "`mounted on`");
                 }
+                RobotStmt::Packages(dirs, _) => packages.extend(dirs.iter().cloned()),
+                RobotStmt::Voxel(q, span) => {
+                    let v = self.positive(q, Dimension::Length, "the voxel side");
+                    self.once(&mut voxel, v, *span, "the voxel side");
+                }
+                RobotStmt::Task { file, share, span } => {
+                    self.once(&mut task, (file, share.as_ref()), *span, "the task")
+                }
             }
         }
         self.robot_spans.name = Some(r.name.span);
         self.robot_spans.base = base.as_ref().map(|(_, span)| *span);
         self.robot_spans.joints = joints.as_ref().map(|(_, span)| *span);
-        let Some((joint_decls, _)) = joints else {
-            self.missing(
-                r.span,
-                "the joint ranges",
-                "joints { q1 in -180 deg .. 180 deg }",
-            );
-            return None;
+        let padding_m = match padding {
+            Some((p, _)) => p?,
+            None => 0.0,
         };
-        let decls = self.joints(joint_decls)?;
-        let Some((chain, _)) = chain else {
-            self.missing(
-                r.span,
-                "the kinematic chain",
-                "dh standard { q1: 0 cm 90 deg 60 cm 0 deg }",
-            );
-            return None;
+        let voxel_m = match voxel {
+            Some((v, _)) => v?,
+            None => super::meshes::DEFAULT_VOXEL_M,
         };
-        let frames = self.frames(chain, &decls)?;
-        let bodies = match links {
-            Some((l, _)) => {
-                let bodies = self.links(l, frames.len())?;
-                self.robot_spans.links = l.iter().map(|link| link.span).collect();
-                bodies
+        let (decls, frames, parents, bodies, urdf) = match &r.urdf {
+            Some(file) => {
+                for (what, span) in [
+                    ("a `dh` or `chain` table", chain.map(|c| c.1)),
+                    ("`links`", links.map(|l| l.1)),
+                ] {
+                    if let Some(span) = span {
+                        self.push(
+                            Diagnostic::error(
+                                codes::NOT_APPLICABLE,
+                                format!("{what} does not apply to a robot read from a URDF file"),
+                                span,
+                                "the URDF file gives this",
+                            )
+                            .with_help("remove it: the links, joints and collision geometry come from the file (narrow the joints' ranges in `joints`)"),
+                        );
+                    }
+                }
+                let robot = self.urdf_robot(file, &packages, padding_m, voxel_m)?;
+                let decls = self.narrow_joints(robot.joints, joints.map(|j| j.0), file.span)?;
+                self.robot_spans.links = vec![file.span; robot.bodies.len()];
+                (decls, robot.frames, robot.parents, robot.bodies, Some(robot.source))
             }
             None => {
-                self.missing(
-                    r.span,
-                    "the link geometry",
-                    "links { 1: capsule radius 8 cm }",
-                );
-                return None;
+                if let Some(p) = packages.first() {
+                    self.push(
+                        Diagnostic::warning(
+                            codes::NOT_APPLICABLE,
+                            "`packages` applies only to a robot read from a URDF file",
+                            p.span,
+                            "not used",
+                        )
+                        .with_help("remove it, or read the robot with `robot NAME from urdf \"FILE\" { ... }`"),
+                    );
+                }
+                let Some((joint_decls, _)) = joints else {
+                    self.missing(
+                        r.span,
+                        "the joint ranges",
+                        "joints { q1 in -180 deg .. 180 deg }",
+                    );
+                    return None;
+                };
+                let decls = self.joints(joint_decls)?;
+                let Some((chain, _)) = chain else {
+                    self.missing(
+                        r.span,
+                        "the kinematic chain",
+                        "dh standard { q1: 0 cm 90 deg 60 cm 0 deg }",
+                    );
+                    return None;
+                };
+                let frames = self.frames(chain, &decls)?;
+                let bodies = match links {
+                    Some((l, _)) => {
+                        let bodies = self.links(l, frames.len(), padding_m, voxel_m)?;
+                        self.robot_spans.links = l.iter().map(|link| link.span).collect();
+                        bodies
+                    }
+                    None => {
+                        self.missing(
+                            r.span,
+                            "the link geometry",
+                            "links { 1: capsule radius 8 cm }",
+                        );
+                        return None;
+                    }
+                };
+                (decls, frames, Vec::new(), bodies, None)
             }
+        };
+        let task = match task {
+            Some(((file, share), span)) => {
+                Some(self.task(file, share, sample.is_some(), span, &decls)?)
+            }
+            None => None,
         };
         let sampling = match sample {
             Some((s, span)) => {
                 self.robot_spans.sample = Some(span);
                 self.sampling(s, span, &decls)?
+            }
+            None if task.is_some() => {
+                self.robot_spans.sample = task_span(&r.stmts);
+                ir::Sampling::List {
+                    configs: Vec::new(),
+                }
             }
             None => {
                 self.missing(
@@ -126,10 +195,6 @@ impl Checker {
         let (base_position_m, base_rotation) = match base {
             Some((b, _)) => b?,
             None => ([0.0; 3], ir::IDENTITY),
-        };
-        let padding_m = match padding {
-            Some((p, _)) => p?,
-            None => 0.0,
         };
         let (thickness_m, thickness_span) = match thickness {
             Some((t, span)) => (t?, Some(span)),
@@ -145,6 +210,9 @@ impl Checker {
             base_rotation,
             joints: decls.into_iter().map(|d| d.joint).collect(),
             frames,
+            parents,
+            urdf,
+            task,
             bodies,
             padding_m,
             sampling,
@@ -155,6 +223,84 @@ impl Checker {
         })
     }
 
+    /// A URDF robot's joints, narrowed by the scenario's `joints` block:
+    /// `NAME in LOW .. HIGH` within the file's limits, `NAME at VALUE` to
+    /// hold it still.
+    fn narrow_joints(
+        &mut self,
+        joints: Vec<ir::Joint>,
+        decls: Option<&Vec<ast::JointDecl>>,
+        file_span: Span,
+    ) -> Option<Vec<JointInfo>> {
+        let mut out: Vec<JointInfo> = joints
+            .into_iter()
+            .map(|joint| JointInfo {
+                joint,
+                span: file_span,
+            })
+            .collect();
+        let Some(decls) = decls else {
+            return Some(out);
+        };
+        self.duplicates(decls.iter().map(|d| &d.name), "joint");
+        let mut ok = true;
+        for d in decls {
+            let Some(info) = out.iter_mut().find(|i| i.joint.name == d.name.value) else {
+                let names: Vec<String> = out.iter().map(|i| i.joint.name.clone()).collect();
+                self.push(
+                    Diagnostic::error(
+                        codes::UNKNOWN_NAME,
+                        format!("the URDF file has no moving joint `{}`", d.name.value),
+                        d.name.span,
+                        "no such joint",
+                    )
+                    .with_help(match super::closest(&d.name.value, names.iter().map(String::as_str)) {
+                        Some(c) => format!("did you mean `{c}`?"),
+                        None => format!("the file's moving joints are: {}", names.join(", ")),
+                    }),
+                );
+                ok = false;
+                continue;
+            };
+            let dimension = match info.joint.kind {
+                JointKind::Revolute => Dimension::Angle,
+                JointKind::Prismatic => Dimension::Length,
+            };
+            let what = format!("the range of joint `{}`", d.name.value);
+            let Some((lo, hi)) = self.range(&d.range, dimension, &what, true) else {
+                ok = false;
+                continue;
+            };
+            let (file_lo, file_hi) = info.joint.range;
+            let slack = 1e-9 * (1.0 + file_hi.abs().max(file_lo.abs()));
+            if lo < file_lo - slack || hi > file_hi + slack {
+                let show = |v: f64| match dimension {
+                    Dimension::Angle => format!("{:.6} deg", v.to_degrees()),
+                    _ => format!("{:.6} m", v),
+                };
+                self.push(
+                    Diagnostic::error(
+                        codes::RANGE_ORDER,
+                        format!(
+                            "joint `{}` moves {} .. {} in the URDF file; the scenario's range goes beyond it",
+                            d.name.value,
+                            show(file_lo),
+                            show(file_hi)
+                        ),
+                        d.range.span,
+                        "outside the file's limits",
+                    )
+                    .with_help("a scenario narrows a URDF joint's range; it cannot widen it"),
+                );
+                ok = false;
+                continue;
+            }
+            info.joint.range = (lo, hi);
+            info.joint.span = Some(d.span);
+            info.span = d.name.span;
+        }
+        ok.then_some(out)
+    }
     /// The obstacles of `mounted on NAME, ...`: every shape of each named
     /// obstacle, as indices into the scenario's obstacles, in order.
     fn mounted_on(
@@ -489,6 +635,14 @@ impl Checker {
             }
         }
     }
+}
+
+/// Where the robot's `task` statement is written.
+fn task_span(stmts: &[RobotStmt]) -> Option<Span> {
+    stmts.iter().find_map(|s| match s {
+        RobotStmt::Task { span, .. } => Some(*span),
+        _ => None,
+    })
 }
 
 pub(super) struct JointInfo {

@@ -11,7 +11,13 @@ use crate::syntax::ast::{self, LinkBody, Sample};
 pub const MAX_SAMPLES: u64 = 10_000_000;
 
 impl Checker {
-    pub(super) fn links(&mut self, links: &[ast::Link], n_frames: usize) -> Option<Vec<ir::Body>> {
+    pub(super) fn links(
+        &mut self,
+        links: &[ast::Link],
+        n_frames: usize,
+        padding_m: f64,
+        voxel_m: f64,
+    ) -> Option<Vec<ir::Body>> {
         let mut out = Vec::new();
         let mut ok = true;
         for link in links {
@@ -48,6 +54,9 @@ impl Checker {
             }
             let f = frame.unwrap_or(0);
             let body = match &link.body {
+                LinkBody::Mesh(m) => self
+                    .mesh_shape(m, padding_m, Some(voxel_m))
+                    .map(|shape| ir::Body::Attached { frame: f, shape }),
                 LinkBody::Segment { capsule, radius } => self
                     .positive(radius, Dimension::Length, "the link radius")
                     .map(|radius_m| ir::Body::Segment {

@@ -114,6 +114,7 @@ impl Checker {
 
     pub(super) fn shape(&mut self, s: &Shape) -> Option<ir::Shape> {
         match s {
+            Shape::Mesh(m) => self.mesh_shape(m, 0.0, None),
             Shape::BoxFromTo { from, to, span } => {
                 let (a, b) = (
                     self.point(from, "a box corner"),

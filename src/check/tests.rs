@@ -57,6 +57,10 @@ fn frame_matrix(list: &[Elementary], q: &[f64], prismatic: &[bool]) -> M4 {
                 axis,
                 offset,
             } => elementary_matrix(*axis, !prismatic[*joint], q[*joint] + offset),
+            // DH tables never lower to these (URDF robots do).
+            Elementary::Origin { .. } | Elementary::JointAxis { .. } => {
+                panic!("a DH table lowered to a URDF transform")
+            }
         };
         m = mul(&m, &t);
     }

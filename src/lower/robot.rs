@@ -11,8 +11,9 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vect
 use rayon::prelude::*;
 
 /// World poses of the frames 0..=n: frame 0 is the base (its pose in the
-/// world), frame i applies `robot.frames[i - 1]` to frame i-1. A joint whose
-/// value is missing from `q` takes 0, so a short `q` never panics.
+/// world), frame i applies `robot.frames[i - 1]` to its parent (frame i-1
+/// in a chain, `robot.parents[i - 1]` in a tree). A joint whose value is
+/// missing from `q` takes 0, so a short `q` never panics.
 pub fn forward_kinematics(robot: &Robot, q: &[f64]) -> Vec<Isometry3<f64>> {
     let base_rotation = Rotation3::from_matrix(&Matrix3::from_fn(|r, c| robot.base_rotation[r][c]));
     let mut pose = Isometry3::from_parts(
@@ -21,7 +22,11 @@ pub fn forward_kinematics(robot: &Robot, q: &[f64]) -> Vec<Isometry3<f64>> {
     );
     let mut poses = Vec::with_capacity(robot.frames.len() + 1);
     poses.push(pose);
-    for transforms in &robot.frames {
+    for (i, transforms) in robot.frames.iter().enumerate() {
+        if let Some(&parent) = robot.parents.get(i) {
+            // A parent after its child would be a malformed tree: the base.
+            pose = poses.get(parent).copied().unwrap_or(poses[0]);
+        }
         for elementary in transforms {
             pose *= elementary_transform(robot, elementary, q);
         }
@@ -63,6 +68,35 @@ fn elementary_transform(robot: &Robot, elementary: &Elementary, q: &[f64]) -> Is
             match robot.joints.get(joint).map(|j| j.kind) {
                 Some(JointKind::Prismatic) => translation(axis, value),
                 _ => rotation(axis, value),
+            }
+        }
+        Elementary::Origin {
+            translation_m,
+            rotation,
+        } => {
+            let m = Rotation3::from_matrix_unchecked(Matrix3::from_fn(|r, c| rotation[r][c]));
+            Isometry3::from_parts(
+                Translation3::from(Vector3::from(translation_m)),
+                UnitQuaternion::from_rotation_matrix(&m),
+            )
+        }
+        Elementary::JointAxis {
+            joint,
+            axis,
+            multiplier,
+            offset,
+        } => {
+            let value = multiplier * q.get(joint).copied().unwrap_or(0.0) + offset;
+            let axis = Vector3::from(axis);
+            match robot.joints.get(joint).map(|j| j.kind) {
+                Some(JointKind::Prismatic) => Isometry3::from_parts(
+                    Translation3::from(axis * value),
+                    UnitQuaternion::identity(),
+                ),
+                _ => Isometry3::from_parts(
+                    Translation3::identity(),
+                    UnitQuaternion::from_scaled_axis(axis * value),
+                ),
             }
         }
     }
@@ -179,8 +213,50 @@ pub fn bodies_in_world(robot: &Robot, q: &[f64]) -> Vec<Shape> {
     shapes
 }
 
-/// The configurations P_R is estimated from (see `ir::Sampling`).
+/// The configurations P_R is estimated from: those of `ir::Sampling`,
+/// then the task's (`ir::Task`), if any. `sample_weights` gives each its
+/// weight.
 pub fn sample_configurations(robot: &Robot) -> Vec<Vec<f64>> {
+    let mut configs = sampled_configurations(robot);
+    if let Some(task) = &robot.task {
+        configs.extend(task.configs.iter().cloned());
+    }
+    configs
+}
+
+/// The weight of a whole robot's time in `sample_weights`: 2^40 ticks, so
+/// that weights are integers and their sums exact in any order (P_R has
+/// the same bits for any thread count) while a share of the time is kept
+/// to 1e-12.
+pub const TIME_TICKS: u64 = 1 << 40;
+
+/// The weight of each configuration of `sample_configurations`, as an
+/// integer: 1 each without a task (P_R is then a plain count over the
+/// samples); with one, the sampled configurations share `1 - share` of
+/// `TIME_TICKS` equally and the task's configurations `share` of it by
+/// their time shares.
+pub fn sample_weights(robot: &Robot) -> Vec<u64> {
+    let n_sampled = sampled_configurations(robot).len();
+    let Some(task) = &robot.task else {
+        return vec![1; n_sampled];
+    };
+    let ticks = TIME_TICKS as f64;
+    let each = if n_sampled > 0 {
+        ((1.0 - task.share) * ticks / n_sampled as f64).round() as u64
+    } else {
+        0
+    };
+    let mut weights = vec![each; n_sampled];
+    weights.extend(
+        task.weights
+            .iter()
+            .map(|w| (task.share * w * ticks).round() as u64),
+    );
+    weights
+}
+
+/// The configurations of `ir::Sampling` alone.
+fn sampled_configurations(robot: &Robot) -> Vec<Vec<f64>> {
     let ranges: Vec<(f64, f64)> = robot.joints.iter().map(|j| j.range).collect();
     match &robot.sampling {
         Sampling::Grid { counts } => {
@@ -293,6 +369,8 @@ pub fn for_each_cell_inside(grid: &Grid, shape: &Shape, mut visit: impl FnMut(us
 pub struct SampleContacts {
     /// The sampled configurations, in sampling order.
     pub configs: Vec<Vec<f64>>,
+    /// Their weights (`sample_weights`).
+    pub weights: Vec<u64>,
     /// Per body: fastened to a mounting obstacle.
     pub fastened: Vec<bool>,
     /// Per sample: its first collision (body, obstacle) in body order, or
@@ -317,6 +395,16 @@ impl SampleContacts {
     /// The samples that count in P_R.
     pub fn n_free(&self) -> usize {
         self.collisions.iter().filter(|c| c.is_none()).count()
+    }
+
+    /// The weights of `free_configs`, in order.
+    pub fn free_weights(&self) -> Vec<u64> {
+        self.weights
+            .iter()
+            .zip(&self.collisions)
+            .filter(|(_, collision)| collision.is_none())
+            .map(|(w, _)| *w)
+            .collect()
     }
 
     /// The configurations that count in P_R (free of collisions), in order.
@@ -395,6 +483,7 @@ pub fn sample_contacts(robot: &Robot, obstacles: &[crate::ir::Obstacle]) -> Samp
         })
         .collect();
     SampleContacts {
+        weights: sample_weights(robot),
         configs,
         fastened,
         collisions,
@@ -442,6 +531,7 @@ pub fn robot_prior(
     let contacts = sample_contacts(robot, obstacles);
     let mounts = mounting_shapes(robot, obstacles);
     let samples = contacts.free_configs();
+    let weights = contacts.free_weights();
     // The dropped samples are done too, as far as a progress bar goes.
     for _ in samples.len()..contacts.collisions.len() {
         on_sample();
@@ -456,12 +546,13 @@ pub fn robot_prior(
         .max(1);
     let counts = samples
         .par_chunks(chunk)
-        .map(|configs| {
-            let mut counts = vec![0u32; n_cells];
+        .zip(weights.par_chunks(chunk))
+        .map(|(configs, weights)| {
+            let mut counts = vec![0u64; n_cells];
             // The last sample that counted each cell, so a cell inside two
             // bodies of one configuration counts once.
             let mut stamp = vec![u32::MAX; n_cells];
-            for (k, q) in configs.iter().enumerate() {
+            for (k, (q, &weight)) in configs.iter().zip(weights).enumerate() {
                 let bodies = bodies_of_configuration(robot, q);
                 for (shape, fastened) in bodies.iter().zip(&contacts.fastened) {
                     let Some(shape) = shape else { continue };
@@ -473,7 +564,7 @@ pub fn robot_prior(
                         }
                         if stamp[cell] != k as u32 {
                             stamp[cell] = k as u32;
-                            counts[cell] += 1;
+                            counts[cell] += weight;
                         }
                     });
                 }
@@ -486,7 +577,7 @@ pub fn robot_prior(
             a
         })
         .unwrap_or_else(|| vec![0; n_cells]);
-    let n = samples.len() as f64;
+    let n = weights.iter().sum::<u64>() as f64;
     counts.into_iter().map(|c| c as f64 / n).collect()
 }
 
@@ -543,6 +634,8 @@ pub fn robot_prior_volume(
         .cloned()
         .collect();
     let samples = contacts.free_configs();
+    let weights = contacts.free_weights();
+    let total_weight: u64 = weights.iter().sum();
     let n_cells = grid.n_cells();
     let mut volume = RobotVolume {
         p_robot: vec![0.0; n_cells],
@@ -568,7 +661,7 @@ pub fn robot_prior_volume(
         .iter()
         .map(|shapes| shapes.iter().map(|(s, _)| bounding_box(s)).collect())
         .collect();
-    let n = samples.len() as f64;
+    let n = total_weight as f64;
     let weight_limit = 1.0 - eps;
     let points = LATTICE * LATTICE * LATTICE;
     let thickness_m = robot.thickness_m;
@@ -580,15 +673,16 @@ pub fn robot_prior_volume(
         .enumerate()
         .for_each(|(iz, ((p_layer, w_layer), mu_layer))| {
             // counts[offset * 27 + point] over the samples.
-            let mut counts = vec![0u32; plane * points];
+            let mut counts = vec![0u64; plane * points];
             let mut intervals = Vec::new();
-            for (shapes, shape_boxes) in bodies.iter().zip(&boxes) {
+            for ((shapes, shape_boxes), &weight) in bodies.iter().zip(&boxes).zip(&weights) {
                 count_layer(
                     grid,
                     iz,
                     shapes,
                     shape_boxes,
                     &mounts,
+                    weight,
                     &mut intervals,
                     &mut counts,
                 );
@@ -600,16 +694,16 @@ pub fn robot_prior_volume(
                 .enumerate()
             {
                 let cell = &counts[offset * points..(offset + 1) * points];
-                let total: u32 = cell.iter().sum();
-                *p = if total as usize == points * samples.len() {
+                let total: u64 = cell.iter().sum();
+                *p = if total == points as u64 * total_weight {
                     1.0
                 } else {
-                    f64::from(total) / (points as f64 * n)
+                    total as f64 / (points as f64 * n)
                 };
                 let mut weight = 0.0;
                 let mut attenuation = 0.0;
                 for &c in cell {
-                    let p_point = f64::from(c) / n;
+                    let p_point = c as f64 / n;
                     if p_point <= weight_limit {
                         weight += p_point;
                     }
@@ -623,7 +717,7 @@ pub fn robot_prior_volume(
     volume
 }
 
-/// Adds to `counts` (27 per cell of layer `iz`, lattice point
+/// Adds `weight` to `counts` (27 per cell of layer `iz`, lattice point
 /// `n = i + 3 j + 9 k` of its sub-cubes along x, y, z) one for every
 /// lattice point of the layer inside the union of `shapes` (one
 /// configuration). Each
@@ -635,8 +729,9 @@ fn count_layer(
     shapes: &[(Shape, bool)],
     boxes: &[(Vec3, Vec3)],
     mounts: &[Shape],
+    weight: u64,
     intervals: &mut Vec<(f64, f64)>,
-    counts: &mut [u32],
+    counts: &mut [u64],
 ) {
     let holds_row =
         |b: &(Vec3, Vec3), y: f64, z: f64| b.0[1] <= y && y <= b.1[1] && b.0[2] <= z && z <= b.1[2];
@@ -701,7 +796,7 @@ fn count_layer(
                         let x = lattice_coordinate(grid, 0, k);
                         if a <= x && x <= b {
                             let offset = row_cell + k / LATTICE;
-                            counts[offset * LATTICE * LATTICE * LATTICE + sub + k % LATTICE] += 1;
+                            counts[offset * LATTICE * LATTICE * LATTICE + sub + k % LATTICE] += weight;
                             *next_k = k + 1;
                         }
                     }

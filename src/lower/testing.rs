@@ -88,6 +88,9 @@ pub fn arm_3r(base_m: Vec3, h0: f64, l1: f64, l2: f64, radius_m: f64, counts: [u
             joint("q2", -90.0, 90.0),
             joint("q3", -135.0, 135.0),
         ],
+        parents: Vec::new(),
+        urdf: None,
+        task: None,
         frames: vec![
             vec![
                 Elementary::Translate {

@@ -41,6 +41,20 @@ pub enum SolidError {
     BadVoxel,
 }
 
+/// How the inside of a mesh is found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fill {
+    /// By the parity of the crossings along rows: exact for a closed mesh,
+    /// meaningless for one with holes.
+    Parity,
+    /// Everything the voxels of the surface enclose: the outside is what
+    /// the grid's border reaches through voxels the surface does not pass
+    /// through. Seals the cracks narrower than a voxel that real collision
+    /// meshes have (edges that do not quite meet); a hole wider than a
+    /// voxel lets the outside in, leaving little more than the shell.
+    Enclosed,
+}
+
 /// A mesh's solid on a voxel grid (see the module's documentation).
 #[derive(Debug, Clone)]
 pub struct Solid {
@@ -59,6 +73,10 @@ pub struct Solid {
     pub occupied: usize,
     /// Faces between an occupied voxel and an empty one.
     exposed_faces: usize,
+    /// With `Fill::Enclosed`: the voxels the surface passes through, and
+    /// those it encloses besides (before any padding).
+    pub surface_voxels: usize,
+    pub enclosed_voxels: usize,
     /// The bounds of the occupied voxels (local); `lo > hi` when none.
     lo_m: [f64; 3],
     hi_m: [f64; 3],
@@ -119,14 +137,25 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 impl Solid {
-    /// The solid of a closed mesh (check `TriangleMesh::topology` first:
-    /// the parity of an open mesh is meaningless) on voxels of side
-    /// `voxel_m`, grown by `padding_m`.
+    /// The solid of a closed mesh on voxels of side `voxel_m`, grown by
+    /// `padding_m`: the interior by parity (`Fill::Parity`). See
+    /// `build_with` for meshes with cracks.
     pub fn build(
         mesh: &TriangleMesh,
         source: &str,
         voxel_m: f64,
         padding_m: f64,
+    ) -> Result<Solid, SolidError> {
+        Solid::build_with(mesh, source, voxel_m, padding_m, Fill::Parity)
+    }
+
+    /// The solid of a mesh, its interior found by `fill`.
+    pub fn build_with(
+        mesh: &TriangleMesh,
+        source: &str,
+        voxel_m: f64,
+        padding_m: f64,
+        fill: Fill,
     ) -> Result<Solid, SolidError> {
         if !(voxel_m > 0.0 && voxel_m.is_finite()) {
             return Err(SolidError::BadVoxel);
@@ -156,13 +185,26 @@ impl Solid {
             bits: vec![0; voxels.div_ceil(64)],
             occupied: 0,
             exposed_faces: 0,
+            surface_voxels: 0,
+            enclosed_voxels: 0,
             lo_m: [f64::INFINITY; 3],
             hi_m: [f64::NEG_INFINITY; 3],
             block_dims,
             blocks: vec![false; block_dims[0] * block_dims[1] * block_dims[2]],
         };
-        solid.fill_interior(mesh);
-        solid.mark_surface(mesh);
+        match fill {
+            Fill::Parity => {
+                solid.fill_interior(mesh);
+                solid.mark_surface(mesh);
+            }
+            Fill::Enclosed => {
+                solid.mark_surface(mesh);
+                let count = |s: &Solid| s.bits.iter().map(|w| w.count_ones() as usize).sum::<usize>();
+                solid.surface_voxels = count(&solid);
+                solid.fill_enclosed();
+                solid.enclosed_voxels = count(&solid) - solid.surface_voxels;
+            }
+        }
         if padding_m > 0.0 {
             solid.dilate(padding_m);
         }
@@ -242,6 +284,16 @@ impl Solid {
         4.0 * self.volume_m3() / surface
     }
 
+    /// Whether a `Fill::Enclosed` solid leaked: a bulky mesh (its volume,
+    /// `mesh_volume_m3`, four times its surface voxels' or more) of which
+    /// the surface encloses less than a quarter. Its holes are wider than
+    /// a voxel.
+    pub fn leaked(&self, mesh_volume_m3: f64) -> bool {
+        let voxel = self.voxel_m.powi(3);
+        let bulky = mesh_volume_m3.abs() >= 4.0 * self.surface_voxels as f64 * voxel;
+        bulky && (self.enclosed_voxels as f64 * voxel) < 0.25 * mesh_volume_m3.abs()
+    }
+
     /// The solid's volume, cubic metres.
     pub fn volume_m3(&self) -> f64 {
         self.occupied as f64 * self.voxel_m.powi(3)
@@ -307,6 +359,59 @@ impl Solid {
                         self.set(i, j, k);
                     }
                 }
+            }
+        }
+    }
+
+    /// Fills every voxel that the grid's border cannot reach without
+    /// crossing a voxel already set (6-connected flood of the outside).
+    fn fill_enclosed(&mut self) {
+        let [nx, ny, nz] = self.dims;
+        let n = nx * ny * nz;
+        let mut outside = vec![false; n];
+        let mut queue: Vec<usize> = Vec::new();
+        let push = |this: &Self, outside: &mut Vec<bool>, queue: &mut Vec<usize>, i: usize, j: usize, k: usize| {
+            let index = this.index(i, j, k);
+            if !outside[index] && !this.get_index(index) {
+                outside[index] = true;
+                queue.push(index);
+            }
+        };
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    if i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1 {
+                        push(self, &mut outside, &mut queue, i, j, k);
+                    }
+                }
+            }
+        }
+        while let Some(index) = queue.pop() {
+            let i = index % nx;
+            let j = (index / nx) % ny;
+            let k = index / (nx * ny);
+            if i > 0 {
+                push(self, &mut outside, &mut queue, i - 1, j, k);
+            }
+            if i + 1 < nx {
+                push(self, &mut outside, &mut queue, i + 1, j, k);
+            }
+            if j > 0 {
+                push(self, &mut outside, &mut queue, i, j - 1, k);
+            }
+            if j + 1 < ny {
+                push(self, &mut outside, &mut queue, i, j + 1, k);
+            }
+            if k > 0 {
+                push(self, &mut outside, &mut queue, i, j, k - 1);
+            }
+            if k + 1 < nz {
+                push(self, &mut outside, &mut queue, i, j, k + 1);
+            }
+        }
+        for (index, out) in outside.iter().enumerate() {
+            if !out {
+                self.bits[index >> 6] |= 1 << (index & 63);
             }
         }
     }

@@ -169,6 +169,21 @@ pub enum Shape {
         radius: Quantity,
         span: Span,
     },
+    /// `mesh "fixture.stl" units mm at (x, y, z) rotate z 90 deg voxel 5 mm`.
+    Mesh(MeshRef),
+}
+
+/// A mesh file placed in a frame: its own origin moved to `at` after the
+/// rotations (about the parent's axes, in order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshRef {
+    pub file: Spanned<String>,
+    /// The file's length unit (`mm`, `cm`, `m`, `in`); metres when absent.
+    pub units: Option<Spanned<String>>,
+    pub at: Option<Tuple>,
+    pub rotations: Vec<Rotation>,
+    pub voxel: Option<Quantity>,
+    pub span: Span,
 }
 
 impl Shape {
@@ -179,6 +194,7 @@ impl Shape {
             | Shape::Cylinder { span, .. }
             | Shape::Sphere { span, .. }
             | Shape::Capsule { span, .. } => *span,
+            Shape::Mesh(m) => m.span,
         }
     }
 }
@@ -296,6 +312,7 @@ pub enum LinkBody {
         centre: Option<Tuple>,
         rotations: Vec<Rotation>,
     },
+    Mesh(MeshRef),
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -308,7 +325,10 @@ pub struct Link {
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointDecl {
     pub name: Spanned<String>,
+    /// `in LOW .. HIGH`, or `at VALUE` (both ends the value).
     pub range: Range,
+    /// Written as `at VALUE`.
+    pub pinned: bool,
     pub span: Span,
 }
 
@@ -352,11 +372,23 @@ pub enum RobotStmt {
         names: Vec<Spanned<String>>,
         span: Span,
     },
+    /// `packages "DIR", ...`: where `package://` paths are looked for.
+    Packages(Vec<Spanned<String>>, Span),
+    /// `voxel 5 mm`: the voxel side of the mesh links.
+    Voxel(Quantity, Span),
+    /// `task "cycle.csv" share 70%`.
+    Task {
+        file: Spanned<String>,
+        share: Option<Quantity>,
+        span: Span,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Robot {
     pub name: Spanned<String>,
+    /// `from urdf "FILE"`.
+    pub urdf: Option<Spanned<String>>,
     pub stmts: Vec<RobotStmt>,
     pub span: Span,
 }

@@ -320,6 +320,7 @@ impl Builder {
                     span,
                 }
             }
+            Rule::mesh_shape => Shape::Mesh(self.mesh_ref(parts, span)),
             Rule::sphere => {
                 let centre = self.tuple(next(&mut parts));
                 let radius = self.quantity(next(&mut parts));
@@ -350,6 +351,30 @@ impl Builder {
                 }
             }
         }
+    }
+
+    /// The parts of `mesh "FILE" units U at (..) rotate .. voxel Q`.
+    pub(super) fn mesh_ref(&self, parts: Pairs<'_, Rule>, span: Span) -> MeshRef {
+        let mut parts = parts;
+        let file = self.string(next(&mut parts));
+        let mut mesh = MeshRef {
+            file,
+            units: None,
+            at: None,
+            rotations: Vec::new(),
+            voxel: None,
+            span,
+        };
+        for p in parts {
+            match p.as_rule() {
+                Rule::mesh_units => mesh.units = Some(self.text(&next(&mut p.into_inner()))),
+                Rule::vec3 => mesh.at = Some(self.tuple(p)),
+                Rule::rotation => mesh.rotations.push(self.rotation(p)),
+                Rule::mesh_voxel => mesh.voxel = Some(self.quantity(next(&mut p.into_inner()))),
+                _ => {}
+            }
+        }
+        mesh
     }
 
     pub(super) fn obstacle(&self, pair: P) -> Obstacle {

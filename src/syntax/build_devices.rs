@@ -11,12 +11,25 @@ impl Builder {
         let span = self.span(&pair);
         let mut inner = pair.into_inner();
         let name = self.text(&next(&mut inner));
-        let stmts = inner
+        let mut rest: Vec<P> = inner.collect();
+        let urdf = if rest.first().is_some_and(|p| p.as_rule() == Rule::robot_source) {
+            let source = rest.remove(0);
+            Some(self.string(next(&mut source.into_inner())))
+        } else {
+            None
+        };
+        let stmts = rest
+            .into_iter()
             .filter_map(|s| self.good(s, Rule::robot_stmt_entry, span))
             .filter(|s| s.as_rule() != Rule::dh || self.dh_rows_ok(s, span))
             .map(|s| self.robot_stmt(s))
             .collect();
-        Robot { name, stmts, span }
+        Robot {
+            name,
+            urdf,
+            stmts,
+            span,
+        }
     }
 
     /// Reports every DH row that does not have four values; false (and the
@@ -109,10 +122,27 @@ impl Builder {
                         let joint_span = self.span(&j);
                         let mut jp = j.into_inner();
                         let name = self.text(&next(&mut jp));
-                        JointDecl {
-                            name,
-                            range: self.range(next(&mut jp)),
-                            span: joint_span,
+                        let value = next(&mut jp);
+                        if value.as_rule() == Rule::joint_pin {
+                            let at_span = self.span(&value);
+                            let q = self.quantity(next(&mut value.into_inner()));
+                            JointDecl {
+                                name,
+                                range: Range {
+                                    lo: q.clone(),
+                                    hi: q,
+                                    span: at_span,
+                                },
+                                pinned: true,
+                                span: joint_span,
+                            }
+                        } else {
+                            JointDecl {
+                                name,
+                                range: self.range(value),
+                                pinned: false,
+                                span: joint_span,
+                            }
                         }
                     })
                     .collect(),
@@ -122,6 +152,13 @@ impl Builder {
             Rule::thickness => RobotStmt::Thickness(self.quantity(next(&mut parts)), span),
             Rule::mounted => RobotStmt::Mounted {
                 names: parts.map(|name| self.text(&name)).collect(),
+                span,
+            },
+            Rule::packages => RobotStmt::Packages(parts.map(|p| self.string(p)).collect(), span),
+            Rule::voxel => RobotStmt::Voxel(self.quantity(next(&mut parts)), span),
+            Rule::task => RobotStmt::Task {
+                file: self.string(next(&mut parts)),
+                share: parts.next().map(|q| self.quantity(q)),
                 span,
             },
             _ => {
@@ -215,6 +252,7 @@ impl Builder {
                     centre: bp.next().map(|c| self.tuple(c)),
                 }
             }
+            Rule::link_mesh => LinkBody::Mesh(self.mesh_ref(bp, span)),
             _ => {
                 let size = self.tuple(next(&mut bp));
                 let mut centre = None;
