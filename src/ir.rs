@@ -252,7 +252,10 @@ pub enum Elementary {
     /// A fixed transform: the translation, then the rotation (a URDF
     /// joint's `origin`: `xyz`, then roll, pitch, yaw about the parent's
     /// fixed x, y, z axes).
-    Origin { translation_m: Vec3, rotation: Mat3 },
+    Origin {
+        translation_m: Vec3,
+        rotation: Mat3,
+    },
     /// The joint variable about (revolute) or along (prismatic) a unit axis
     /// of the current frame, scaled and offset: `multiplier * q[joint] +
     /// offset` (a URDF joint's `axis`, and `mimic` for a joint that follows

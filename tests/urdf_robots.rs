@@ -27,7 +27,8 @@ fn codes(label: &str, text: &str) -> Vec<(String, String)> {
         .collect()
 }
 
-const WORKCELL: &str = "workcell { extent x 0 cm .. 270 cm, y 0 cm .. 270 cm, z 0 cm .. 300 cm\n cell 6 cm }\n";
+const WORKCELL: &str =
+    "workcell { extent x 0 cm .. 270 cm, y 0 cm .. 270 cm, z 0 cm .. 300 cm\n cell 6 cm }\n";
 
 const DH_ARM: &str = r#"
 robot elbow_arm {
@@ -68,7 +69,11 @@ fn a_urdf_of_the_dh_arm_gives_the_same_robot_prior() {
     let urdf = scenario("scenarios/urdf.cell", &format!("{WORKCELL}{URDF_ARM}"));
     let (dh_robot, urdf_robot) = (dh.robot.as_ref().unwrap(), urdf.robot.as_ref().unwrap());
     assert_eq!(urdf_robot.joints.len(), 3);
-    assert_eq!(urdf_robot.frames.len(), 4, "three joints and the fixed tool");
+    assert_eq!(
+        urdf_robot.frames.len(),
+        4,
+        "three joints and the fixed tool"
+    );
     for q in [[0.3, 0.4, -1.2], [-2.5, 1.5, 2.0], [0.0, 0.0, 0.0]] {
         let a = forward_kinematics(dh_robot, &q);
         let b = forward_kinematics(urdf_robot, &q);
@@ -76,7 +81,10 @@ fn a_urdf_of_the_dh_arm_gives_the_same_robot_prior() {
         // tool frame (URDF 4) is DH frame 3.
         let tip_dh = a[3].translation.vector;
         let tip_urdf = b[4].translation.vector;
-        assert!((tip_dh - tip_urdf).norm() < 1e-12, "{q:?}: {tip_dh} vs {tip_urdf}");
+        assert!(
+            (tip_dh - tip_urdf).norm() < 1e-12,
+            "{q:?}: {tip_dh} vs {tip_urdf}"
+        );
     }
     let grid = Grid::from_workcell(&dh.workcell);
     let centre_dh = robot_prior(dh_robot, &[], &grid, &|| {});
@@ -108,39 +116,71 @@ fn joints_narrow_and_hold_within_the_files_limits() {
         "{WORKCELL}robot arm from urdf \"robots/elbow-arm.urdf\" {{\n joints {{ q2 in 0 deg .. 120 deg }}\n sample halton 50\n}}\n"
     );
     let found = codes("scenarios/wide.cell", &wide);
-    assert!(found.iter().any(|(c, m)| c == "cell::check::range_order" && m.contains("beyond")), "{found:?}");
+    assert!(
+        found
+            .iter()
+            .any(|(c, m)| c == "cell::check::range_order" && m.contains("beyond")),
+        "{found:?}"
+    );
     let unknown = format!(
         "{WORKCELL}robot arm from urdf \"robots/elbow-arm.urdf\" {{\n joints {{ q4 in 0 deg .. 10 deg }}\n sample halton 50\n}}\n"
     );
     let found = codes("scenarios/unknown.cell", &unknown);
-    assert!(found.iter().any(|(c, _)| c == "cell::check::unknown_name"), "{found:?}");
+    assert!(
+        found.iter().any(|(c, _)| c == "cell::check::unknown_name"),
+        "{found:?}"
+    );
 }
 
 #[test]
 fn xacro_missing_files_and_dh_tables_beside_urdf_are_diagnostics() {
     let dir = tempfile::tempdir().unwrap();
     let xacro = dir.path().join("arm.urdf.xacro");
-    std::fs::write(&xacro, "<robot xmlns:xacro=\"x\"><xacro:macro name=\"m\"/></robot>").unwrap();
+    std::fs::write(
+        &xacro,
+        "<robot xmlns:xacro=\"x\"><xacro:macro name=\"m\"/></robot>",
+    )
+    .unwrap();
     let main = dir.path().join("main.cell");
     let text = format!("{WORKCELL}robot arm from urdf \"arm.urdf.xacro\" {{ sample halton 5 }}\n");
     let found = codes(main.to_str().unwrap(), &text);
-    assert!(found.iter().any(|(c, m)| c == "cell::check::urdf_unsupported" && m.contains("xacro")), "{found:?}");
+    assert!(
+        found
+            .iter()
+            .any(|(c, m)| c == "cell::check::urdf_unsupported" && m.contains("xacro")),
+        "{found:?}"
+    );
 
     let text = format!("{WORKCELL}robot arm from urdf \"nowhere.urdf\" {{ sample halton 5 }}\n");
     let found = codes(main.to_str().unwrap(), &text);
-    assert!(found.iter().any(|(c, _)| c == "cell::check::urdf_unreadable"), "{found:?}");
+    assert!(
+        found
+            .iter()
+            .any(|(c, _)| c == "cell::check::urdf_unreadable"),
+        "{found:?}"
+    );
 
     let broken = dir.path().join("broken.urdf");
     std::fs::write(&broken, "<robot name=\"x\"><link name=\"a\"></robot>").unwrap();
     let text = format!("{WORKCELL}robot arm from urdf \"broken.urdf\" {{ sample halton 5 }}\n");
     let found = codes(main.to_str().unwrap(), &text);
-    assert!(found.iter().any(|(c, _)| c == "cell::check::urdf_unreadable"), "{found:?}");
+    assert!(
+        found
+            .iter()
+            .any(|(c, _)| c == "cell::check::urdf_unreadable"),
+        "{found:?}"
+    );
 
     let text = format!(
         "{WORKCELL}robot arm from urdf \"robots/elbow-arm.urdf\" {{\n links {{ 1: capsule radius 5 cm }}\n sample halton 5\n}}\n"
     );
     let found = codes("scenarios/links.cell", &text);
-    assert!(found.iter().any(|(c, _)| c == "cell::check::not_applicable"), "{found:?}");
+    assert!(
+        found
+            .iter()
+            .any(|(c, _)| c == "cell::check::not_applicable"),
+        "{found:?}"
+    );
 }
 
 /// A mesh obstacle rasterises as the box it describes, to a voxel.
@@ -149,16 +189,25 @@ fn a_mesh_fixture_gives_the_p_o_of_its_box() {
     let dir = tempfile::tempdir().unwrap();
     // A 40 x 30 x 20 cm box drawn in millimetres, its corner at its origin.
     let mesh = cellc::mesh::box_mesh([0.0; 3], [400.0, 300.0, 200.0]);
-    std::fs::write(dir.path().join("jig.stl"), cellc::mesh::to_ascii_stl(&mesh, "jig")).unwrap();
+    std::fs::write(
+        dir.path().join("jig.stl"),
+        cellc::mesh::to_ascii_stl(&mesh, "jig"),
+    )
+    .unwrap();
     let main = dir.path().join("main.cell");
-    let cell = "workcell { extent x 0 cm .. 120 cm, y 0 cm .. 120 cm, z 0 cm .. 100 cm\n cell 3 cm }\n";
+    let cell =
+        "workcell { extent x 0 cm .. 120 cm, y 0 cm .. 120 cm, z 0 cm .. 100 cm\n cell 3 cm }\n";
     let meshed = scenario(
         main.to_str().unwrap(),
-        &format!("{cell}obstacle jig {{ mesh \"jig.stl\" units mm at (30 cm, 40 cm, 0 cm) voxel 2 mm }}\n"),
+        &format!(
+            "{cell}obstacle jig {{ mesh \"jig.stl\" units mm at (30 cm, 40 cm, 0 cm) voxel 2 mm }}\n"
+        ),
     );
     let boxed = scenario(
         main.to_str().unwrap(),
-        &format!("{cell}obstacle jig {{ box from (30 cm, 40 cm, 0 cm) to (70 cm, 70 cm, 20 cm) }}\n"),
+        &format!(
+            "{cell}obstacle jig {{ box from (30 cm, 40 cm, 0 cm) to (70 cm, 70 cm, 20 cm) }}\n"
+        ),
     );
     assert!(matches!(meshed.obstacles[0].shape, Shape::Mesh { .. }));
     let grid = Grid::from_workcell(&meshed.workcell);
@@ -174,7 +223,10 @@ fn a_mesh_fixture_gives_the_p_o_of_its_box() {
         .zip(&b.p_obstacle)
         .filter(|(x, y)| (*x - *y).abs() > 0.2)
         .count();
-    assert!(differ < a.p_obstacle.len() / 1000 + 5, "{differ} cells differ");
+    assert!(
+        differ < a.p_obstacle.len() / 1000 + 5,
+        "{differ} cells differ"
+    );
 }
 
 #[test]
@@ -182,12 +234,19 @@ fn an_open_mesh_is_a_diagnostic_with_its_edge_count() {
     let dir = tempfile::tempdir().unwrap();
     let mut mesh = cellc::mesh::box_mesh([0.0; 3], [0.2; 3]);
     mesh.triangles.pop();
-    std::fs::write(dir.path().join("open.stl"), cellc::mesh::to_ascii_stl(&mesh, "open")).unwrap();
+    std::fs::write(
+        dir.path().join("open.stl"),
+        cellc::mesh::to_ascii_stl(&mesh, "open"),
+    )
+    .unwrap();
     let main = dir.path().join("main.cell");
     let text = format!("{WORKCELL}obstacle lid {{ mesh \"open.stl\" at (1 m, 1 m, 0 m) }}\n");
     let found = codes(main.to_str().unwrap(), &text);
     assert!(
-        found.iter().any(|(c, m)| c == "cell::check::mesh_not_closed" && m.contains("3 edges on one triangle")),
+        found
+            .iter()
+            .any(|(c, m)| c == "cell::check::mesh_not_closed"
+                && m.contains("3 edges on one triangle")),
         "{found:?}"
     );
     // A box missing one triangle is still a solid to the flood fill only
@@ -197,7 +256,12 @@ fn an_open_mesh_is_a_diagnostic_with_its_edge_count() {
     assert!(check_source(main.to_str().unwrap(), &text).has_errors());
     let text = format!("{WORKCELL}obstacle lid {{ mesh \"missing.stl\" }}\n");
     let found = codes(main.to_str().unwrap(), &text);
-    assert!(found.iter().any(|(c, _)| c == "cell::check::mesh_unreadable"), "{found:?}");
+    assert!(
+        found
+            .iter()
+            .any(|(c, _)| c == "cell::check::mesh_unreadable"),
+        "{found:?}"
+    );
 }
 
 /// A task's configurations weigh their share of the cycle: P_R is the
@@ -205,7 +269,11 @@ fn an_open_mesh_is_a_diagnostic_with_its_edge_count() {
 #[test]
 fn a_task_weighs_each_configuration_by_its_share_of_the_cycle() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy("scenarios/robots/elbow-arm.urdf", dir.path().join("arm.urdf")).unwrap();
+    std::fs::copy(
+        "scenarios/robots/elbow-arm.urdf",
+        dir.path().join("arm.urdf"),
+    )
+    .unwrap();
     std::fs::write(
         dir.path().join("cycle.csv"),
         "# t, q1, q2, q3\n0, 0, 0.2, 0\n1, 1.5, 0.8, -1\n3, -2, 1.2, 1.5\n",
@@ -213,7 +281,9 @@ fn a_task_weighs_each_configuration_by_its_share_of_the_cycle() {
     .unwrap();
     let main = dir.path().join("main.cell");
     let robot = |sampling: &str| {
-        format!("{WORKCELL}robot arm from urdf \"arm.urdf\" {{\n base at (135 cm, 135 cm, 0 cm)\n {sampling}\n}}\n")
+        format!(
+            "{WORKCELL}robot arm from urdf \"arm.urdf\" {{\n base at (135 cm, 135 cm, 0 cm)\n {sampling}\n}}\n"
+        )
     };
     let task = scenario(main.to_str().unwrap(), &robot("task \"cycle.csv\""));
     let t = task.robot.as_ref().unwrap().task.as_ref().unwrap();
@@ -229,22 +299,46 @@ fn a_task_weighs_each_configuration_by_its_share_of_the_cycle() {
         .map(|q| {
             let mut alone = task.robot.clone().unwrap();
             alone.task = None;
-            alone.sampling = cellc::ir::Sampling::List { configs: vec![q.clone()] };
+            alone.sampling = cellc::ir::Sampling::List {
+                configs: vec![q.clone()],
+            };
             robot_prior(&alone, &[], &grid, &|| {})
         })
         .collect();
     for c in 0..p_task.len() {
         let mixed: f64 = (0..3).map(|k| expected[k] * singles[k][c]).sum();
-        assert!((p_task[c] - mixed).abs() < 1e-9, "cell {c}: {} vs {mixed}", p_task[c]);
+        assert!(
+            (p_task[c] - mixed).abs() < 1e-9,
+            "cell {c}: {} vs {mixed}",
+            p_task[c]
+        );
     }
-    assert!(p_task.iter().any(|&p| p > 0.4 && p < 0.6), "the middle configuration alone");
+    assert!(
+        p_task.iter().any(|&p| p > 0.4 && p < 0.6),
+        "the middle configuration alone"
+    );
 
     // A task beside uniform samples needs its share; a bad row is named.
-    let found = codes(main.to_str().unwrap(), &robot("sample halton 20\n task \"cycle.csv\""));
-    assert!(found.iter().any(|(c, _)| c == "cell::check::task_file"), "{found:?}");
-    std::fs::write(dir.path().join("back.csv"), "0, 0, 0, 0\n2, 0, 0, 0\n1, 0, 0, 0\n").unwrap();
+    let found = codes(
+        main.to_str().unwrap(),
+        &robot("sample halton 20\n task \"cycle.csv\""),
+    );
+    assert!(
+        found.iter().any(|(c, _)| c == "cell::check::task_file"),
+        "{found:?}"
+    );
+    std::fs::write(
+        dir.path().join("back.csv"),
+        "0, 0, 0, 0\n2, 0, 0, 0\n1, 0, 0, 0\n",
+    )
+    .unwrap();
     let found = codes(main.to_str().unwrap(), &robot("task \"back.csv\""));
-    assert!(found.iter().any(|(c, m)| c == "cell::check::task_file" && m.contains("line 3")), "{found:?}");
+    assert!(
+        found
+            .iter()
+            .any(|(c, m)| c == "cell::check::task_file" && m.contains("line 3")),
+        "{found:?}"
+    );
 }
 
 const UR10: &str = "../shared/robots/ur_description/urdf/ur10_robot.urdf";
@@ -257,7 +351,9 @@ const UR10: &str = "../shared/robots/ur_description/urdf/ur10_robot.urdf";
 #[test]
 fn the_ur10_from_its_urdf() {
     if !Path::new(UR10).exists() {
-        eprintln!("skipped: {UR10} is absent (the shared robot descriptions are not on this machine)");
+        eprintln!(
+            "skipped: {UR10} is absent (the shared robot descriptions are not on this machine)"
+        );
         return;
     }
     let absolute = std::fs::canonicalize(UR10).unwrap();
@@ -270,11 +366,22 @@ fn the_ur10_from_its_urdf() {
     assert_eq!(robot.joints.len(), 6);
     let source = robot.urdf.as_ref().unwrap();
     assert_eq!(source.meshes.len(), 7);
-    assert_eq!(source.missing_visual, 7, "the visual meshes are not shipped");
+    assert_eq!(
+        source.missing_visual, 7,
+        "the visual meshes are not shipped"
+    );
     let meshes = robot
         .bodies
         .iter()
-        .filter(|b| matches!(b, cellc::ir::Body::Attached { shape: Shape::Mesh { .. }, .. }))
+        .filter(|b| {
+            matches!(
+                b,
+                cellc::ir::Body::Attached {
+                    shape: Shape::Mesh { .. },
+                    ..
+                }
+            )
+        })
         .count();
     assert_eq!(meshes, 7);
     // Published DH (standard): the tool flange position.
@@ -292,7 +399,22 @@ fn the_ur10_from_its_urdf() {
             let (st, ct) = q[i].sin_cos();
             let (sa, ca) = f64::sin_cos(alpha);
             m *= nalgebra::Matrix4::new(
-                ct, -st * ca, st * sa, a * ct, st, ct * ca, -ct * sa, a * st, 0.0, sa, ca, d, 0.0, 0.0, 0.0, 1.0,
+                ct,
+                -st * ca,
+                st * sa,
+                a * ct,
+                st,
+                ct * ca,
+                -ct * sa,
+                a * st,
+                0.0,
+                sa,
+                ca,
+                d,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
             );
         }
         nalgebra::Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)])

@@ -128,7 +128,10 @@ pub const ALL: &[(&str, &str)] = &[
         URDF_UNSUPPORTED,
         "a URDF construct cellc does not model (xacro, floating joints, loops)",
     ),
-    (TASK_FILE, "a task file that cannot be read or does not fit the joints"),
+    (
+        TASK_FILE,
+        "a task file that cannot be read or does not fit the joints",
+    ),
     (
         MOUNT_IN_OBSTACLE,
         "a mount that can put the sensor inside a static obstacle (warning; an error when it always does)",

@@ -74,7 +74,8 @@ pub(super) fn load_solid(
     voxel_m: f64,
     padding_m: f64,
 ) -> Result<Loaded, MeshProblem> {
-    let meta = std::fs::metadata(path).map_err(|e| MeshProblem::Read(format!("cannot read {shown}: {e}")))?;
+    let meta = std::fs::metadata(path)
+        .map_err(|e| MeshProblem::Read(format!("cannot read {shown}: {e}")))?;
     if !meta.is_file() {
         return Err(MeshProblem::Read(format!("{shown} is not a regular file")));
     }
@@ -185,7 +186,13 @@ impl Checker {
     }
 
     /// The warning for a mesh whose cracks were sealed.
-    pub(super) fn mesh_sealed(&mut self, t: &mesh::Topology, shown: &str, voxel_m: f64, span: Span) {
+    pub(super) fn mesh_sealed(
+        &mut self,
+        t: &mesh::Topology,
+        shown: &str,
+        voxel_m: f64,
+        span: Span,
+    ) {
         self.push(
             Diagnostic::warning(
                 codes::MESH_NOT_CLOSED,
@@ -222,10 +229,11 @@ impl Checker {
     ) -> Option<ir::Shape> {
         let scale = match &m.units {
             None => Some(1.0),
-            Some(u) => match unit_scale(&u.value) {
-                Some(s) => Some(s),
-                None => {
-                    self.push(
+            Some(u) => {
+                match unit_scale(&u.value) {
+                    Some(s) => Some(s),
+                    None => {
+                        self.push(
                         Diagnostic::error(
                             codes::UNKNOWN_UNIT,
                             format!("`{}` is not a length unit of mesh files", u.value),
@@ -234,9 +242,10 @@ impl Checker {
                         )
                         .with_help("write the unit the file was drawn in: `units mm`, `cm`, `m` or `in`"),
                     );
-                    None
+                        None
+                    }
                 }
-            },
+            }
         };
         let at = match &m.at {
             Some(t) => self.point(t, "the mesh's position"),

@@ -36,7 +36,7 @@ impl Checker {
         let mut mounted: Option<(Option<Vec<usize>>, Span)> = None;
         let mut packages: Vec<ast::Spanned<String>> = Vec::new();
         let mut voxel: Option<(Option<f64>, Span)> = None;
-        let mut task: Option<((&ast::Spanned<String>, Option<&ast::Quantity>), Span)> = None;
+        let mut task: Option<(TaskStmt, Span)> = None;
         for stmt in &r.stmts {
             match stmt {
                 RobotStmt::Base {
@@ -116,7 +116,13 @@ impl Checker {
                 let robot = self.urdf_robot(file, &packages, padding_m, voxel_m)?;
                 let decls = self.narrow_joints(robot.joints, joints.map(|j| j.0), file.span)?;
                 self.robot_spans.links = vec![file.span; robot.bodies.len()];
-                (decls, robot.frames, robot.parents, robot.bodies, Some(robot.source))
+                (
+                    decls,
+                    robot.frames,
+                    robot.parents,
+                    robot.bodies,
+                    Some(robot.source),
+                )
             }
             None => {
                 if let Some(p) = packages.first() {
@@ -254,10 +260,12 @@ impl Checker {
                         d.name.span,
                         "no such joint",
                     )
-                    .with_help(match super::closest(&d.name.value, names.iter().map(String::as_str)) {
-                        Some(c) => format!("did you mean `{c}`?"),
-                        None => format!("the file's moving joints are: {}", names.join(", ")),
-                    }),
+                    .with_help(
+                        match super::closest(&d.name.value, names.iter().map(String::as_str)) {
+                            Some(c) => format!("did you mean `{c}`?"),
+                            None => format!("the file's moving joints are: {}", names.join(", ")),
+                        },
+                    ),
                 );
                 ok = false;
                 continue;
@@ -636,6 +644,9 @@ impl Checker {
         }
     }
 }
+
+/// A `task` statement's file and share.
+type TaskStmt<'a> = (&'a ast::Spanned<String>, Option<&'a ast::Quantity>);
 
 /// Where the robot's `task` statement is written.
 fn task_span(stmts: &[RobotStmt]) -> Option<Span> {

@@ -194,10 +194,23 @@ impl Checker {
                 format!("{} = {}", j.name, fmt_in(v, unit))
             })
             .collect();
+        // The task's configurations come after the sampled ones.
+        let n_task = robot.task.as_ref().map_or(0, |t| t.configs.len());
+        let task_dropped = contacts.collisions[n - n_task..]
+            .iter()
+            .filter(|c| c.is_some())
+            .count();
+        let of_task = if task_dropped > 0 {
+            format!(
+                " ({task_dropped} of them of the task's {n_task}: the task puts the robot where it cannot be)"
+            )
+        } else {
+            String::new()
+        };
         let mut d = Diagnostic::warning(
             codes::SAMPLES_IN_OBSTACLE,
             format!(
-                "{dropped} of {n} sampled configurations of robot `{}` run into a static obstacle and are left out of P_R",
+                "{dropped} of {n} sampled configurations of robot `{}` run into a static obstacle and are left out of P_R{of_task}",
                 robot.name
             ),
             self.robot_spans.sample.or(robot.span).unwrap_or_default(),
@@ -210,7 +223,7 @@ impl Checker {
             );
         }
         self.push(d.with_help(format!(
-            "for example at {}, link {} meets `{}`; the robot cannot be there, so such configurations do not count. Narrow the joint ranges (or list the task's configurations with `sample list`) if the arm never goes there",
+            "for example at {}, {} meets `{}`; the robot cannot be there, so such configurations do not count. Narrow the joint ranges (or list the task's configurations with `sample list`) if the arm never goes there",
             q.join(", "),
             body_label(robot, body),
             obstacle.name
@@ -218,11 +231,16 @@ impl Checker {
     }
 }
 
-/// How a body is named in messages: the frame number of its `links` entry.
+/// How a body is named in messages: `link N` by the frame number of its
+/// `links` entry, or by its link's name for a robot read from a URDF file.
 fn body_label(robot: &Robot, body: usize) -> String {
-    match robot.bodies.get(body) {
-        Some(crate::ir::Body::Segment { to_frame, .. }) => to_frame.to_string(),
-        Some(crate::ir::Body::Attached { frame, .. }) => frame.to_string(),
-        None => body.to_string(),
+    let frame = match robot.bodies.get(body) {
+        Some(crate::ir::Body::Segment { to_frame, .. }) => *to_frame,
+        Some(crate::ir::Body::Attached { frame, .. }) => *frame,
+        None => return format!("body {body}"),
+    };
+    match robot.urdf.as_ref().and_then(|u| u.links.get(frame)) {
+        Some(name) => format!("link `{name}`"),
+        None => format!("link {frame}"),
     }
 }

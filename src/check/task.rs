@@ -31,7 +31,11 @@ pub fn time_shares(times: &[f64]) -> Vec<f64> {
     (0..n)
         .map(|i| {
             let before = if i > 0 { times[i] - times[i - 1] } else { 0.0 };
-            let after = if i + 1 < n { times[i + 1] - times[i] } else { 0.0 };
+            let after = if i + 1 < n {
+                times[i + 1] - times[i]
+            } else {
+                0.0
+            };
             0.5 * (before + after) / total
         })
         .collect()
@@ -111,11 +115,15 @@ impl Checker {
                     match joints.iter().position(|j| j.joint.name == *name) {
                         Some(j) => columns[j] = Some(c),
                         None => {
-                            let known: Vec<&str> = joints.iter().map(|j| j.joint.name.as_str()).collect();
+                            let known: Vec<&str> =
+                                joints.iter().map(|j| j.joint.name.as_str()).collect();
                             self.task_error(
                                 file.span,
                                 format!("the task's column `{name}` is not a joint of the robot"),
-                                &format!("the header names the time, then joints among: {}", known.join(", ")),
+                                &format!(
+                                    "the header names the time, then joints among: {}",
+                                    known.join(", ")
+                                ),
                             );
                             return None;
                         }
@@ -126,7 +134,10 @@ impl Checker {
                     if column.is_none() && lo != hi {
                         self.task_error(
                             file.span,
-                            format!("the task has no column for joint `{}`, which moves", joints[j].joint.name),
+                            format!(
+                                "the task has no column for joint `{}`, which moves",
+                                joints[j].joint.name
+                            ),
                             "add its column, or hold the joint still in `joints` (`NAME at VALUE`)",
                         );
                         return None;
@@ -140,7 +151,11 @@ impl Checker {
         if body.len() < 2 {
             self.task_error(
                 file.span,
-                format!("the task {} has {} configurations; a cycle needs at least two", file.value, body.len()),
+                format!(
+                    "the task {} has {} configurations; a cycle needs at least two",
+                    file.value,
+                    body.len()
+                ),
                 "write one line per timed configuration: `t, q1, q2, ...`",
             );
             return None;
@@ -148,7 +163,10 @@ impl Checker {
         if body.len() > MAX_TASK_ROWS {
             self.task_error(
                 file.span,
-                format!("the task has {} rows, more than {MAX_TASK_ROWS}", body.len()),
+                format!(
+                    "the task has {} rows, more than {MAX_TASK_ROWS}",
+                    body.len()
+                ),
                 "resample the cycle more coarsely",
             );
             return None;
@@ -168,9 +186,18 @@ impl Checker {
                 );
                 return None;
             }
-            let number = |c: usize| cells.get(c).and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite());
+            let number = |c: usize| {
+                cells
+                    .get(c)
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .filter(|v| v.is_finite())
+            };
             let Some(t) = number(0) else {
-                self.task_error(file.span, format!("line {line} of the task has no time in its first column"), "the first column is the time in seconds");
+                self.task_error(
+                    file.span,
+                    format!("line {line} of the task has no time in its first column"),
+                    "the first column is the time in seconds",
+                );
                 return None;
             };
             if times.last().is_some_and(|&last| t <= last) {
@@ -190,7 +217,10 @@ impl Checker {
                         None => {
                             self.task_error(
                                 file.span,
-                                format!("line {line} of the task has no number for joint `{}`", joints[j].joint.name),
+                                format!(
+                                    "line {line} of the task has no number for joint `{}`",
+                                    joints[j].joint.name
+                                ),
                                 "values are radians (revolute joints) or metres (prismatic)",
                             );
                             return None;

@@ -9,6 +9,9 @@
 //! becomes bodies attached to the link frames; visual geometry is not
 //! read (a missing visual mesh is fine).
 
+// `!(x > 0.0)` is meant: it is true for NaN, which broken files give.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::Checker;
 use super::codes;
 use super::meshes::{MeshProblem, load_solid};
@@ -100,7 +103,9 @@ pub(super) fn resolve(name: &str, urdf: &Path, roots: &[PathBuf]) -> Result<Path
 
 impl Checker {
     fn urdf_error(&mut self, code: &'static str, message: String, span: Span, help: &str) {
-        self.push(Diagnostic::error(code, message, span, "this URDF file").with_help(help.to_string()));
+        self.push(
+            Diagnostic::error(code, message, span, "this URDF file").with_help(help.to_string()),
+        );
     }
 
     /// Reads the URDF file `file` (relative to the scenario file), with
@@ -215,7 +220,9 @@ impl Checker {
             children[p].push(j);
             if matches!(
                 joint.joint_type,
-                urdf_rs::JointType::Floating | urdf_rs::JointType::Planar | urdf_rs::JointType::Spherical
+                urdf_rs::JointType::Floating
+                    | urdf_rs::JointType::Planar
+                    | urdf_rs::JointType::Spherical
             ) {
                 self.urdf_error(
                     codes::URDF_UNSUPPORTED,
@@ -226,15 +233,25 @@ impl Checker {
                 ok = false;
             }
         }
-        let roots_links: Vec<usize> = (0..urdf.links.len()).filter(|&l| parent_joint[l].is_none()).collect();
+        let roots_links: Vec<usize> = (0..urdf.links.len())
+            .filter(|&l| parent_joint[l].is_none())
+            .collect();
         if roots_links.len() != 1 {
-            let names: Vec<&str> = roots_links.iter().map(|&l| urdf.links[l].name.as_str()).collect();
+            let names: Vec<&str> = roots_links
+                .iter()
+                .map(|&l| urdf.links[l].name.as_str())
+                .collect();
             self.urdf_error(
                 codes::URDF_UNSUPPORTED,
                 if names.is_empty() {
                     format!("{} has no root link (its joints form a loop)", file.value)
                 } else {
-                    format!("{} has {} root links ({}): a robot is one tree", file.value, names.len(), names.join(", "))
+                    format!(
+                        "{} has {} root links ({}): a robot is one tree",
+                        file.value,
+                        names.len(),
+                        names.join(", ")
+                    )
                 },
                 span,
                 "join the links into one tree with fixed joints",
@@ -261,7 +278,9 @@ impl Checker {
         let moves = |j: &urdf_rs::Joint| {
             matches!(
                 j.joint_type,
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic
+                urdf_rs::JointType::Revolute
+                    | urdf_rs::JointType::Continuous
+                    | urdf_rs::JointType::Prismatic
             )
         };
         let mut joint_index: HashMap<&str, usize> = HashMap::new();
@@ -272,8 +291,13 @@ impl Checker {
                 continue;
             }
             let (kind, range) = match joint.joint_type {
-                urdf_rs::JointType::Prismatic => (JointKind::Prismatic, (joint.limit.lower, joint.limit.upper)),
-                urdf_rs::JointType::Continuous => (JointKind::Revolute, (-std::f64::consts::PI, std::f64::consts::PI)),
+                urdf_rs::JointType::Prismatic => {
+                    (JointKind::Prismatic, (joint.limit.lower, joint.limit.upper))
+                }
+                urdf_rs::JointType::Continuous => (
+                    JointKind::Revolute,
+                    (-std::f64::consts::PI, std::f64::consts::PI),
+                ),
                 _ => (JointKind::Revolute, (joint.limit.lower, joint.limit.upper)),
             };
             if !(range.0 < range.1) || !range.0.is_finite() || !range.1.is_finite() {
@@ -410,14 +434,17 @@ impl Checker {
                                     Ok((solid, sealed)) => {
                                         sealed_meshes.extend(sealed.map(|t| (t, shown.clone())));
                                         Some(ir::Shape::Mesh {
-                                        solid,
-                                        rotation,
-                                        translation_m: translation,
-                                    })
+                                            solid,
+                                            rotation,
+                                            translation_m: translation,
+                                        })
                                     }
                                     Err(problem) => {
                                         let problem = match problem {
-                                            MeshProblem::Read(r) => MeshProblem::Read(format!("link `{}`: {r}", link.name)),
+                                            MeshProblem::Read(r) => MeshProblem::Read(format!(
+                                                "link `{}`: {r}",
+                                                link.name
+                                            )),
                                             other => other,
                                         };
                                         self.mesh_problem(problem, &shown, span);
@@ -441,7 +468,12 @@ impl Checker {
                 .fold((0, 0), |(b, e), (t, _)| (b + t.boundary_edges, e + t.edges));
             let names: Vec<&str> = sealed_meshes
                 .iter()
-                .map(|(_, s)| Path::new(s).file_name().and_then(|n| n.to_str()).unwrap_or(s))
+                .map(|(_, s)| {
+                    Path::new(s)
+                        .file_name()
+                        .and_then(|n| n.to_str())
+                        .unwrap_or(s)
+                })
                 .collect();
             self.push(
                 Diagnostic::warning(
@@ -470,7 +502,10 @@ impl Checker {
                 path: file.value.clone(),
                 resolved: path.display().to_string(),
                 robot_name: urdf.name.clone(),
-                links: links_by_frame.iter().map(|&l| urdf.links[l].name.clone()).collect(),
+                links: links_by_frame
+                    .iter()
+                    .map(|&l| urdf.links[l].name.clone())
+                    .collect(),
                 joints: order
                     .iter()
                     .map(|&j| {

@@ -109,7 +109,62 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
         plural(s.params.len(), "parameter"),
         plural(s.constraints.len(), "constraint"),
     );
+    text += &robot_text(s);
     text += &model_text(s);
+    text
+}
+
+/// Where a URDF robot and its task came from, a line each.
+fn robot_text(s: &crate::ir::Scenario) -> String {
+    let Some(r) = &s.robot else {
+        return String::new();
+    };
+    let mut text = String::new();
+    if let Some(u) = &r.urdf {
+        let meshes = r
+            .bodies
+            .iter()
+            .filter(|b| {
+                matches!(
+                    b,
+                    crate::ir::Body::Attached {
+                        shape: crate::ir::Shape::Mesh { .. },
+                        ..
+                    }
+                )
+            })
+            .count();
+        text += &format!(
+            "  robot `{}` from {}: {}, {} {} ({} of them {})",
+            r.name,
+            u.path,
+            plural(u.links.len(), "link"),
+            r.bodies.len(),
+            if r.bodies.len() == 1 {
+                "collision body"
+            } else {
+                "collision bodies"
+            },
+            meshes,
+            if meshes == 1 { "a mesh" } else { "meshes" }
+        );
+        if u.missing_visual > 0 {
+            text += &format!(
+                "; {} not found (not needed)",
+                plural(u.missing_visual, "visual mesh")
+            );
+        }
+        text += "\n";
+    }
+    if let Some(t) = &r.task {
+        text += &format!(
+            "  task {}: {} over {} s, {}% of the robot's time\n",
+            t.path,
+            plural(t.configs.len(), "configuration"),
+            crate::check::format_number(t.duration_s),
+            crate::check::format_number(t.share * 100.0)
+        );
+    }
     text
 }
 

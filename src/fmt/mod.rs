@@ -92,6 +92,7 @@ const HEADER_RULES: &[Rule] = &[
     Rule::sensor_kind,
     Rule::string,
     Rule::dh_convention,
+    Rule::robot_source,
 ];
 
 /// Compound-atomic rules printed as one word even though they have inner pairs.

@@ -140,6 +140,7 @@ impl Incidence {
 }
 
 pub mod attitude;
+pub mod cache;
 pub mod geom;
 pub mod incidence;
 pub mod matrix;
@@ -212,11 +213,11 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
                 }
             };
             let out = if consistent {
-                let volume = robot::robot_prior_volume(
-                    robot,
-                    &scenario.obstacles,
+                let _ = robot;
+                let (volume, _) = cache::robot_volume_cached(
+                    scenario,
                     grid,
-                    scenario.objective.eps,
+                    cache::default_dir().as_deref(),
                     &on_step,
                 );
                 (volume.p_robot, volume.weight, volume.mu_robot)

@@ -723,6 +723,7 @@ pub fn robot_prior_volume(
 /// configuration). Each
 /// lattice row is handled by the first shape whose bounding box holds it,
 /// which gathers the row's intervals with that shape and every later one.
+#[allow(clippy::too_many_arguments)]
 fn count_layer(
     grid: &Grid,
     iz: usize,
@@ -796,7 +797,8 @@ fn count_layer(
                         let x = lattice_coordinate(grid, 0, k);
                         if a <= x && x <= b {
                             let offset = row_cell + k / LATTICE;
-                            counts[offset * LATTICE * LATTICE * LATTICE + sub + k % LATTICE] += weight;
+                            counts[offset * LATTICE * LATTICE * LATTICE + sub + k % LATTICE] +=
+                                weight;
                             *next_k = k + 1;
                         }
                     }
@@ -848,7 +850,11 @@ fn row_intervals(grid: &Grid, shape: &Shape, y: f64, z: f64, out: &mut Vec<(f64,
     let mut run: Option<(f64, f64)> = None;
     for k in k0..=k1 {
         let x = lattice_coordinate(grid, 0, k);
-        let local = [base[0] + x * dx[0], base[1] + x * dx[1], base[2] + x * dx[2]];
+        let local = [
+            base[0] + x * dx[0],
+            base[1] + x * dx[1],
+            base[2] + x * dx[2],
+        ];
         if solid.contains_local(local) {
             run = Some(run.map_or((x, x), |(a, _)| (a, x)));
         } else if let Some(done) = run.take() {

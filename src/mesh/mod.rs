@@ -345,7 +345,9 @@ pub fn to_ascii_stl(mesh: &TriangleMesh, name: &str) -> String {
             u[2] * v[0] - u[0] * v[2],
             u[0] * v[1] - u[1] * v[0],
         ];
-        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(f64::MIN_POSITIVE);
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
         out.push_str(&format!(
             "  facet normal {} {} {}\n    outer loop\n",
             n[0] / len,

@@ -4,7 +4,14 @@ use super::*;
 /// An L-shaped prism: two unit squares' worth missing from a 2 x 2 square.
 fn l_prism() -> TriangleMesh {
     // Star-shaped about the reflex corner (1, 1), listed first.
-    let outline = [[1.0, 1.0], [1.0, 2.0], [0.0, 2.0], [0.0, 0.0], [2.0, 0.0], [2.0, 1.0]];
+    let outline = [
+        [1.0, 1.0],
+        [1.0, 2.0],
+        [0.0, 2.0],
+        [0.0, 0.0],
+        [2.0, 0.0],
+        [2.0, 1.0],
+    ];
     prism_mesh(&outline, 0.0, 0.5)
 }
 
@@ -104,20 +111,24 @@ fn the_voxel_solid_of_a_non_convex_mesh_matches_it_to_a_voxel() {
                 .collect();
             (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
         };
-        box_distance([0.0, 0.0, 0.0], [2.0, 1.0, 0.5]).min(box_distance([0.0, 0.0, 0.0], [1.0, 2.0, 0.5]))
+        box_distance([0.0, 0.0, 0.0], [2.0, 1.0, 0.5])
+            .min(box_distance([0.0, 0.0, 0.0], [1.0, 2.0, 0.5]))
     };
     // How deep inside the L a point is (0 outside): the deeper of its
     // depths in the two boxes.
     let depth_in_l = |p: [f64; 3]| {
-        [([0.0, 0.0, 0.0], [2.0, 1.0, 0.5]), ([0.0, 0.0, 0.0], [1.0, 2.0, 0.5])]
-            .iter()
-            .map(|(lo, hi)| {
-                (0..3)
-                    .map(|a| (p[a] - lo[a]).min(hi[a] - p[a]))
-                    .fold(f64::INFINITY, f64::min)
-                    .max(0.0)
-            })
-            .fold(0.0, f64::max)
+        [
+            ([0.0, 0.0, 0.0], [2.0, 1.0, 0.5]),
+            ([0.0, 0.0, 0.0], [1.0, 2.0, 0.5]),
+        ]
+        .iter()
+        .map(|(lo, hi)| {
+            (0..3)
+                .map(|a| (p[a] - lo[a]).min(hi[a] - p[a]))
+                .fold(f64::INFINITY, f64::min)
+                .max(0.0)
+        })
+        .fold(0.0, f64::max)
     };
     let mut inside = 0;
     for p in points(20_000, [-0.3; 3], [2.3, 2.3, 0.8]) {
@@ -133,7 +144,11 @@ fn the_voxel_solid_of_a_non_convex_mesh_matches_it_to_a_voxel() {
     assert!(inside > 1000);
     // Volume to within a shell of one voxel.
     let surface = 2.0 * 1.5 + 8.0 * 0.5;
-    assert!((solid.volume_m3() - 1.5).abs() <= surface * h, "{}", solid.volume_m3());
+    assert!(
+        (solid.volume_m3() - 1.5).abs() <= surface * h,
+        "{}",
+        solid.volume_m3()
+    );
 }
 
 #[test]
@@ -173,16 +188,30 @@ fn line_hulls_match_the_box_to_a_voxel() {
         assert!((t0 - exact.t_in).abs() <= tol, "{t0} vs {}", exact.t_in);
         assert!((t1 - exact.t_out).abs() <= tol, "{t1} vs {}", exact.t_out);
     }
-    assert!(solid.line_hull_local([-1.0, 2.0, 0.1], [1.0, 0.0, 0.0]).is_none());
+    assert!(
+        solid
+            .line_hull_local([-1.0, 2.0, 0.1], [1.0, 0.0, 0.0])
+            .is_none()
+    );
 }
 
 #[test]
 fn a_thin_plate_still_blocks() {
     // 2 mm thick on 1 cm voxels: no voxel centre is inside, but the
     // surface marks the voxels it passes through.
-    let solid = Solid::build(&box_mesh([0.0, 0.0, 0.0], [0.5, 0.5, 0.002]), "p", 0.01, 0.0).unwrap();
+    let solid = Solid::build(
+        &box_mesh([0.0, 0.0, 0.0], [0.5, 0.5, 0.002]),
+        "p",
+        0.01,
+        0.0,
+    )
+    .unwrap();
     assert!(solid.contains_local([0.25, 0.25, 0.001]));
-    assert!(solid.line_hull_local([0.25, 0.25, 1.0], [0.0, 0.0, -1.0]).is_some());
+    assert!(
+        solid
+            .line_hull_local([0.25, 0.25, 1.0], [0.0, 0.0, -1.0])
+            .is_some()
+    );
 }
 
 #[test]
@@ -213,7 +242,13 @@ fn triangle_cube_overlap_against_sampling() {
         }
         if got && !sampled {
             // A sliver: it must be within a sample spacing of the cube.
-            assert!(triangle_meets_cube(tri[0], tri[1], tri[2], centre, half + 0.02));
+            assert!(triangle_meets_cube(
+                tri[0],
+                tri[1],
+                tri[2],
+                centre,
+                half + 0.02
+            ));
         }
     }
 }

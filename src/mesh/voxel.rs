@@ -18,6 +18,9 @@
 //! numbers (it would be counted by two triangles or none and flip the
 //! parity of the rest of the row).
 
+// `!(x > 0.0)` is meant: it is true for NaN, which broken files give.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::TriangleMesh;
 use std::sync::Arc;
 
@@ -160,7 +163,11 @@ impl Solid {
         if !(voxel_m > 0.0 && voxel_m.is_finite()) {
             return Err(SolidError::BadVoxel);
         }
-        let padding_m = if padding_m.is_finite() { padding_m.max(0.0) } else { 0.0 };
+        let padding_m = if padding_m.is_finite() {
+            padding_m.max(0.0)
+        } else {
+            0.0
+        };
         let (lo, hi) = mesh.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
         let margin = padding_m + voxel_m;
         let origin_m = lo.map(|x| x - margin);
@@ -199,7 +206,12 @@ impl Solid {
             }
             Fill::Enclosed => {
                 solid.mark_surface(mesh);
-                let count = |s: &Solid| s.bits.iter().map(|w| w.count_ones() as usize).sum::<usize>();
+                let count = |s: &Solid| {
+                    s.bits
+                        .iter()
+                        .map(|w| w.count_ones() as usize)
+                        .sum::<usize>()
+                };
                 solid.surface_voxels = count(&solid);
                 solid.fill_enclosed();
                 solid.enclosed_voxels = count(&solid) - solid.surface_voxels;
@@ -236,7 +248,10 @@ impl Solid {
     /// Whether voxel `(i, j, k)` is occupied (false outside the grid).
     #[inline]
     pub fn voxel(&self, i: usize, j: usize, k: usize) -> bool {
-        i < self.dims[0] && j < self.dims[1] && k < self.dims[2] && self.get_index(self.index(i, j, k))
+        i < self.dims[0]
+            && j < self.dims[1]
+            && k < self.dims[2]
+            && self.get_index(self.index(i, j, k))
     }
 
     /// The grid's size in voxels.
@@ -315,7 +330,9 @@ impl Solid {
             let range = |axis: usize, jitter: f64, n: usize| {
                 let lo = a[axis].min(b[axis]).min(c[axis]);
                 let hi = a[axis].max(b[axis]).max(c[axis]);
-                let first = ((lo - self.origin_m[axis]) / h - 0.5 - jitter).ceil().max(0.0);
+                let first = ((lo - self.origin_m[axis]) / h - 0.5 - jitter)
+                    .ceil()
+                    .max(0.0);
                 let last = ((hi - self.origin_m[axis]) / h - 0.5 - jitter)
                     .floor()
                     .min(n as f64 - 1.0);
@@ -370,7 +387,12 @@ impl Solid {
         let n = nx * ny * nz;
         let mut outside = vec![false; n];
         let mut queue: Vec<usize> = Vec::new();
-        let push = |this: &Self, outside: &mut Vec<bool>, queue: &mut Vec<usize>, i: usize, j: usize, k: usize| {
+        let push = |this: &Self,
+                    outside: &mut Vec<bool>,
+                    queue: &mut Vec<usize>,
+                    i: usize,
+                    j: usize,
+                    k: usize| {
             let index = this.index(i, j, k);
             if !outside[index] && !this.get_index(index) {
                 outside[index] = true;
@@ -506,9 +528,16 @@ impl Solid {
                         continue;
                     }
                     // Only the boundary voxels grow the solid.
-                    let boundary = [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
-                        .iter()
-                        .any(|d| !occupied(i + d[0], j + d[1], k + d[2]));
+                    let boundary = [
+                        [1, 0, 0],
+                        [-1, 0, 0],
+                        [0, 1, 0],
+                        [0, -1, 0],
+                        [0, 0, 1],
+                        [0, 0, -1],
+                    ]
+                    .iter()
+                    .any(|d| !occupied(i + d[0], j + d[1], k + d[2]));
                     if !boundary {
                         continue;
                     }
@@ -674,7 +703,10 @@ impl Solid {
             if !(f1 >= 0.0) || !(f0 < self.block_dims[a] as f64) {
                 return false;
             }
-            range[a] = (f0.max(0.0) as usize, (f1 as usize).min(self.block_dims[a] - 1));
+            range[a] = (
+                f0.max(0.0) as usize,
+                (f1 as usize).min(self.block_dims[a] - 1),
+            );
         }
         for k in range[2].0..=range[2].1 {
             for j in range[1].0..=range[1].1 {
@@ -684,8 +716,9 @@ impl Solid {
                         continue;
                     }
                     let n = [i, j, k];
-                    let blo: [f64; 3] =
-                        std::array::from_fn(|a| self.origin_m[a] + (n[a] * BLOCK) as f64 * self.voxel_m);
+                    let blo: [f64; 3] = std::array::from_fn(|a| {
+                        self.origin_m[a] + (n[a] * BLOCK) as f64 * self.voxel_m
+                    });
                     let bhi = blo.map(|x| x + side);
                     if visit(blo, bhi, n) {
                         return true;
@@ -698,7 +731,11 @@ impl Solid {
 
     /// Calls `visit(centre)` for every occupied voxel of block `block`
     /// (from `any_block`) until it returns true; returns whether it did.
-    pub fn any_voxel_in_block(&self, block: [usize; 3], mut visit: impl FnMut([f64; 3]) -> bool) -> bool {
+    pub fn any_voxel_in_block(
+        &self,
+        block: [usize; 3],
+        mut visit: impl FnMut([f64; 3]) -> bool,
+    ) -> bool {
         let start = block.map(|b| b * BLOCK);
         for k in start[2]..(start[2] + BLOCK).min(self.dims[2]) {
             for j in start[1]..(start[1] + BLOCK).min(self.dims[1]) {
@@ -741,15 +778,22 @@ impl Solid {
 /// `centre` share a point: the separating-axis test (the cube's three
 /// axes, the triangle's normal, and the nine products of the edges with
 /// the axes; Akenine-Moller, "Fast 3D triangle-box overlap testing", 2001).
-pub fn triangle_meets_cube(a: [f64; 3], b: [f64; 3], c: [f64; 3], centre: [f64; 3], half: f64) -> bool {
+pub fn triangle_meets_cube(
+    a: [f64; 3],
+    b: [f64; 3],
+    c: [f64; 3],
+    centre: [f64; 3],
+    half: f64,
+) -> bool {
     let v = [sub(a, centre), sub(b, centre), sub(c, centre)];
     // The cube's axes.
-    for axis in 0..3 {
+    let apart_on = |axis: usize| {
         let lo = v[0][axis].min(v[1][axis]).min(v[2][axis]);
         let hi = v[0][axis].max(v[1][axis]).max(v[2][axis]);
-        if lo > half || hi < -half {
-            return false;
-        }
+        lo > half || hi < -half
+    };
+    if (0..3).any(apart_on) {
+        return false;
     }
     let edges = [sub(v[1], v[0]), sub(v[2], v[1]), sub(v[0], v[2])];
     // The triangle's plane.

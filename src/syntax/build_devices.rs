@@ -12,7 +12,10 @@ impl Builder {
         let mut inner = pair.into_inner();
         let name = self.text(&next(&mut inner));
         let mut rest: Vec<P> = inner.collect();
-        let urdf = if rest.first().is_some_and(|p| p.as_rule() == Rule::robot_source) {
+        let urdf = if rest
+            .first()
+            .is_some_and(|p| p.as_rule() == Rule::robot_source)
+        {
             let source = rest.remove(0);
             Some(self.string(next(&mut source.into_inner())))
         } else {
