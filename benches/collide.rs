@@ -66,7 +66,7 @@ fn main() {
     let threads = rayon::current_num_threads();
     println!("collide benchmark: 3 sensors of 640 x 480, rayon threads {threads}");
     let (scenario, snapshot) = three_sensor_scene();
-    let robot = scenario.robot.clone().unwrap();
+    let robot = scenario.robots[0].clone();
     let prepared = Prepared::new(&scenario, &snapshot).unwrap();
 
     // Rendering the obstacle maps of one snapshot: on line, over the static

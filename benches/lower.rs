@@ -207,7 +207,7 @@ fn main() {
     if std::env::var("CELLC_BENCH_SKIP_PRIORS").is_ok() {
         return;
     }
-    let robot = scenario.robot.as_ref().expect("the example has a robot");
+    let robot = scenario.robots.first().expect("the example has a robot");
     let samples = cellc::lower::robot::sample_configurations(robot).len();
     let mut times = Vec::new();
     let mut p_robot_sum = 0.0;

@@ -34,7 +34,7 @@ fn main() {
         }
         return;
     };
-    let robot = scenario.robot.as_ref().unwrap();
+    let robot = &scenario.robots[0];
     let triangles: usize = robot
         .bodies
         .iter()

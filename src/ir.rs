@@ -41,7 +41,9 @@ pub struct Scenario {
     pub workcell: Workcell,
     pub obstacles: Vec<Obstacle>,
     pub occupancy: Vec<Occupancy>,
-    pub robot: Option<Robot>,
+    /// The robots sharing the cell (none, one, or several: their bodies
+    /// combine as independent ones, docs/model.md section 2).
+    pub robots: Vec<Robot>,
     pub sensors: Vec<Sensor>,
     pub params: Vec<Param>,
     pub constraints: Vec<Constraint>,

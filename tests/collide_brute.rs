@@ -145,7 +145,7 @@ fn image_plane_check_agrees_with_a_brute_force_3d_check() {
                 [corner[0] + 0.5, corner[1] + 0.05, 1.2],
             ));
         }
-        let robot = scenario.robot.clone().unwrap();
+        let robot = scenario.robots[0].clone();
         let q_now = random_q(&mut rng, &robot);
         let human = random_human(&mut rng);
         let p = Prepared::new(&scenario, &snapshot(human.clone(), q_now)).unwrap();

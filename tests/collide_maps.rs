@@ -41,7 +41,7 @@ fn small_scene() -> (cellc::ir::Scenario, Prepared) {
 #[test]
 fn compact_maps_decode_to_the_full_manipulator_maps() {
     let (scenario, p) = small_scene();
-    let robot = scenario.robot.as_ref().unwrap();
+    let robot = &scenario.robots[0];
     let mut fine = p.views[0].clone();
     // A 1 mm resolution makes the codes along one row span more than 255.
     fine.resolution_m = 0.001;
@@ -100,7 +100,7 @@ fn compact_maps_decode_to_the_full_manipulator_maps() {
 #[test]
 fn a_precomputed_set_checks_like_maps_computed_on_the_spot_for_any_thread_count() {
     let (scenario, p) = small_scene();
-    let robot = scenario.robot.as_ref().unwrap();
+    let robot = &scenario.robots[0];
     let configs = cellc::lower::robot::sample_configurations(robot);
     assert_eq!(configs.len(), 72);
     let set = MapSet::build(&p.model, &p.views, configs.clone());
@@ -145,7 +145,7 @@ fn a_precomputed_set_checks_like_maps_computed_on_the_spot_for_any_thread_count(
 #[test]
 fn the_cache_round_trips_and_rejects_foreign_or_corrupt_files() {
     let (scenario, p) = small_scene();
-    let robot = scenario.robot.as_ref().unwrap();
+    let robot = &scenario.robots[0];
     let configs: Vec<Vec<f64>> = cellc::lower::robot::sample_configurations(robot)
         .into_iter()
         .take(12)

@@ -15,7 +15,7 @@ fn prepared(scenario: &Scenario, human: Vec<cellc::ir::Shape>, q_now: Vec<f64>) 
 }
 
 fn robot(scenario: &Scenario) -> &cellc::ir::Robot {
-    scenario.robot.as_ref().unwrap()
+    &scenario.robots[0]
 }
 
 /// The arm points along +x at q = 0; at q1 = 180 deg it points away, along -x.
@@ -191,7 +191,7 @@ fn table_scene(mounted: bool) -> (Scenario, Prepared) {
         [1.5, 1.0, 0.76],
     ));
     if !mounted {
-        scenario.robot.as_mut().unwrap().mounted_on.clear();
+        scenario.robots[0].mounted_on.clear();
     }
     let s = scenario.start();
     let mut resolved = snapshot(Vec::new(), deg([-150.0, 60.0, -30.0]));
@@ -247,7 +247,7 @@ fn a_fastened_link_turning_on_its_mounting_plate_is_not_flagged() {
     scenario
         .obstacles
         .push(wall("plate", [1.0, 1.0, -0.04], [2.0, 2.0, 0.0]));
-    let robot = scenario.robot.as_mut().unwrap();
+    let robot = &mut scenario.robots[0];
     robot.bodies.push(cellc::ir::Body::Attached {
         frame: 1,
         shape: cellc::ir::Shape::Box {
@@ -284,7 +284,7 @@ fn a_fastened_link_turning_on_its_mounting_plate_is_not_flagged() {
 }
 
 fn contacts_meet_table(scenario: &Scenario, q: &[f64]) -> bool {
-    let bodies = cellc::lower::robot::bodies_in_world(scenario.robot.as_ref().unwrap(), q);
+    let bodies = cellc::lower::robot::bodies_in_world(&scenario.robots[0], q);
     bodies[2..].iter().any(|b| {
         scenario
             .obstacles

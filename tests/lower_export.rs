@@ -15,14 +15,14 @@ fn exported_files_read_back_equal_the_model() {
     let mut scenario = testing::paper_example_a()
         .with_cell_size(0.15)
         .with_image_size(32, 24);
-    scenario.robot = Some(testing::arm_3r(
+    scenario.robots = vec![testing::arm_3r(
         [0.0, 0.0, 0.0],
         0.8,
         0.6,
         0.5,
         0.08,
         [4, 3, 3],
-    ));
+    )];
     scenario.occupancy.push(cellc::ir::Occupancy {
         name: "human".into(),
         peak: 0.3,

@@ -368,7 +368,7 @@ fn the_example_sensor_is_deterministic_across_thread_counts() {
     let mut scenario = testing::paper_example_a()
         .with_cell_size(0.09)
         .with_image_size(40, 30);
-    scenario.robot = None;
+    scenario.robots.clear();
     let grid = Grid::from_workcell(&scenario.workcell);
     let pose = sensor_pose(&scenario, 0, &[0.3]).unwrap();
     let run = |threads: usize| -> Incidence {
@@ -439,7 +439,7 @@ fn the_packet_walk_matches_the_scalar_walk_on_the_example() {
     let mut scenario = testing::paper_example_a()
         .with_cell_size(0.06)
         .with_image_size(64, 48);
-    scenario.robot = None;
+    scenario.robots.clear();
     let grid = Grid::from_workcell(&scenario.workcell);
     let range = RangeAndSlices::of(&scenario.sensors[0], &grid);
     for s in [0.0, 0.37, 0.8] {
@@ -468,7 +468,7 @@ fn every_packet_kernel_matches_the_scalar_walk_lane_by_lane() {
     let mut scenario = testing::paper_example_a()
         .with_cell_size(0.06)
         .with_image_size(64, 48);
-    scenario.robot = None;
+    scenario.robots.clear();
     let grid = Grid::from_workcell(&scenario.workcell);
     let axes = GridAxes::new(&grid);
     let range = RangeAndSlices::of(&scenario.sensors[0], &grid);

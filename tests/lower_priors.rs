@@ -329,7 +329,7 @@ fn the_table_scenario_puts_no_robot_probability_inside_the_table() {
         .scenario
         .expect("the table scenario checks")
         .with_cell_size(0.08);
-    let robot = scenario.robot.as_ref().unwrap();
+    let robot = &scenario.robots[0];
     let grid = Grid::from_workcell(&scenario.workcell);
     let in_table = |cell: usize| {
         scenario

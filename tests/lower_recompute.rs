@@ -29,7 +29,7 @@ const CASES: [(Model, Aggregate, bool); 5] = [
 fn scene_of(model: Model, aggregate: Aggregate, robot: bool) -> Scenario {
     let mut scenario = scene(model, aggregate);
     if !robot {
-        scenario.robot = None;
+        scenario.robots.clear();
     }
     scenario
 }
@@ -44,7 +44,7 @@ fn scene(model: Model, aggregate: Aggregate) -> Scenario {
         .with_model(model, aggregate)
         .with_cell_size(0.18)
         .with_image_size(24, 18);
-    assert!(scenario.robot.is_some() && !scenario.obstacles.is_empty());
+    assert!(!scenario.robots.is_empty() && !scenario.obstacles.is_empty());
     scenario
 }
 

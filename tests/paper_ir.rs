@@ -41,7 +41,7 @@ fn every_paper_scenario_has_the_papers_cell_count() {
 fn example_a_lowers_dh_and_circle() {
     let s = load("paper/a-depth.cell");
     assert!((s.workcell.cell_m - 0.03).abs() < 1e-15);
-    let robot = s.robot.as_ref().unwrap();
+    let robot = &s.robots[0];
     assert_eq!(robot.joints.len(), 3);
     // Row 1: Rz(q1) Tz(60 cm) Rx(90 deg); zero terms dropped.
     assert_eq!(robot.frames[0].len(), 3);
@@ -82,7 +82,7 @@ fn example_a_lowers_dh_and_circle() {
     assert_eq!(literal.occupancy[0].peak, 0.002);
     // Without `thickness`, the robot's is the mean of its links' diameters
     // (16, 14 and 12 cm) and the operator's the default 30 cm.
-    let arm = literal.robot.as_ref().unwrap();
+    let arm = &literal.robots[0];
     assert!((arm.thickness_m - 0.14).abs() < 1e-12 && arm.thickness_span.is_none());
     assert!(literal.occupancy[0].thickness_span.is_none());
     assert_eq!(literal.occupancy[0].thickness_m, 0.3);

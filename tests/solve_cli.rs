@@ -209,7 +209,7 @@ fn resume_refuses_a_checkpoint_of_another_model_and_says_what_differs() {
         (
             edited("arm.cell", "translate x 45 cm", "translate x 50 cm"),
             vec![],
-            "the robot changed",
+            "the robots changed",
         ),
         (
             edited("fov.cell", "fov 57 deg", "fov 50 deg"),

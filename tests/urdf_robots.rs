@@ -67,7 +67,7 @@ robot elbow_arm from urdf "robots/elbow-arm.urdf" {
 fn a_urdf_of_the_dh_arm_gives_the_same_robot_prior() {
     let dh = scenario("scenarios/dh.cell", &format!("{WORKCELL}{DH_ARM}"));
     let urdf = scenario("scenarios/urdf.cell", &format!("{WORKCELL}{URDF_ARM}"));
-    let (dh_robot, urdf_robot) = (dh.robot.as_ref().unwrap(), urdf.robot.as_ref().unwrap());
+    let (dh_robot, urdf_robot) = (&dh.robots[0], &urdf.robots[0]);
     assert_eq!(urdf_robot.joints.len(), 3);
     assert_eq!(
         urdf_robot.frames.len(),
@@ -109,7 +109,7 @@ fn joints_narrow_and_hold_within_the_files_limits() {
         "{WORKCELL}robot arm from urdf \"robots/elbow-arm.urdf\" {{\n joints {{ q1 in -90 deg .. 90 deg\n q3 at 0 deg }}\n sample halton 50\n}}\n"
     );
     let s = scenario("scenarios/narrow.cell", &text);
-    let joints = &s.robot.as_ref().unwrap().joints;
+    let joints = &s.robots[0].joints;
     assert!((joints[0].range.1 - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     assert_eq!(joints[2].range, (0.0, 0.0));
     let wide = format!(
@@ -286,18 +286,18 @@ fn a_task_weighs_each_configuration_by_its_share_of_the_cycle() {
         )
     };
     let task = scenario(main.to_str().unwrap(), &robot("task \"cycle.csv\""));
-    let t = task.robot.as_ref().unwrap().task.as_ref().unwrap();
+    let t = task.robots[0].task.as_ref().unwrap();
     let expected = [1.0 / 6.0, 0.5, 1.0 / 3.0];
     for (w, e) in t.weights.iter().zip(expected) {
         assert!((w - e).abs() < 1e-15);
     }
     let grid = Grid::from_workcell(&task.workcell);
-    let p_task = robot_prior(task.robot.as_ref().unwrap(), &[], &grid, &|| {});
+    let p_task = robot_prior(&task.robots[0], &[], &grid, &|| {});
     let singles: Vec<Vec<f64>> = t
         .configs
         .iter()
         .map(|q| {
-            let mut alone = task.robot.clone().unwrap();
+            let mut alone = task.robots[0].clone();
             alone.task = None;
             alone.sampling = cellc::ir::Sampling::List {
                 configs: vec![q.clone()],
@@ -362,7 +362,7 @@ fn the_ur10_from_its_urdf() {
         absolute.display()
     );
     let s = scenario("ur10.cell", &text);
-    let robot = s.robot.as_ref().unwrap();
+    let robot = &s.robots[0];
     assert_eq!(robot.joints.len(), 6);
     let source = robot.urdf.as_ref().unwrap();
     assert_eq!(source.meshes.len(), 7);
@@ -436,4 +436,139 @@ fn the_ur10_from_its_urdf() {
     }
     eprintln!("UR10: URDF tool position against the published DH: worst {worst:.4} m");
     assert!(worst < 0.03, "{worst}");
+}
+
+const TWO_ARMS: &str = r#"
+robot left from urdf "robots/elbow-arm.urdf" {
+    base at (70 cm, 135 cm, 0 cm)
+    sample halton 300
+}
+robot right from urdf "robots/elbow-arm.urdf" {
+    base at (200 cm, 135 cm, 0 cm)
+    joints { q2 in 0 deg .. 45 deg }
+    sample halton 200
+}
+"#;
+
+/// Two robots: each keeps its own P_R, and they combine as independent
+/// bodies, `1 - (1 - P_a)(1 - P_b)` at every point.
+#[test]
+fn several_robots_combine_as_independent_bodies() {
+    let both = scenario("scenarios/two.cell", &format!("{WORKCELL}{TWO_ARMS}"));
+    assert_eq!(both.robots.len(), 2);
+    let grid = Grid::from_workcell(&both.workcell);
+    let alone: Vec<Vec<f64>> = both
+        .robots
+        .iter()
+        .map(|r| robot_prior(r, &[], &grid, &|| {}))
+        .collect();
+    let combined = cellc::lower::robot::robots_prior(&both.robots, &[], &grid, &|| {});
+    for c in 0..combined.len() {
+        let direct = 1.0 - (1.0 - alone[0][c]) * (1.0 - alone[1][c]);
+        assert!((combined[c] - direct).abs() < 1e-15, "cell {c}");
+    }
+    // Both reach the middle of the cell (0.65 m from each base at most
+    // 0.95 m of reach), so some cells hold either.
+    assert!((0..combined.len()).any(|c| alone[0][c] > 0.0 && alone[1][c] > 0.0));
+
+    let volume = cellc::lower::robot::robots_prior_volume(&both.robots, &[], &grid, 0.01, &|| {});
+    let singles: Vec<_> = both
+        .robots
+        .iter()
+        .map(|r| robot_prior_volume(r, &[], &grid, 0.01, &|| {}))
+        .collect();
+    for c in 0..volume.p_robot.len() {
+        let (a, b) = (singles[0].p_robot[c], singles[1].p_robot[c]);
+        let p = volume.p_robot[c];
+        // Pointwise independence bounds the cell's share: at least the
+        // larger, at most the sum.
+        assert!(
+            p >= a.max(b) - 1e-12 && p <= a + b + 1e-12,
+            "cell {c}: {p} vs {a}, {b}"
+        );
+        if b == 0.0 {
+            assert!((p - a).abs() < 1e-12);
+            assert!((volume.weight[c] - singles[0].weight[c]).abs() < 1e-12);
+        }
+        // Attenuations add.
+        let mu = singles[0].mu_robot[c] + singles[1].mu_robot[c];
+        if mu.is_finite() {
+            assert!(
+                (volume.mu_robot[c] - mu).abs() <= 1e-9 * (1.0 + mu),
+                "cell {c}"
+            );
+        } else {
+            assert!(volume.mu_robot[c].is_infinite());
+        }
+    }
+    // The same through `priors`, which eval and solve use.
+    let priors = cellc::lower::priors(&both, &grid, false);
+    assert_eq!(priors.p_robot, volume.p_robot);
+
+    // Names must differ.
+    let twice = TWO_ARMS.replace("robot right", "robot left");
+    let found = codes("scenarios/two.cell", &format!("{WORKCELL}{twice}"));
+    assert!(
+        found
+            .iter()
+            .any(|(c, m)| c == "cell::check::duplicate_name" && m.contains("robot")),
+        "{found:?}"
+    );
+}
+
+/// The on-line check with two robots: one is checked, the other, at its
+/// current configuration, is an obstacle the sensors see.
+#[test]
+fn the_collision_check_sees_the_other_robot_as_an_obstacle() {
+    let sensor = r#"
+sensor cam: depth {
+    image 160 x 120
+    fov 70 deg x 55 deg
+    range 50 cm .. 6 m
+    resolution 2 cm
+    mount point (135 cm, 135 cm, 290 cm)
+    look at (135 cm, 135 cm, 0 cm) up y
+}
+"#;
+    let s = scenario(
+        "scenarios/two.cell",
+        &format!("{WORKCELL}{TWO_ARMS}{sensor}"),
+    );
+    use cellc::collide::snapshot::Snapshot;
+    let without_others = Snapshot::parse(
+        r#"{"human": [], "robot": "left", "q_now": {"q1": 0, "q2": 0.5, "q3": 0}}"#,
+    )
+    .unwrap();
+    let problems = without_others.resolve(&s, Path::new(".")).unwrap_err();
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.starts_with("others.right: missing")),
+        "{problems:?}"
+    );
+    let unnamed =
+        Snapshot::parse(r#"{"human": [], "q_now": {"q1": 0, "q2": 0.5, "q3": 0}}"#).unwrap();
+    let problems = unnamed.resolve(&s, Path::new(".")).unwrap_err();
+    assert!(
+        problems.iter().any(|p| p.starts_with("robot: missing")),
+        "{problems:?}"
+    );
+
+    // `right` stretched out towards `left` (pointing -x, q1 = 180 deg),
+    // horizontal at 60 cm: its forearm ends about 1.05 m from its base.
+    let snapshot = Snapshot::parse(
+        r#"{"human": [], "robot": "left", "q_now": {"q1": 0, "q2": 1.2, "q3": 0},
+            "others": {"right": {"q1": "180deg", "q2": "0deg", "q3": "0deg"}}}"#,
+    )
+    .unwrap();
+    let resolved = snapshot.resolve(&s, Path::new(".")).unwrap();
+    assert_eq!(resolved.robot, 0);
+    assert_eq!(resolved.human.len(), 3, "the other robot's three bodies");
+    let prepared = cellc::collide::Prepared::new(&s, &resolved).unwrap();
+    // `left` reaching +x, horizontal at 60 cm, runs into `right`'s arm.
+    let into = prepared.check_q(&[0.0, 0.0, 0.0], false);
+    assert!(!into.free, "{into:?}");
+    // Folded up over its own base it is clear of it.
+    let away = prepared.check_q(&[std::f64::consts::PI, 1.5, 0.0], false);
+    assert!(away.free, "{away:?}");
 }

@@ -197,6 +197,8 @@ pub struct Checker {
     had_load_errors: bool,
     /// Where the robot's parts are written, for the checks of its samples.
     robot_spans: samples::RobotSpans,
+    /// Where each checked robot's parts are written, by robot.
+    all_robot_spans: Vec<samples::RobotSpans>,
     /// Whether the files declare a robot (which may have had errors).
     robot_written: bool,
     /// Where the objective's `eps` is written.
@@ -385,29 +387,27 @@ impl Checker {
             .filter_map(|o| self.occupancy(o))
             .collect();
         self.robot_written = !robots.is_empty();
-        let robot = match robots.as_slice() {
-            [] => None,
-            [first, rest @ ..] => {
-                for extra in rest {
-                    self.push(
-                        Diagnostic::error(
-                            codes::DUPLICATE_NAME,
-                            format!("a second robot `{}`", extra.name.value),
-                            extra.name.span,
-                            "declared here",
-                        )
-                        .with_secondary(first.name.span, "the first robot")
-                        .with_help("a scenario has at most one robot"),
-                    );
-                }
-                let scene = robot::SceneNames {
-                    obstacle_items: &obstacles,
-                    occupancy_items: &occupancies,
-                    obstacles: &ir_obstacles,
-                };
-                self.robot(first, &scene)
-            }
+        self.duplicates(robots.iter().map(|r| &r.name), "robot");
+        let scene = robot::SceneNames {
+            obstacle_items: &obstacles,
+            occupancy_items: &occupancies,
+            obstacles: &ir_obstacles,
         };
+        let mut ir_robots = Vec::new();
+        let mut robots_ok = true;
+        for r in &robots {
+            self.robot_spans = samples::RobotSpans::default();
+            match self.robot(r, &scene) {
+                Some(robot) => {
+                    ir_robots.push(robot);
+                    self.all_robot_spans
+                        .push(std::mem::take(&mut self.robot_spans));
+                }
+                None => robots_ok = false,
+            }
+        }
+        // A robot with errors is not silently left out.
+        let robots = if robots_ok { ir_robots } else { Vec::new() };
         let cell_m = workcell.as_ref().map_or(0.03, |w: &ir::Workcell| w.cell_m);
         // The objective first: the model decides a presence sensor's default
         // slice width.
@@ -439,7 +439,7 @@ impl Checker {
             workcell,
             obstacles: ir_obstacles,
             occupancy,
-            robot,
+            robots,
             sensors,
             params: self.params.clone(),
             constraints,

@@ -22,17 +22,34 @@ impl Checker {
             self.check_mounts(scenario, &placements);
             self.check_views(scenario, &placements);
         }
-        if let Some(robot) = &scenario.robot {
+        let mut weightless = Vec::new();
+        for (k, robot) in scenario.robots.iter().enumerate() {
+            self.robot_spans = self.all_robot_spans.get(k).cloned().unwrap_or_default();
             let contacts = sample_contacts(robot, &scenario.obstacles);
-            self.check_robot_samples(scenario, &contacts);
+            self.check_robot_samples(scenario, robot, &contacts);
+            let before = self.diagnostics.len();
             self.check_weights(scenario, robot, &contacts);
+            weightless.push(before..self.diagnostics.len());
+        }
+        // With several robots, one whose cells all weigh 0 (it never
+        // moves, say) leaves the others' weights: a warning, unless every
+        // robot weighs nothing.
+        if weightless.len() > 1 && weightless.iter().any(|r| r.is_empty()) {
+            for range in weightless {
+                for d in &mut self.diagnostics[range] {
+                    if d.code == codes::ZERO_WEIGHT {
+                        d.severity = crate::diag::Severity::Warning;
+                        d.message += " (the other robots' cells still weigh)";
+                    }
+                }
+            }
         }
         self.check_extent(scenario);
         self.check_memory(scenario);
         // What J means without a robot, once the scenario can be used (a
         // robot with errors, or one that may not have parsed, is not
         // missing).
-        if scenario.robot.is_none()
+        if scenario.robots.is_empty()
             && !self.robot_written
             && !self.had_load_errors
             && !self.diagnostics.iter().any(Diagnostic::is_error)

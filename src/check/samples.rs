@@ -27,8 +27,12 @@ pub(super) struct RobotSpans {
 impl Checker {
     /// The checks of the robot's samples against the static obstacles;
     /// `contacts` are `sample_contacts` of the scenario's robot.
-    pub(super) fn check_robot_samples(&mut self, scenario: &Scenario, contacts: &SampleContacts) {
-        let Some(robot) = &scenario.robot else { return };
+    pub(super) fn check_robot_samples(
+        &mut self,
+        scenario: &Scenario,
+        robot: &Robot,
+        contacts: &SampleContacts,
+    ) {
         if scenario.obstacles.is_empty() {
             return;
         }

@@ -117,7 +117,7 @@ proptest! {
         // (`eps 0`: with a = 0 a revolute joint moves no link, which with
         // a positive eps would leave every cell's weight 0.)
         let s = scenario(&text);
-        let robot = s.robot.unwrap();
+        let robot = s.robots.into_iter().next().unwrap();
         prop_assert_eq!(robot.frames.len(), 1);
         let got = frame_matrix(&robot.frames[0], &[q], &[prismatic]);
         let (d_q, theta_q) = if prismatic { (d + q, theta) } else { (d, theta + q) };

@@ -85,9 +85,13 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
         );
     };
     let d = s.workcell.dims();
-    let robot = match &s.robot {
-        Some(r) => format!("robot `{}` ({})", r.name, plural(r.joints.len(), "joint")),
-        None => "no robot (every cell weighs 1)".to_string(),
+    let robot = match s.robots.as_slice() {
+        [] => "no robot (every cell weighs 1)".to_string(),
+        robots => robots
+            .iter()
+            .map(|r| format!("robot `{}` ({})", r.name, plural(r.joints.len(), "joint")))
+            .collect::<Vec<_>>()
+            .join(", "),
     };
     let mut text = format!(
         "{path}: ok{}\n  \"{}\": {} cells ({} x {} x {} of {} cm)\n  {}, {}, {}, {}, {}, {}\n",
@@ -116,9 +120,14 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
 
 /// Where a URDF robot and its task came from, a line each.
 fn robot_text(s: &crate::ir::Scenario) -> String {
-    let Some(r) = &s.robot else {
-        return String::new();
-    };
+    let mut text = String::new();
+    for r in &s.robots {
+        text += &one_robot_text(r);
+    }
+    text
+}
+
+fn one_robot_text(r: &crate::ir::Robot) -> String {
     let mut text = String::new();
     if let Some(u) = &r.urdf {
         let meshes = r
@@ -196,9 +205,14 @@ fn model_text(s: &crate::ir::Scenario) -> String {
             origin(o.thickness_span.is_some(), "default")
         ));
     }
-    if let Some(r) = &s.robot {
+    for r in &s.robots {
+        let name = if s.robots.len() > 1 {
+            format!("robot `{}`", r.name)
+        } else {
+            "robot".to_string()
+        };
         parts.push(format!(
-            "robot {} thick{}",
+            "{name} {} thick{}",
             cm(r.thickness_m),
             origin(r.thickness_span.is_some(), "mean of its links")
         ));
@@ -249,10 +263,11 @@ pub fn summary_json(path: &str, checked: &Checked) -> String {
                     "default": o.thickness_span.is_none(),
                 }))
                 .collect::<Vec<_>>(),
-            "robot": s.robot.as_ref().map(|r| serde_json::json!({
+            "robots": s.robots.iter().map(|r| serde_json::json!({
+                "name": r.name,
                 "value": r.thickness_m,
                 "default": r.thickness_span.is_none(),
-            })),
+            })).collect::<Vec<_>>(),
         });
     }
     v.to_string()

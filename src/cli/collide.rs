@@ -151,8 +151,8 @@ fn run_checked(args: &Args, scenario: Scenario) -> Result<String, Vec<String>> {
         }
     }
     let robot = scenario
-        .robot
-        .as_ref()
+        .robots
+        .get(resolved.robot)
         .ok_or_else(|| one("the scenario declares no robot"))?;
     let prepared = Prepared::new(&scenario, &resolved).map_err(one)?;
     let early_exit = !args.every_sensor;

@@ -231,7 +231,7 @@ pub fn scenario_context(scenario: &Scenario) -> Vec<ContextEntry> {
             json(&(&extent, &scenario.obstacles)),
         ),
         ContextEntry::new("occupancy priors", json(&scenario.occupancy)),
-        ContextEntry::new("robot", json(&scenario.robot)),
+        ContextEntry::new("robots", json(&scenario.robots)),
         ContextEntry::new("sensors", json(&sensors)),
         ContextEntry::new("objective", json(&scenario.objective)),
         ContextEntry::new("start", start.join(", ")),

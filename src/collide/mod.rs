@@ -319,8 +319,8 @@ impl Prepared {
     /// (a real sensor sees it), and its pixels are omitted by the maps.
     pub fn new(scenario: &Scenario, snapshot: &snapshot::Resolved) -> Result<Prepared, String> {
         let robot = scenario
-            .robot
-            .as_ref()
+            .robots
+            .get(snapshot.robot)
             .ok_or("the scenario declares no robot, so there is nothing to check")?;
         if scenario.sensors.is_empty() {
             return Err(

@@ -30,8 +30,14 @@ pub struct Snapshot {
     pub scenario: Option<String>,
     /// The human's body at this instant, world frame.
     pub human: Vec<Shape>,
-    /// The robot's current configuration, by joint name.
+    /// The robot checked, by name (needed when the scenario has several).
+    pub robot: Option<String>,
+    /// The checked robot's current configuration, by joint name.
     pub q_now: BTreeMap<String, Value>,
+    /// The other robots' current configurations, by robot and joint name:
+    /// their bodies are obstacles to the checked robot, seen by the
+    /// sensors like the human.
+    pub others: BTreeMap<String, BTreeMap<String, Value>>,
     /// Parameter values by name, or `{"from_result": "result.json"}`.
     pub placement: BTreeMap<String, Value>,
     /// JSON paths of entries of `q_now` and `placement` that were present
@@ -44,8 +50,13 @@ pub struct Snapshot {
 pub struct Resolved {
     /// Placement parameters, in declaration order.
     pub s: Vec<f64>,
+    /// The checked robot, an index into `Scenario::robots`.
+    pub robot: usize,
     /// q_now, in joint order.
     pub q_now: Vec<f64>,
+    /// The human's shapes, then the other robots' bodies at their
+    /// configurations (padded): everything the sensors see besides the
+    /// static obstacles and the checked robot.
     pub human: Vec<Shape>,
     /// Things worth telling the user that are not errors (a parameter that
     /// took its start value).
@@ -88,7 +99,8 @@ impl Snapshot {
     pub fn resolve(&self, scenario: &Scenario, base_dir: &Path) -> Result<Resolved, Vec<String>> {
         let mut problems = Vec::new();
         let mut warnings = Vec::new();
-        let q_now = self.resolve_q(scenario, &mut problems);
+        let (robot, q_now) = self.resolve_q(scenario, &mut problems);
+        let others = self.resolve_others(scenario, robot, &mut problems);
         let s = self.resolve_placement(scenario, base_dir, &mut problems, &mut warnings);
         if problems.is_empty() {
             problems.extend(
@@ -98,10 +110,13 @@ impl Snapshot {
             );
         }
         if problems.is_empty() {
+            let mut human = self.human.clone();
+            human.extend(others);
             Ok(Resolved {
                 s,
+                robot,
                 q_now,
-                human: self.human.clone(),
+                human,
                 warnings,
             })
         } else {
@@ -178,18 +193,62 @@ impl Snapshot {
 }
 
 impl Snapshot {
-    fn resolve_q(&self, scenario: &Scenario, problems: &mut Vec<String>) -> Vec<f64> {
-        let Some(robot) = &scenario.robot else {
-            problems
-                .push("the scenario declares no robot, so there is nothing to check".to_string());
-            return Vec::new();
+    /// The robot checked and its q_now.
+    fn resolve_q(&self, scenario: &Scenario, problems: &mut Vec<String>) -> (usize, Vec<f64>) {
+        let names = || {
+            scenario
+                .robots
+                .iter()
+                .map(|r| format!("`{}`", r.name))
+                .collect::<Vec<_>>()
+                .join(", ")
         };
+        let index = match (&self.robot, scenario.robots.len()) {
+            (_, 0) => {
+                problems.push(
+                    "the scenario declares no robot, so there is nothing to check".to_string(),
+                );
+                return (0, Vec::new());
+            }
+            (None, 1) => 0,
+            (None, _) => {
+                problems.push(format!(
+                    "robot: missing; the scenario has the robots {}: name the one to check, and give the others' configurations in `others`",
+                    names()
+                ));
+                return (0, Vec::new());
+            }
+            (Some(name), _) => match scenario.robots.iter().position(|r| &r.name == name) {
+                Some(i) => i,
+                None => {
+                    problems.push(format!(
+                        "robot: no robot `{name}`; the scenario has {}",
+                        names()
+                    ));
+                    return (0, Vec::new());
+                }
+            },
+        };
+        let robot = &scenario.robots[index];
+        let q = self.resolve_joints(robot, &self.q_now, "q_now", problems);
+        (index, q)
+    }
+
+    /// The values of every joint of `robot` from `values` (at JSON path
+    /// `path`), in joint order.
+    fn resolve_joints(
+        &self,
+        robot: &crate::ir::Robot,
+        values: &BTreeMap<String, Value>,
+        path: &str,
+        problems: &mut Vec<String>,
+    ) -> Vec<f64> {
         let mut q = vec![f64::NAN; robot.joints.len()];
-        for (name, value) in &self.q_now {
+        for (name, value) in values {
             let Some(index) = robot.joints.iter().position(|j| &j.name == name) else {
                 let known: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
                 problems.push(format!(
-                    "q_now.{name}: no joint `{name}`; the robot has: {}",
+                    "{path}.{name}: no joint `{name}`; the robot has: {}",
                     known.join(", ")
                 ));
                 continue;
@@ -198,19 +257,56 @@ impl Snapshot {
             match joint_value(joint.kind, value) {
                 Ok(x) => match range_problem(joint, x) {
                     None => q[index] = x,
-                    Some(e) => problems.push(format!("q_now.{name}: {e}")),
+                    Some(e) => problems.push(format!("{path}.{name}: {e}")),
                 },
-                Err(e) => problems.push(format!("q_now.{name}: {e}")),
+                Err(e) => problems.push(format!("{path}.{name}: {e}")),
             }
         }
         for (joint, value) in robot.joints.iter().zip(&q) {
-            let present = self.q_now.contains_key(&joint.name)
-                || self.unreadable.contains(&format!("q_now.{}", joint.name));
+            let present = values.contains_key(&joint.name)
+                || self.unreadable.contains(&format!("{path}.{}", joint.name));
             if value.is_nan() && !present {
-                problems.push(format!("q_now.{}: missing; give every joint", joint.name));
+                problems.push(format!("{path}.{}: missing; give every joint", joint.name));
             }
         }
         q
+    }
+
+    /// The other robots' bodies at their configurations in `others`
+    /// (every robot but `checked` must be there).
+    fn resolve_others(
+        &self,
+        scenario: &Scenario,
+        checked: usize,
+        problems: &mut Vec<String>,
+    ) -> Vec<Shape> {
+        let mut shapes = Vec::new();
+        for name in self.others.keys() {
+            match scenario.robots.iter().position(|r| &r.name == name) {
+                Some(i) if i == checked => problems.push(format!(
+                    "others.{name}: `{name}` is the robot checked; its configuration is `q_now`"
+                )),
+                Some(_) => {}
+                None => problems.push(format!("others.{name}: no robot `{name}` in the scenario")),
+            }
+        }
+        for (i, robot) in scenario.robots.iter().enumerate() {
+            if i == checked {
+                continue;
+            }
+            let Some(values) = self.others.get(&robot.name) else {
+                problems.push(format!(
+                    "others.{}: missing; give the configuration of every robot but the one checked (a robot the sensors see is an obstacle to the checked one)",
+                    robot.name
+                ));
+                continue;
+            };
+            let q = self.resolve_joints(robot, values, &format!("others.{}", robot.name), problems);
+            if q.iter().all(|x| !x.is_nan()) {
+                shapes.extend(crate::lower::robot::bodies_in_world(robot, &q));
+            }
+        }
+        shapes
     }
 }
 
@@ -339,14 +435,14 @@ mod tests {
 
     fn scenario() -> Scenario {
         let mut scenario = testing::scenario([0.0; 3], [2.0, 2.0, 2.0], 0.1);
-        scenario.robot = Some(testing::arm_3r(
+        scenario.robots = vec![testing::arm_3r(
             [1.0, 1.0, 0.0],
             0.5,
             0.4,
             0.3,
             0.05,
             [2, 2, 2],
-        ));
+        )];
         let mut length = testing::param("x", -1.0, 1.0, 0.25);
         length.dimension = crate::ir::Dimension::Length;
         length.display_unit = "cm".into();

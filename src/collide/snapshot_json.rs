@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 
 type Json = serde_json::Value;
 
-const TOP_KEYS: &[&str] = &["scenario", "human", "q_now", "placement"];
+const TOP_KEYS: &[&str] = &["scenario", "human", "robot", "q_now", "others", "placement"];
 
 /// The snapshot in `text` and the problems found in it (the snapshot holds
 /// what could be read). `Err` when the text is not JSON at all.
@@ -60,6 +60,30 @@ pub fn read(text: &str) -> Result<(Snapshot, Vec<String>), String> {
             snapshot.q_now = reader.values("q_now", values, &mut snapshot.unreadable);
         }
         Some(_) => reader.problem("q_now", "must be an object of JOINT: VALUE"),
+    }
+    match object.get("robot") {
+        None => {}
+        Some(Json::String(s)) => snapshot.robot = Some(s.clone()),
+        Some(_) => reader.problem("robot", "must be a string, the name of the robot to check"),
+    }
+    match object.get("others") {
+        None => {}
+        Some(Json::Object(robots)) => {
+            for (name, values) in robots {
+                let path = join("others", name);
+                match values {
+                    Json::Object(values) => {
+                        let values = reader.values(&path, values, &mut snapshot.unreadable);
+                        snapshot.others.insert(name.clone(), values);
+                    }
+                    _ => reader.problem(&path, "must be an object of JOINT: VALUE"),
+                }
+            }
+        }
+        Some(_) => reader.problem(
+            "others",
+            "must be an object of ROBOT: {JOINT: VALUE}, the other robots' configurations",
+        ),
     }
     match object.get("placement") {
         None => {}

@@ -17,7 +17,7 @@ pub fn arm() -> crate::ir::Robot {
 /// A 3.5 x 3 x 2.5 m work cell with 10 cm cells, the arm, no sensors.
 pub fn cell_with_arm() -> Scenario {
     let mut scenario = testing::scenario([0.0, 0.0, 0.0], [3.5, 3.0, 2.5], 0.1);
-    scenario.robot = Some(arm());
+    scenario.robots = vec![arm()];
     scenario
 }
 
@@ -66,6 +66,7 @@ pub fn standing_human(x_m: f64, y_m: f64, radius_m: f64) -> Shape {
 pub fn snapshot(human: Vec<Shape>, q_now: Vec<f64>) -> Resolved {
     Resolved {
         s: Vec::new(),
+        robot: 0,
         q_now,
         human,
         warnings: Vec::new(),

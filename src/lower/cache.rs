@@ -16,7 +16,7 @@
 //! `$HOME/.cache/cellc`; `CELLC_CACHE=off` turns the cache off.
 
 use super::Grid;
-use super::robot::{RobotVolume, robot_prior_volume};
+use super::robot::{RobotVolume, robots_prior_volume};
 use crate::collide::cache::fnv1a_64;
 use crate::ir::Scenario;
 use std::path::{Path, PathBuf};
@@ -51,14 +51,14 @@ fn key(scenario: &Scenario) -> Vec<u8> {
     #[derive(serde::Serialize)]
     struct Key<'a> {
         format: u32,
-        robot: &'a Option<crate::ir::Robot>,
+        robots: &'a [crate::ir::Robot],
         obstacles: &'a [crate::ir::Obstacle],
         workcell: &'a crate::ir::Workcell,
         eps: f64,
     }
     serde_json::to_vec(&Key {
         format: FORMAT_VERSION,
-        robot: &scenario.robot,
+        robots: &scenario.robots,
         obstacles: &scenario.obstacles,
         workcell: &scenario.workcell,
         eps: scenario.objective.eps,
@@ -66,7 +66,8 @@ fn key(scenario: &Scenario) -> Vec<u8> {
     .unwrap_or_default()
 }
 
-/// The robot prior of the scenario's robot (which must have one) on
+/// The robot prior of the scenario's robots (combined, see
+/// `robot::robots_prior_volume`) on
 /// `grid`: from `dir` when a matching file is there, else computed (and
 /// written there when it took a second or more).
 pub fn robot_volume_cached(
@@ -76,21 +77,13 @@ pub fn robot_volume_cached(
     on_layer: &(dyn Fn() + Sync),
 ) -> (RobotVolume, Origin) {
     let compute = || {
-        let robot = scenario.robot.as_ref();
-        match robot {
-            Some(robot) => robot_prior_volume(
-                robot,
-                &scenario.obstacles,
-                grid,
-                scenario.objective.eps,
-                on_layer,
-            ),
-            None => RobotVolume {
-                p_robot: vec![0.0; grid.n_cells()],
-                weight: vec![0.0; grid.n_cells()],
-                mu_robot: vec![0.0; grid.n_cells()],
-            },
-        }
+        robots_prior_volume(
+            &scenario.robots,
+            &scenario.obstacles,
+            grid,
+            scenario.objective.eps,
+            on_layer,
+        )
     };
     let Some(dir) = dir else {
         return (compute(), Origin::Computed);

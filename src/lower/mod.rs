@@ -176,18 +176,21 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
     let (p_obstacle, mu_obstacle) =
         obstacle::obstacle_prior(scenario, grid, rasterisation, consistent);
     let consistent_cells = if consistent { grid.n_cells() } else { 0 };
-    let (p_robot, robot_weight, mu_robot) = match &scenario.robot {
+    let (p_robot, robot_weight, mu_robot) = match scenario.robots.as_slice() {
         // Without a robot every cell weighs 1, under either model.
-        None => (
+        [] => (
             vec![0.0; grid.n_cells()],
             vec![1.0; grid.n_cells()],
             vec![0.0; consistent_cells],
         ),
-        Some(robot) => {
+        robots => {
             let steps = if consistent {
                 grid.dims[2]
             } else {
-                robot::sample_configurations(robot).len()
+                robots
+                    .iter()
+                    .map(|r| robot::sample_configurations(r).len())
+                    .sum()
             } as u64;
             let bar = indicatif::ProgressBar::with_draw_target(
                 Some(steps),
@@ -213,7 +216,6 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
                 }
             };
             let out = if consistent {
-                let _ = robot;
                 let (volume, _) = cache::robot_volume_cached(
                     scenario,
                     grid,
@@ -223,7 +225,7 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
                 (volume.p_robot, volume.weight, volume.mu_robot)
             } else {
                 (
-                    robot::robot_prior(robot, &scenario.obstacles, grid, &on_step),
+                    robot::robots_prior(robots, &scenario.obstacles, grid, &on_step),
                     Vec::new(),
                     Vec::new(),
                 )
@@ -238,9 +240,10 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
         mu_obstacle,
         mu_robot,
         robot_weight,
-        weighting: match scenario.robot {
-            None => Weighting::Uniform,
-            Some(_) => Weighting::Robot,
+        weighting: if scenario.robots.is_empty() {
+            Weighting::Uniform
+        } else {
+            Weighting::Robot
         },
     }
 }

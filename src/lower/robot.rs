@@ -581,6 +581,29 @@ pub fn robot_prior(
     counts.into_iter().map(|c| c as f64 / n).collect()
 }
 
+/// `robot_prior` of several robots, whose bodies are independent: P_R is
+/// `1 - prod(1 - P_R,k)` per cell. With one robot this is `robot_prior`,
+/// bit for bit.
+pub fn robots_prior(
+    robots: &[Robot],
+    obstacles: &[crate::ir::Obstacle],
+    grid: &Grid,
+    on_sample: &(dyn Fn() + Sync),
+) -> Vec<f64> {
+    match robots {
+        [] => vec![0.0; grid.n_cells()],
+        [robot] => robot_prior(robot, obstacles, grid, on_sample),
+        _ => {
+            let mut free = vec![1.0; grid.n_cells()];
+            for robot in robots {
+                let p = robot_prior(robot, obstacles, grid, on_sample);
+                free.iter_mut().zip(&p).for_each(|(f, p)| *f *= 1.0 - p);
+            }
+            free.into_iter().map(|f| 1.0 - f).collect()
+        }
+    }
+}
+
 /// Lattice points per cell along each axis for the consistent model's
 /// P_R: the centres of the cell's 3 x 3 x 3 sub-cubes.
 const LATTICE: usize = 3;
@@ -612,9 +635,10 @@ pub struct RobotVolume {
 /// than two cells either vanish or fill whole cells, depending on where
 /// the grid's nodes fall; the lattice measures the share.
 ///
-/// The count is exact for the lattice and cheap: every body is convex, so
-/// each lattice row (a line along x) meets it in one interval
-/// (`raycast::ray_interval`); the rows of one configuration are merged over
+/// The count is exact for the lattice and cheap: every body but a mesh is
+/// convex, so each lattice row (a line along x) meets it in one interval
+/// (`raycast::ray_interval`), and a mesh's solid is looked up point by
+/// point along the row (`row_intervals`); the rows of one configuration are merged over
 /// its bodies (a point inside two bodies counts once). Layers of cells are
 /// counted in parallel, each over every sample, so no reduction crosses
 /// threads: the same bits for any thread count. `on_layer` is called once
@@ -626,16 +650,105 @@ pub fn robot_prior_volume(
     eps: f64,
     on_layer: &(dyn Fn() + Sync),
 ) -> RobotVolume {
-    // As `robot_prior`: only the collision-free samples count, and a
-    // fastened body's part inside its mounting obstacle is the obstacle's.
-    let contacts = sample_contacts(robot, obstacles);
-    let mounts: Vec<Shape> = mounting_shapes(robot, obstacles)
-        .into_iter()
-        .cloned()
+    robots_prior_volume(std::slice::from_ref(robot), obstacles, grid, eps, on_layer)
+}
+
+/// One robot's samples ready for counting: per free sample its bodies
+/// (each with whether it is fastened), their bounding boxes and its
+/// weight.
+struct Prepared {
+    bodies: Vec<Vec<(Shape, bool)>>,
+    boxes: Vec<Vec<(Vec3, Vec3)>>,
+    weights: Vec<u64>,
+    total_weight: u64,
+    mounts: Vec<Shape>,
+    thickness_m: f64,
+}
+
+impl Prepared {
+    fn of(robot: &Robot, obstacles: &[crate::ir::Obstacle]) -> Option<Prepared> {
+        // As `robot_prior`: only the collision-free samples count, and a
+        // fastened body's part inside its mounting obstacle is the
+        // obstacle's.
+        let contacts = sample_contacts(robot, obstacles);
+        let samples = contacts.free_configs();
+        if samples.is_empty() {
+            return None;
+        }
+        let weights = contacts.free_weights();
+        let bodies: Vec<Vec<(Shape, bool)>> = samples
+            .iter()
+            .map(|q| {
+                bodies_of_configuration(robot, q)
+                    .into_iter()
+                    .zip(&contacts.fastened)
+                    .filter_map(|(shape, &fastened)| shape.map(|s| (s, fastened)))
+                    .collect()
+            })
+            .collect();
+        let boxes = bodies
+            .iter()
+            .map(|shapes| shapes.iter().map(|(s, _)| bounding_box(s)).collect())
+            .collect();
+        Some(Prepared {
+            bodies,
+            boxes,
+            total_weight: weights.iter().sum(),
+            weights,
+            mounts: mounting_shapes(robot, obstacles)
+                .into_iter()
+                .cloned()
+                .collect(),
+            thickness_m: robot.thickness_m,
+        })
+    }
+
+    /// The weighted counts of the 27 lattice points of every cell of
+    /// layer `iz` inside the robot.
+    fn count(
+        &self,
+        grid: &Grid,
+        iz: usize,
+        plane: usize,
+        intervals: &mut Vec<(f64, f64)>,
+    ) -> Vec<u64> {
+        let points = LATTICE * LATTICE * LATTICE;
+        let mut counts = vec![0u64; plane * points];
+        for ((shapes, shape_boxes), &weight) in
+            self.bodies.iter().zip(&self.boxes).zip(&self.weights)
+        {
+            count_layer(
+                grid,
+                iz,
+                shapes,
+                shape_boxes,
+                &self.mounts,
+                weight,
+                intervals,
+                &mut counts,
+            );
+        }
+        counts
+    }
+}
+
+/// `robot_prior_volume` of several robots, whose bodies are independent:
+/// at each lattice point P_R is `1 - prod(1 - P_R,k)` and the
+/// attenuations add (`sum of -ln(1 - P_R,k) / thickness_k`); the weight
+/// [24] is taken of the combined P_R, point by point. With one robot this
+/// is `robot_prior_volume`, bit for bit. A robot without a free sample
+/// adds nothing.
+pub fn robots_prior_volume(
+    robots: &[Robot],
+    obstacles: &[crate::ir::Obstacle],
+    grid: &Grid,
+    eps: f64,
+    on_layer: &(dyn Fn() + Sync),
+) -> RobotVolume {
+    let prepared: Vec<Prepared> = robots
+        .iter()
+        .filter_map(|r| Prepared::of(r, obstacles))
         .collect();
-    let samples = contacts.free_configs();
-    let weights = contacts.free_weights();
-    let total_weight: u64 = weights.iter().sum();
     let n_cells = grid.n_cells();
     let mut volume = RobotVolume {
         p_robot: vec![0.0; n_cells],
@@ -643,28 +756,11 @@ pub fn robot_prior_volume(
         mu_robot: vec![0.0; n_cells],
     };
     let plane = grid.dims[0] * grid.dims[1];
-    if samples.is_empty() || n_cells == 0 || plane == 0 {
+    if prepared.is_empty() || n_cells == 0 || plane == 0 {
         return volume;
     }
-    // Per sample its bodies, each with whether it is fastened.
-    let bodies: Vec<Vec<(Shape, bool)>> = samples
-        .iter()
-        .map(|q| {
-            bodies_of_configuration(robot, q)
-                .into_iter()
-                .zip(&contacts.fastened)
-                .filter_map(|(shape, &fastened)| shape.map(|s| (s, fastened)))
-                .collect()
-        })
-        .collect();
-    let boxes: Vec<Vec<(Vec3, Vec3)>> = bodies
-        .iter()
-        .map(|shapes| shapes.iter().map(|(s, _)| bounding_box(s)).collect())
-        .collect();
-    let n = total_weight as f64;
     let weight_limit = 1.0 - eps;
     let points = LATTICE * LATTICE * LATTICE;
-    let thickness_m = robot.thickness_m;
     volume
         .p_robot
         .par_chunks_mut(plane)
@@ -672,43 +768,65 @@ pub fn robot_prior_volume(
         .zip(volume.mu_robot.par_chunks_mut(plane))
         .enumerate()
         .for_each(|(iz, ((p_layer, w_layer), mu_layer))| {
-            // counts[offset * 27 + point] over the samples.
-            let mut counts = vec![0u64; plane * points];
             let mut intervals = Vec::new();
-            for ((shapes, shape_boxes), &weight) in bodies.iter().zip(&boxes).zip(&weights) {
-                count_layer(
-                    grid,
-                    iz,
-                    shapes,
-                    shape_boxes,
-                    &mounts,
-                    weight,
-                    &mut intervals,
-                    &mut counts,
-                );
-            }
+            // counts[k][offset * 27 + point] over robot k's samples.
+            let counts: Vec<Vec<u64>> = prepared
+                .iter()
+                .map(|r| r.count(grid, iz, plane, &mut intervals))
+                .collect();
             for (offset, ((p, w), mu)) in p_layer
                 .iter_mut()
                 .zip(w_layer.iter_mut())
                 .zip(mu_layer.iter_mut())
                 .enumerate()
             {
-                let cell = &counts[offset * points..(offset + 1) * points];
-                let total: u64 = cell.iter().sum();
-                *p = if total == points as u64 * total_weight {
-                    1.0
-                } else {
-                    total as f64 / (points as f64 * n)
-                };
-                let mut weight = 0.0;
-                let mut attenuation = 0.0;
-                for &c in cell {
-                    let p_point = c as f64 / n;
+                let cells: Vec<&[u64]> = counts
+                    .iter()
+                    .map(|c| &c[offset * points..(offset + 1) * points])
+                    .collect();
+                if let [cell] = cells.as_slice() {
+                    // One robot: the plain frequencies.
+                    let r = &prepared[0];
+                    let n = r.total_weight as f64;
+                    let total: u64 = cell.iter().sum();
+                    *p = if total == points as u64 * r.total_weight {
+                        1.0
+                    } else {
+                        total as f64 / (points as f64 * n)
+                    };
+                    let mut weight = 0.0;
+                    let mut attenuation = 0.0;
+                    for &c in cell.iter() {
+                        let p_point = c as f64 / n;
+                        if p_point <= weight_limit {
+                            weight += p_point;
+                        }
+                        attenuation += super::obstacle::attenuation(p_point, r.thickness_m);
+                    }
+                    *w = weight / points as f64;
+                    *mu = attenuation / points as f64;
+                    continue;
+                }
+                let (mut share, mut weight, mut attenuation) = (0.0, 0.0, 0.0);
+                for point in 0..points {
+                    let mut free = 1.0;
+                    for (cell, r) in cells.iter().zip(&prepared) {
+                        let c = cell[point];
+                        let p_point = if c == r.total_weight {
+                            1.0
+                        } else {
+                            c as f64 / r.total_weight as f64
+                        };
+                        free *= 1.0 - p_point;
+                        attenuation += super::obstacle::attenuation(p_point, r.thickness_m);
+                    }
+                    let p_point = 1.0 - free;
+                    share += p_point;
                     if p_point <= weight_limit {
                         weight += p_point;
                     }
-                    attenuation += super::obstacle::attenuation(p_point, thickness_m);
                 }
+                *p = share / points as f64;
                 *w = weight / points as f64;
                 *mu = attenuation / points as f64;
             }

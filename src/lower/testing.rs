@@ -20,7 +20,7 @@ pub fn scenario(min_m: Vec3, max_m: Vec3, cell_m: f64) -> Scenario {
         },
         obstacles: Vec::new(),
         occupancy: Vec::new(),
-        robot: None,
+        robots: Vec::new(),
         sensors: Vec::new(),
         params: Vec::new(),
         constraints: Vec::new(),
@@ -194,6 +194,6 @@ pub fn paper_example_a() -> Scenario {
         at: Affine::param(0),
     };
     scenario.sensors.push(depth);
-    scenario.robot = Some(arm_3r([0.0, 0.0, 0.0], 0.8, 0.6, 0.5, 0.08, [24, 10, 18]));
+    scenario.robots = vec![arm_3r([0.0, 0.0, 0.0], 0.8, 0.6, 0.5, 0.08, [24, 10, 18])];
     scenario
 }

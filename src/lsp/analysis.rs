@@ -182,11 +182,11 @@ pub fn name_hover(declaration: &Declaration, checked: &Checked) -> String {
             .and_then(|s| match declaration.kind {
                 "sensor" => s.sensors.iter().find(|x| &x.name == name).map(to_json),
                 "parameter" => s.params.iter().find(|x| &x.name == name).map(to_json),
-                "robot" => s.robot.as_ref().filter(|r| &r.name == name).map(to_json),
+                "robot" => s.robots.iter().find(|r| &r.name == name).map(to_json),
                 "joint" => s
-                    .robot
-                    .as_ref()
-                    .and_then(|r| r.joints.iter().find(|j| &j.name == name))
+                    .robots
+                    .iter()
+                    .find_map(|r| r.joints.iter().find(|j| &j.name == name))
                     .map(to_json),
                 "occupancy" => s.occupancy.iter().find(|x| &x.name == name).map(to_json),
                 "obstacle" => {

@@ -574,18 +574,22 @@ fn refuse_zero_weight(
         return Ok(());
     }
     let eps = scenario.objective.eps;
-    let reason = match &scenario.robot {
+    let names = scenario
+        .robots
+        .iter()
+        .map(|r| format!("`{}`", r.name))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let reason = match scenario.robots.first() {
         None => "The weights are 1 without a robot, so the priors are not the scenario's.".into(),
-        Some(robot) if priors.p_robot.iter().all(|&p| p == 0.0) => format!(
-            "Robot `{}` fills no cell in any of its sampled configurations: move its base into \
+        Some(_) if priors.p_robot.iter().all(|&p| p == 0.0) => format!(
+            "Robot {names} fills no cell in any of its sampled configurations: move its base into \
              the work cell or widen the extent.",
-            robot.name
         ),
-        Some(robot) => format!(
-            "Every point robot `{}` reaches is inside it in more than 1 - eps = {} of its \
+        Some(_) => format!(
+            "Every point robot {names} reaches is inside it in more than 1 - eps = {} of its \
              sampled configurations (eps {eps}): it never moves enough to leave a weight. Sample \
              more configurations, check that its joints move its links, or lower `eps`.",
-            robot.name,
             1.0 - eps
         ),
     };

@@ -95,9 +95,9 @@ pub struct ObjectiveFile {
     /// The thickness of each occupancy source's body (consistent model),
     /// in declaration order.
     pub occupancy_thickness_m: Vec<NamedValue>,
-    /// The thickness of the robot's links (consistent model); `null`
-    /// without a robot.
-    pub robot_thickness_m: Option<f64>,
+    /// The thickness of each robot's links (consistent model), by robot;
+    /// empty without a robot.
+    pub robot_thickness_m: Vec<NamedValue>,
     pub separation_m: f64,
     pub separation_weight: f64,
     /// The parameter values the model was lowered at (SI units), in
@@ -202,7 +202,14 @@ impl ObjectiveFile {
                     value: o.thickness_m,
                 })
                 .collect(),
-            robot_thickness_m: scenario.robot.as_ref().map(|r| r.thickness_m),
+            robot_thickness_m: scenario
+                .robots
+                .iter()
+                .map(|r| NamedValue {
+                    name: r.name.clone(),
+                    value: r.thickness_m,
+                })
+                .collect(),
             separation_m: objective.separation_m,
             separation_weight: objective.separation_weight,
             s: scenario

@@ -78,7 +78,7 @@ pub fn scenario(
         },
         obstacles: Vec::new(),
         occupancy: Vec::new(),
-        robot: None,
+        robots: Vec::new(),
         sensors,
         params,
         constraints: Vec::new(),
