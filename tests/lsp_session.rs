@@ -406,7 +406,9 @@ fn hover_and_outline_on_the_quickstart_scenario() {
     };
     let robot = hover("arm {");
     assert!(
-        robot.starts_with("**robot** `arm`") && robot.contains("\"base_position_m\": [\n    0.6,"),
+        robot.starts_with("**robot** `arm`")
+            && robot.contains("| `q1` | revolute | -180 deg .. 180 deg |")
+            && robot.contains("base at (0.6, 0.75, 0) m"),
         "{robot}"
     );
     let wall = hover("screen");
@@ -449,6 +451,39 @@ fn hover_and_outline_on_the_quickstart_scenario() {
         .map(|j| j["name"].as_str().unwrap())
         .collect();
     assert_eq!(joints, vec!["q1", "q2"]);
+    client.shutdown();
+}
+
+/// A robot read from a URDF file: hover on its name or its file shows its
+/// joints with the scenario's ranges and the file's limits; go to
+/// definition on the file's name opens the file.
+#[test]
+fn hover_and_definition_on_a_urdf_robot() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/urdf-loading-station.cell");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let uri = format!("file://{}", path.display());
+    let mut client = Client::start();
+    client.open(&uri, &text);
+    assert!(client.diagnostics().1.iter().all(|d| d["severity"] != 1), "no errors");
+    for needle in ["arm from", "cellc_arm.urdf\""] {
+        let (line, column) = position_of(&text, needle);
+        let h = client.request("textDocument/hover", at(&uri, line, column + 1));
+        let markdown = h["contents"]["value"].as_str().unwrap_or("").to_string();
+        assert!(markdown.contains("**robot** `arm` from `robots/cellc_arm/urdf/cellc_arm.urdf`"), "{markdown}");
+        assert!(
+            markdown.contains("| `shoulder_lift_joint` | revolute | -180 deg .. 0 deg | -360 deg .. 360 deg |"),
+            "{markdown}"
+        );
+        assert!(markdown.contains("| `tool0_fixed_joint` | fixed |"), "{markdown}");
+        assert!(markdown.contains("task `robots/cellc_arm/pick-place.csv`: 11 configurations over 12 s, 80% of the time"), "{markdown}");
+    }
+    let (line, column) = position_of(&text, "cellc_arm.urdf\"");
+    let definition = client.request("textDocument/definition", at(&uri, line, column));
+    let target = definition["uri"].as_str().unwrap_or("");
+    assert!(target.ends_with("scenarios/robots/cellc_arm/urdf/cellc_arm.urdf"), "{definition}");
+    let (line, column) = position_of(&text, "loading-jig.stl");
+    let definition = client.request("textDocument/definition", at(&uri, line, column));
+    assert!(definition["uri"].as_str().unwrap_or("").ends_with("scenarios/fixtures/loading-jig.stl"), "{definition}");
     client.shutdown();
 }
 

@@ -169,11 +169,118 @@ pub fn quantity_hover(number: f64, unit: Option<&str>) -> String {
     }
 }
 
+/// The string literal (`"..."` on one line) around a byte offset: its
+/// text's range, without the quotes.
+pub fn string_at(text: &str, offset: usize) -> Option<(usize, usize)> {
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
+    let line = &text[line_start..line_end];
+    // The quotes before the offset pair up from the line's start (a `#`
+    // outside quotes starts a comment).
+    let mut open: Option<usize> = None;
+    for (i, c) in line.char_indices() {
+        match (c, open) {
+            ('#', None) => return None,
+            ('"', None) => open = Some(i),
+            ('"', Some(start)) => {
+                let (a, b) = (line_start + start + 1, line_start + i);
+                if a <= offset && offset <= b {
+                    return Some((a, b));
+                }
+                open = None;
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+/// Markdown for a robot: where it was read from, and its joints with their
+/// ranges (and a URDF file's own limits).
+pub fn robot_hover(robot: &crate::ir::Robot) -> String {
+    let mut out = format!("**robot** `{}`", robot.name);
+    let show = |kind: crate::ir::JointKind, v: f64| match kind {
+        crate::ir::JointKind::Revolute => format!("{} deg", crate::check::format_number(v.to_degrees())),
+        crate::ir::JointKind::Prismatic => format!("{} cm", crate::check::format_number(v * 100.0)),
+    };
+    if let Some(u) = &robot.urdf {
+        out.push_str(&format!(
+            " from `{}` (robot `{}` in the file): {} links, {} collision bodies",
+            u.path,
+            u.robot_name,
+            u.links.len(),
+            robot.bodies.len()
+        ));
+        if !u.meshes.is_empty() {
+            out.push_str(&format!(", {} meshes", u.meshes.len()));
+        }
+        out.push_str("\n\n| joint | kind | range here | the file's limits |\n| --- | --- | --- | --- |\n");
+        for j in &u.joints {
+            let moving = robot.joints.iter().find(|x| x.name == j.name);
+            let here = match (moving, &j.mimic) {
+                (_, Some(m)) => format!("follows `{m}`"),
+                (Some(x), None) => format!("{} .. {}", show(x.kind, x.range.0), show(x.kind, x.range.1)),
+                (None, None) => String::new(),
+            };
+            let kind = if j.kind == "prismatic" {
+                crate::ir::JointKind::Prismatic
+            } else {
+                crate::ir::JointKind::Revolute
+            };
+            let limits = j
+                .limits
+                .map(|(lo, hi)| format!("{} .. {}", show(kind, lo), show(kind, hi)))
+                .unwrap_or_default();
+            out.push_str(&format!("| `{}` | {} | {here} | {limits} |\n", j.name, j.kind));
+        }
+    } else {
+        out.push_str("\n\n| joint | kind | range |\n| --- | --- | --- |\n");
+        for j in &robot.joints {
+            let kind = match j.kind {
+                crate::ir::JointKind::Revolute => "revolute",
+                crate::ir::JointKind::Prismatic => "prismatic",
+            };
+            out.push_str(&format!(
+                "| `{}` | {kind} | {} .. {} |\n",
+                j.name,
+                show(j.kind, j.range.0),
+                show(j.kind, j.range.1)
+            ));
+        }
+    }
+    let b = robot.base_position_m;
+    out.push_str(&format!(
+        "\nbase at ({}, {}, {}) m",
+        crate::check::format_number(b[0]),
+        crate::check::format_number(b[1]),
+        crate::check::format_number(b[2])
+    ));
+    if let Some(t) = &robot.task {
+        out.push_str(&format!(
+            "; task `{}`: {} configurations over {} s, {}% of the time",
+            t.path,
+            t.configs.len(),
+            crate::check::format_number(t.duration_s),
+            crate::check::format_number(t.share * 100.0)
+        ));
+    }
+    out
+}
+
 /// Markdown for a declared name: its kind and, when the scenario checks
 /// cleanly, its resolved values in SI units (the IR as JSON, whose field
-/// names carry the units).
+/// names carry the units; a robot as a table of its joints).
 pub fn name_hover(declaration: &Declaration, checked: &Checked) -> String {
     let name = &declaration.name;
+    if declaration.kind == "robot"
+        && let Some(robot) = checked
+            .scenario
+            .as_ref()
+            .and_then(|s| s.robots.iter().find(|r| &r.name == name))
+    {
+        return robot_hover(robot);
+    }
     let mut out = format!("**{}** `{name}`", declaration.kind);
     let resolved: Option<serde_json::Value> =
         checked
@@ -270,6 +377,12 @@ pub const STATEMENT_KEYWORDS: &[&str] = &[
     "sample",
     "mounted",
     "on",
+    "urdf",
+    "packages",
+    "voxel",
+    "task",
+    "share",
+    "units",
     "grid",
     "halton",
     "list",

@@ -6,10 +6,37 @@ use crate::ir::Span;
 use crate::syntax::{self, ast};
 use lsp_types as lsp;
 
+/// The file a string literal under the cursor names (a URDF, mesh, task
+/// or `use`d file), relative to the edited file's folder, when it exists.
+fn file_at(document: &Document, offset: usize) -> Option<(usize, usize, std::path::PathBuf)> {
+    let (start, end) = analysis::string_at(&document.text, offset)?;
+    let written = std::path::Path::new(&document.text[start..end]);
+    let path = if written.is_absolute() {
+        written.to_path_buf()
+    } else {
+        let own = text::uri_to_path(&document.uri)?;
+        std::path::Path::new(&own).parent()?.join(written)
+    };
+    path.is_file().then_some((start, end, path))
+}
+
 pub(crate) fn hover(document: &Document, position: lsp::Position) -> Option<lsp::Hover> {
     let offset = text::offset(&document.text, position);
-    let (start, end, markdown) =
-        if let Some((start, end, number, unit)) = analysis::quantity_at(&document.text, offset) {
+    let (start, end, markdown) = if let Some((start, end, path)) = file_at(document, offset) {
+        // A URDF robot's file: its joints; any other file: where it is.
+        let robot = document.checked.scenario.as_ref().and_then(|s| {
+            s.robots.iter().find(|r| {
+                r.urdf.as_ref().is_some_and(|u| {
+                    std::fs::canonicalize(&u.resolved).ok() == std::fs::canonicalize(&path).ok()
+                })
+            })
+        });
+        let markdown = match robot {
+            Some(r) => format!("file `{}`\n\n{}", path.display(), analysis::robot_hover(r)),
+            None => format!("file `{}`", path.display()),
+        };
+        (start, end, markdown)
+    } else if let Some((start, end, number, unit)) = analysis::quantity_at(&document.text, offset) {
             (start, end, analysis::quantity_hover(number, unit))
         } else {
             let (start, end) = analysis::word_at(&document.text, offset)?;
@@ -36,6 +63,14 @@ pub(crate) fn definition(
     position: lsp::Position,
 ) -> Option<lsp::GotoDefinitionResponse> {
     let offset = text::offset(&document.text, position);
+    if let Some((_, _, path)) = file_at(document, offset) {
+        // A file the scenario names opens at its start.
+        let uri = text::path_to_uri(&path.display().to_string())?;
+        return Some(lsp::GotoDefinitionResponse::Scalar(lsp::Location {
+            uri,
+            range: lsp::Range::default(),
+        }));
+    }
     let (start, end) = analysis::word_at(&document.text, offset)?;
     let word = &document.text[start..end];
     let locations: Vec<lsp::Location> = analysis::declarations(&document.checked)
