@@ -459,31 +459,52 @@ fn hover_and_outline_on_the_quickstart_scenario() {
 /// definition on the file's name opens the file.
 #[test]
 fn hover_and_definition_on_a_urdf_robot() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/urdf-loading-station.cell");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/urdf-loading-station.cell");
     let text = std::fs::read_to_string(&path).unwrap();
     let uri = format!("file://{}", path.display());
     let mut client = Client::start();
     client.open(&uri, &text);
-    assert!(client.diagnostics().1.iter().all(|d| d["severity"] != 1), "no errors");
+    assert!(
+        client.diagnostics().1.iter().all(|d| d["severity"] != 1),
+        "no errors"
+    );
     for needle in ["arm from", "cellc_arm.urdf\""] {
         let (line, column) = position_of(&text, needle);
         let h = client.request("textDocument/hover", at(&uri, line, column + 1));
         let markdown = h["contents"]["value"].as_str().unwrap_or("").to_string();
-        assert!(markdown.contains("**robot** `arm` from `robots/cellc_arm/urdf/cellc_arm.urdf`"), "{markdown}");
         assert!(
-            markdown.contains("| `shoulder_lift_joint` | revolute | -180 deg .. 0 deg | -360 deg .. 360 deg |"),
+            markdown.contains("**robot** `arm` from `robots/cellc_arm/urdf/cellc_arm.urdf`"),
             "{markdown}"
         );
-        assert!(markdown.contains("| `tool0_fixed_joint` | fixed |"), "{markdown}");
+        assert!(
+            markdown.contains(
+                "| `shoulder_lift_joint` | revolute | -180 deg .. 0 deg | -360 deg .. 360 deg |"
+            ),
+            "{markdown}"
+        );
+        assert!(
+            markdown.contains("| `tool0_fixed_joint` | fixed |"),
+            "{markdown}"
+        );
         assert!(markdown.contains("task `robots/cellc_arm/pick-place.csv`: 11 configurations over 12 s, 80% of the time"), "{markdown}");
     }
     let (line, column) = position_of(&text, "cellc_arm.urdf\"");
     let definition = client.request("textDocument/definition", at(&uri, line, column));
     let target = definition["uri"].as_str().unwrap_or("");
-    assert!(target.ends_with("scenarios/robots/cellc_arm/urdf/cellc_arm.urdf"), "{definition}");
+    assert!(
+        target.ends_with("scenarios/robots/cellc_arm/urdf/cellc_arm.urdf"),
+        "{definition}"
+    );
     let (line, column) = position_of(&text, "loading-jig.stl");
     let definition = client.request("textDocument/definition", at(&uri, line, column));
-    assert!(definition["uri"].as_str().unwrap_or("").ends_with("scenarios/fixtures/loading-jig.stl"), "{definition}");
+    assert!(
+        definition["uri"]
+            .as_str()
+            .unwrap_or("")
+            .ends_with("scenarios/fixtures/loading-jig.stl"),
+        "{definition}"
+    );
     client.shutdown();
 }
 

@@ -201,7 +201,9 @@ pub fn string_at(text: &str, offset: usize) -> Option<(usize, usize)> {
 pub fn robot_hover(robot: &crate::ir::Robot) -> String {
     let mut out = format!("**robot** `{}`", robot.name);
     let show = |kind: crate::ir::JointKind, v: f64| match kind {
-        crate::ir::JointKind::Revolute => format!("{} deg", crate::check::format_number(v.to_degrees())),
+        crate::ir::JointKind::Revolute => {
+            format!("{} deg", crate::check::format_number(v.to_degrees()))
+        }
         crate::ir::JointKind::Prismatic => format!("{} cm", crate::check::format_number(v * 100.0)),
     };
     if let Some(u) = &robot.urdf {
@@ -215,12 +217,16 @@ pub fn robot_hover(robot: &crate::ir::Robot) -> String {
         if !u.meshes.is_empty() {
             out.push_str(&format!(", {} meshes", u.meshes.len()));
         }
-        out.push_str("\n\n| joint | kind | range here | the file's limits |\n| --- | --- | --- | --- |\n");
+        out.push_str(
+            "\n\n| joint | kind | range here | the file's limits |\n| --- | --- | --- | --- |\n",
+        );
         for j in &u.joints {
             let moving = robot.joints.iter().find(|x| x.name == j.name);
             let here = match (moving, &j.mimic) {
                 (_, Some(m)) => format!("follows `{m}`"),
-                (Some(x), None) => format!("{} .. {}", show(x.kind, x.range.0), show(x.kind, x.range.1)),
+                (Some(x), None) => {
+                    format!("{} .. {}", show(x.kind, x.range.0), show(x.kind, x.range.1))
+                }
                 (None, None) => String::new(),
             };
             let kind = if j.kind == "prismatic" {
@@ -232,7 +238,10 @@ pub fn robot_hover(robot: &crate::ir::Robot) -> String {
                 .limits
                 .map(|(lo, hi)| format!("{} .. {}", show(kind, lo), show(kind, hi)))
                 .unwrap_or_default();
-            out.push_str(&format!("| `{}` | {} | {here} | {limits} |\n", j.name, j.kind));
+            out.push_str(&format!(
+                "| `{}` | {} | {here} | {limits} |\n",
+                j.name, j.kind
+            ));
         }
     } else {
         out.push_str("\n\n| joint | kind | range |\n| --- | --- | --- |\n");

@@ -37,18 +37,18 @@ pub(crate) fn hover(document: &Document, position: lsp::Position) -> Option<lsp:
         };
         (start, end, markdown)
     } else if let Some((start, end, number, unit)) = analysis::quantity_at(&document.text, offset) {
-            (start, end, analysis::quantity_hover(number, unit))
-        } else {
-            let (start, end) = analysis::word_at(&document.text, offset)?;
-            let word = &document.text[start..end];
-            let declarations = analysis::declarations(&document.checked);
-            let declaration = declarations.iter().find(|d| d.name == word)?;
-            (
-                start,
-                end,
-                analysis::name_hover(declaration, &document.checked),
-            )
-        };
+        (start, end, analysis::quantity_hover(number, unit))
+    } else {
+        let (start, end) = analysis::word_at(&document.text, offset)?;
+        let word = &document.text[start..end];
+        let declarations = analysis::declarations(&document.checked);
+        let declaration = declarations.iter().find(|d| d.name == word)?;
+        (
+            start,
+            end,
+            analysis::name_hover(declaration, &document.checked),
+        )
+    };
     Some(lsp::Hover {
         contents: lsp::HoverContents::Markup(lsp::MarkupContent {
             kind: lsp::MarkupKind::Markdown,
