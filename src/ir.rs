@@ -267,6 +267,9 @@ pub enum Elementary {
         axis: Vec3,
         multiplier: f64,
         offset: f64,
+        /// How this joint moves (a mimic joint may move otherwise than the
+        /// joint it follows).
+        kind: JointKind,
     },
 }
 

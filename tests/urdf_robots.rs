@@ -572,3 +572,51 @@ sensor cam: depth {
     let away = prepared.check_q(&[std::f64::consts::PI, 1.5, 0.0], false);
     assert!(away.free, "{away:?}");
 }
+
+/// A mimic joint moves as it is declared (here a prismatic finger that
+/// follows a revolute joint, 1 cm per radian), not as the joint it follows.
+#[test]
+fn a_mimic_joint_moves_its_own_way() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("grip.urdf"),
+        r#"<robot name="grip">
+  <link name="base"/>
+  <link name="wrist"/>
+  <link name="finger"><collision><geometry><box size="0.02 0.02 0.05"/></geometry></collision></link>
+  <joint name="turn" type="revolute">
+    <parent link="base"/><child link="wrist"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+  <joint name="slide" type="prismatic">
+    <parent link="wrist"/><child link="finger"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.02" effort="1" velocity="1"/>
+    <mimic joint="turn" multiplier="0.01" offset="0.005"/>
+  </joint>
+</robot>"#,
+    )
+    .unwrap();
+    let main = dir.path().join("main.cell");
+    let s = scenario(
+        main.to_str().unwrap(),
+        &format!(
+            "{WORKCELL}robot grip from urdf \"grip.urdf\" {{ base at (1 m, 1 m, 0 m)\n sample halton 50 }}\n"
+        ),
+    );
+    let robot = &s.robots[0];
+    assert_eq!(
+        robot.joints.len(),
+        1,
+        "the mimic joint is not a joint of its own"
+    );
+    let poses = forward_kinematics(robot, &[0.0]);
+    let at = |q: f64| forward_kinematics(robot, &[q])[2].translation.vector;
+    assert!((poses[2].translation.vector - nalgebra::Vector3::new(1.005, 1.0, 0.1)).norm() < 1e-12);
+    // q = 0.5 rad turns the wrist by 0.5 rad and slides the finger 1 cm
+    // per radian along the turned x axis: 5 mm + 5 mm.
+    let expected =
+        nalgebra::Vector3::new(1.0 + 0.01 * 0.5f64.cos(), 1.0 + 0.01 * 0.5f64.sin(), 0.1);
+    assert!((at(0.5) - expected).norm() < 1e-12, "{}", at(0.5));
+}

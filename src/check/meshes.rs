@@ -116,6 +116,10 @@ pub(super) fn load_solid(
         Ok((solid.shared(), Some(topology)))
     })();
     if let Ok(mut m) = solids().lock() {
+        // A language server runs for hours: keep the cache bounded.
+        if m.len() >= 256 {
+            m.clear();
+        }
         m.insert(key, built.clone());
     }
     built

@@ -60,6 +60,18 @@ impl Checker {
         let share = match share {
             Some(q) => {
                 let v = self.value(q, Dimension::None, "the task's share")?;
+                if has_sample && v == 1.0 {
+                    self.push(
+                        Diagnostic::error(
+                            codes::PROBABILITY_RANGE,
+                            "the task's share is 1, which leaves the sampled configurations no time",
+                            q.span,
+                            "all of the robot's time",
+                        )
+                        .with_help("remove `sample` (the task is all the robot does), or give the task a share below 1"),
+                    );
+                    return None;
+                }
                 if !(v > 0.0 && v <= 1.0) {
                     self.push(
                         Diagnostic::error(
@@ -86,7 +98,11 @@ impl Checker {
         };
         let path = self.relative_path(&file.value, file.span);
         let text = match super::load::read_regular_file(&path) {
-            Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
+            // A spreadsheet's byte-order mark is not part of the first cell.
+            Ok(bytes) => {
+                String::from_utf8_lossy(bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes))
+                    .into_owned()
+            }
             Err(e) => {
                 self.task_error(
                     file.span,
@@ -113,6 +129,14 @@ impl Checker {
                 let mut columns = vec![None; n];
                 for (c, name) in names.iter().enumerate().skip(1) {
                     match joints.iter().position(|j| j.joint.name == *name) {
+                        Some(j) if columns[j].is_some() => {
+                            self.task_error(
+                                file.span,
+                                format!("the task's header names joint `{name}` twice"),
+                                "give each joint one column",
+                            );
+                            return None;
+                        }
                         Some(j) => columns[j] = Some(c),
                         None => {
                             let known: Vec<&str> =

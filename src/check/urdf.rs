@@ -274,6 +274,23 @@ impl Checker {
             order.push(j);
             stack.extend(children[child].iter().rev().copied());
         }
+        if links_by_frame.len() != urdf.links.len() {
+            let lost: Vec<&str> = (0..urdf.links.len())
+                .filter(|&l| link_frame[l] == usize::MAX)
+                .map(|l| urdf.links[l].name.as_str())
+                .collect();
+            self.urdf_error(
+                codes::URDF_UNSUPPORTED,
+                format!(
+                    "links {} are not connected to the root link `{}` (their joints form a loop)",
+                    lost.join(", "),
+                    urdf.links[roots_links[0]].name
+                ),
+                span,
+                "a URDF robot is one tree from its root link; closed loops are not modelled",
+            );
+            return None;
+        }
         // The joints that move, by name, in frame order (mimics follow one).
         let moves = |j: &urdf_rs::Joint| {
             matches!(
@@ -371,6 +388,11 @@ impl Checker {
                     axis,
                     multiplier,
                     offset,
+                    kind: if joint.joint_type == urdf_rs::JointType::Prismatic {
+                        JointKind::Prismatic
+                    } else {
+                        JointKind::Revolute
+                    },
                 });
             }
             frames.push(transforms);
@@ -416,6 +438,19 @@ impl Checker {
                     }),
                     urdf_rs::Geometry::Mesh { filename, scale } => {
                         let scale = scale.as_ref().map_or([1.0; 3], |s| s.0);
+                        if scale.iter().any(|s| !(s.is_finite() && *s != 0.0)) {
+                            self.urdf_error(
+                                codes::URDF_UNSUPPORTED,
+                                format!(
+                                    "the collision mesh {filename} of link `{}` has the scale {scale:?}",
+                                    link.name
+                                ),
+                                span,
+                                "a mesh's scale must be three finite, non-zero numbers",
+                            );
+                            ok = false;
+                            continue;
+                        }
                         match resolve(filename, path, roots) {
                             Err(reason) => {
                                 self.urdf_error(

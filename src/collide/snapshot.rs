@@ -100,7 +100,12 @@ impl Snapshot {
         let mut problems = Vec::new();
         let mut warnings = Vec::new();
         let (robot, q_now) = self.resolve_q(scenario, &mut problems);
-        let others = self.resolve_others(scenario, robot, &mut problems);
+        // Without the robot checked, the others cannot be told apart.
+        let others = match robot {
+            Some(robot) => self.resolve_others(scenario, robot, &mut problems),
+            None => Vec::new(),
+        };
+        let robot = robot.unwrap_or(0);
         let s = self.resolve_placement(scenario, base_dir, &mut problems, &mut warnings);
         if problems.is_empty() {
             problems.extend(
@@ -194,7 +199,11 @@ impl Snapshot {
 
 impl Snapshot {
     /// The robot checked and its q_now.
-    fn resolve_q(&self, scenario: &Scenario, problems: &mut Vec<String>) -> (usize, Vec<f64>) {
+    fn resolve_q(
+        &self,
+        scenario: &Scenario,
+        problems: &mut Vec<String>,
+    ) -> (Option<usize>, Vec<f64>) {
         let names = || {
             scenario
                 .robots
@@ -208,7 +217,7 @@ impl Snapshot {
                 problems.push(
                     "the scenario declares no robot, so there is nothing to check".to_string(),
                 );
-                return (0, Vec::new());
+                return (None, Vec::new());
             }
             (None, 1) => 0,
             (None, _) => {
@@ -216,7 +225,7 @@ impl Snapshot {
                     "robot: missing; the scenario has the robots {}: name the one to check, and give the others' configurations in `others`",
                     names()
                 ));
-                return (0, Vec::new());
+                return (None, Vec::new());
             }
             (Some(name), _) => match scenario.robots.iter().position(|r| &r.name == name) {
                 Some(i) => i,
@@ -225,13 +234,13 @@ impl Snapshot {
                         "robot: no robot `{name}`; the scenario has {}",
                         names()
                     ));
-                    return (0, Vec::new());
+                    return (None, Vec::new());
                 }
             },
         };
         let robot = &scenario.robots[index];
         let q = self.resolve_joints(robot, &self.q_now, "q_now", problems);
-        (index, q)
+        (Some(index), q)
     }
 
     /// The values of every joint of `robot` from `values` (at JSON path

@@ -6,9 +6,11 @@
 //!
 //! Every shape of the IR but a mesh is convex, so a line meets it in one
 //! closed interval (possibly a single point) or not at all; for a mesh the
-//! interval is the hull, from where the line first enters the solid to
-//! where it last leaves it (the collision check wants the nearest and the
-//! farthest point of a body on a ray, which the hull keeps). The functions here return that
+//! interval is the hull of the ray proper (t >= 0), from where it first
+//! enters the solid to where it last leaves it (the collision check, the
+//! only caller that casts at meshes, wants the nearest and the farthest
+//! point of a body on a ray, which the hull keeps; the lattice rows of
+//! P_R look meshes up point by point instead). The functions here return that
 //! interval on the whole line, `origin + t dir` for every real t; callers clip
 //! it to `t >= 0` (the ray proper) and to the sensor range. With a unit `dir`,
 //! `t` is the Euclidean distance from the origin, which is the depth of
@@ -74,8 +76,10 @@ pub fn ray_interval(shape: &Shape, origin_m: Vec3, dir: Vec3) -> Option<Interval
         } => {
             let o = mat_t_vec(rotation, sub(origin_m, *translation_m));
             let d = mat_t_vec(rotation, dir);
+            // The ray proper: a concave solid also behind the origin must
+            // not stretch the hull back over the origin.
             solid
-                .line_hull_local(o, d)
+                .hull_from(o, d, 0.0)
                 .map(|(t_in, t_out)| Interval { t_in, t_out })
         }
     }

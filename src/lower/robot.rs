@@ -85,11 +85,12 @@ fn elementary_transform(robot: &Robot, elementary: &Elementary, q: &[f64]) -> Is
             axis,
             multiplier,
             offset,
+            kind,
         } => {
             let value = multiplier * q.get(joint).copied().unwrap_or(0.0) + offset;
             let axis = Vector3::from(axis);
-            match robot.joints.get(joint).map(|j| j.kind) {
-                Some(JointKind::Prismatic) => Isometry3::from_parts(
+            match kind {
+                JointKind::Prismatic => Isometry3::from_parts(
                     Translation3::from(axis * value),
                     UnitQuaternion::identity(),
                 ),
@@ -537,7 +538,7 @@ pub fn robot_prior(
         on_sample();
     }
     let n_cells = grid.n_cells();
-    if samples.is_empty() || n_cells == 0 {
+    if samples.is_empty() || n_cells == 0 || weights.iter().sum::<u64>() == 0 {
         return vec![0.0; n_cells];
     }
     let chunk = samples
@@ -672,10 +673,11 @@ impl Prepared {
         // obstacle's.
         let contacts = sample_contacts(robot, obstacles);
         let samples = contacts.free_configs();
-        if samples.is_empty() {
+        let weights = contacts.free_weights();
+        // No free sample, or only samples of no weight: nothing counts.
+        if samples.is_empty() || weights.iter().sum::<u64>() == 0 {
             return None;
         }
-        let weights = contacts.free_weights();
         let bodies: Vec<Vec<(Shape, bool)>> = samples
             .iter()
             .map(|q| {
@@ -944,8 +946,9 @@ fn count_layer(
 /// Pushes the intervals of x where the lattice row `(y, z)` (a line
 /// along x) is inside `shape`: the one exact interval of a convex shape;
 /// for a mesh, the runs of the row's lattice points inside its solid,
-/// each from its first point to its last (so that `count_layer` counts
-/// exactly those points).
+/// each from half a lattice step before its first point to half a step
+/// after its last (so that `count_layer` counts exactly those points, and
+/// a run cut out of a fastened body removes exactly them).
 fn row_intervals(grid: &Grid, shape: &Shape, y: f64, z: f64, out: &mut Vec<(f64, f64)>) {
     let Shape::Mesh {
         solid,
@@ -965,6 +968,7 @@ fn row_intervals(grid: &Grid, shape: &Shape, y: f64, z: f64, out: &mut Vec<(f64,
     // The row in the mesh's frame: the local point of x is base + x * dx.
     let base = super::geom::mat_t_vec(rotation, sub([0.0, y, z], *translation_m));
     let dx = super::geom::mat_t_vec(rotation, [1.0, 0.0, 0.0]);
+    let half = 0.5 * grid.cell_m / LATTICE as f64;
     let mut run: Option<(f64, f64)> = None;
     for k in k0..=k1 {
         let x = lattice_coordinate(grid, 0, k);
@@ -975,11 +979,11 @@ fn row_intervals(grid: &Grid, shape: &Shape, y: f64, z: f64, out: &mut Vec<(f64,
         ];
         if solid.contains_local(local) {
             run = Some(run.map_or((x, x), |(a, _)| (a, x)));
-        } else if let Some(done) = run.take() {
-            out.push(done);
+        } else if let Some((a, b)) = run.take() {
+            out.push((a - half, b + half));
         }
     }
-    out.extend(run);
+    out.extend(run.map(|(a, b)| (a - half, b + half)));
 }
 
 /// The lattice coordinate `k` along axis `a`: the point `(k mod 3) - 1`

@@ -118,12 +118,21 @@ impl TriangleMesh {
     }
 
     /// The signed volume enclosed (positive when the triangles wind
-    /// counter-clockwise seen from outside, the STL and OBJ convention).
+    /// counter-clockwise seen from outside, the STL and OBJ convention),
+    /// measured from the centre of the bounds, so that a mesh with small
+    /// cracks gives nearly the same figure wherever it is drawn.
     pub fn signed_volume(&self) -> f64 {
+        let Some((lo, hi)) = self.bounds() else {
+            return 0.0;
+        };
+        let centre: [f64; 3] = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
         self.triangles
             .iter()
             .map(|t| {
-                let [a, b, c] = t.map(|i| self.vertices[i as usize]);
+                let [a, b, c] = t.map(|i| {
+                    let v = self.vertices[i as usize];
+                    [v[0] - centre[0], v[1] - centre[1], v[2] - centre[2]]
+                });
                 (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
                     + a[2] * (b[0] * c[1] - b[1] * c[0]))
                     / 6.0

@@ -252,3 +252,73 @@ fn triangle_cube_overlap_against_sampling() {
         }
     }
 }
+
+/// Two closed boxes exported as one mesh that overlap: the overlap is
+/// inside both, so inside the solid (the winding number, not the parity,
+/// of the crossings).
+#[test]
+fn overlapping_shells_stay_solid_where_they_overlap() {
+    let mut mesh = box_mesh([0.0; 3], [0.6, 0.4, 0.4]);
+    let other = box_mesh([0.3, 0.0, 0.0], [0.9, 0.4, 0.4]);
+    let offset = mesh.vertices.len() as u32;
+    mesh.vertices.extend(other.vertices);
+    mesh.triangles
+        .extend(other.triangles.iter().map(|t| t.map(|i| i + offset)));
+    assert!(mesh.topology().is_closed());
+    let solid = Solid::build(&mesh, "two", 0.02, 0.0).unwrap();
+    for x in [0.1, 0.35, 0.45, 0.55, 0.8] {
+        assert!(solid.contains_local([x, 0.2, 0.2]), "x = {x}");
+    }
+    assert!(!solid.contains_local([1.0, 0.2, 0.2]));
+}
+
+/// A padding below half a voxel still grows the solid by the padding.
+#[test]
+fn a_small_padding_is_not_lost() {
+    let h = 0.02;
+    let padded = Solid::build(&box_mesh([0.0; 3], [0.4; 3]), "b", h, 0.3 * h).unwrap();
+    let plain = Solid::build(&box_mesh([0.0; 3], [0.4; 3]), "b", h, 0.0).unwrap();
+    assert!(padded.volume_m3() > plain.volume_m3());
+    // Every point within the padding of the box is in.
+    for p in points(5000, [-0.02; 3], [0.42; 3]) {
+        let d: f64 = (0..3)
+            .map(|a| (-p[a]).max(p[a] - 0.4).max(0.0).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if d <= 0.3 * h {
+            assert!(padded.contains_local(p), "{p:?} at {d}");
+        }
+    }
+}
+
+/// A ray from between the prongs of a U-shaped solid: its interval starts
+/// where it meets the solid ahead, not behind the origin.
+#[test]
+fn a_ray_from_inside_a_concave_solid_starts_ahead() {
+    // A U in the x-y plane: prongs at x in [0, 0.2] and [0.6, 0.8], joined
+    // at y in [0, 0.2]; the gap is x in (0.2, 0.6), y > 0.2. Two boxes and
+    // a bar, touching.
+    let mut mesh = box_mesh([0.0, 0.0, 0.0], [0.2, 1.0, 0.3]);
+    for part in [
+        box_mesh([0.6, 0.0, 0.0], [0.8, 1.0, 0.3]),
+        box_mesh([0.2, 0.0, 0.0], [0.6, 0.2, 0.3]),
+    ] {
+        let offset = mesh.vertices.len() as u32;
+        mesh.vertices.extend(part.vertices);
+        mesh.triangles
+            .extend(part.triangles.iter().map(|t| t.map(|i| i + offset)));
+    }
+    let solid = std::sync::Arc::new(Solid::build(&mesh, "u", 0.01, 0.0).unwrap());
+    let shape = crate::ir::Shape::Mesh {
+        solid,
+        rotation: crate::ir::IDENTITY,
+        translation_m: [0.0; 3],
+    };
+    // From the gap towards +x: the right prong at 0.6 .. 0.8, 0.2 ahead.
+    let hit =
+        crate::lower::raycast::ray_interval(&shape, [0.4, 0.6, 0.15], [1.0, 0.0, 0.0]).unwrap();
+    assert!(
+        (hit.t_in - 0.2).abs() < 0.02 && (hit.t_out - 0.4).abs() < 0.02,
+        "{hit:?}"
+    );
+}

@@ -9,10 +9,12 @@
 //! configurations of a 270,000-triangle arm needs (docs/model.md,
 //! "Meshes").
 //!
-//! Interior by parity: each row of voxel centres along the local x axis
-//! is cut by the triangles whose projection onto the y-z plane holds it,
-//! and the voxels between the first and second crossing, the third and
-//! fourth, and so on are inside. The rows are offset from the voxel
+//! Interior by winding number: each row of voxel centres along the local
+//! x axis is cut by the triangles whose projection onto the y-z plane
+//! holds it; a crossing counts +1 where the surface faces back along the
+//! row and -1 where it faces on, and the voxels where the running count is
+//! not 0 are inside (for one closed shell, between the first and second
+//! crossing, the third and fourth, and so on). The rows are offset from the voxel
 //! centres by a small fixed fraction of a voxel (`JITTER`), so that a row
 //! never runs exactly through an edge or vertex of a mesh drawn on round
 //! numbers (it would be counted by two triangles or none and flip the
@@ -32,8 +34,9 @@ const BLOCK: usize = 8;
 /// of a voxel (small, and unlike any fraction a drawing is made of).
 const JITTER: [f64; 2] = [0.000_173_205, 0.000_141_421];
 
-/// The largest grid a solid may have: 2^31 voxels (256 MiB of bits).
-pub const MAX_VOXELS: usize = 1 << 31;
+/// The largest grid a solid may have: 2^28 voxels (32 MiB of bits; the
+/// flood of a cracked mesh needs as much again).
+pub const MAX_VOXELS: usize = 1 << 28;
 
 /// Why a solid could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -169,10 +172,20 @@ impl Solid {
             0.0
         };
         let (lo, hi) = mesh.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
-        let margin = padding_m + voxel_m;
+        let margin = padding_m + 2.0 * voxel_m;
         let origin_m = lo.map(|x| x - margin);
-        let dims: [usize; 3] =
-            std::array::from_fn(|a| ((hi[a] - lo[a] + 2.0 * margin) / voxel_m).ceil() as usize + 1);
+        let sides: [f64; 3] =
+            std::array::from_fn(|a| ((hi[a] - lo[a] + 2.0 * margin) / voxel_m).ceil() + 1.0);
+        if sides
+            .iter()
+            .any(|s| !(s.is_finite() && *s <= MAX_VOXELS as f64))
+        {
+            return Err(SolidError::TooLarge {
+                voxels: usize::MAX,
+                max: MAX_VOXELS,
+            });
+        }
+        let dims: [usize; 3] = sides.map(|s| s as usize);
         let voxels = dims[0].saturating_mul(dims[1]).saturating_mul(dims[2]);
         if voxels > MAX_VOXELS {
             return Err(SolidError::TooLarge {
@@ -314,65 +327,92 @@ impl Solid {
         self.occupied as f64 * self.voxel_m.powi(3)
     }
 
-    /// The voxels whose centres are inside the mesh, by parity along rows.
+    /// The voxels whose centres are inside the mesh, by the winding number
+    /// along rows: each crossing counts +1 where the surface faces back
+    /// along the row (the row enters) and -1 where it faces forward, and a
+    /// centre is inside where the count is not 0. For one closed shell this
+    /// is the parity rule; two shells that overlap (bodies exported
+    /// together) stay inside where they overlap. The rows are handled slab
+    /// by slab (one z at a time), so memory stays a row's crossings.
     fn fill_interior(&mut self, mesh: &TriangleMesh) {
         let [nx, ny, nz] = self.dims;
         let h = self.voxel_m;
-        let row_y = |j: usize| self.origin_m[1] + (j as f64 + 0.5 + JITTER[0]) * h;
-        let row_z = |k: usize| self.origin_m[2] + (k as f64 + 0.5 + JITTER[1]) * h;
-        let mut crossings: Vec<Vec<f64>> = vec![Vec::new(); ny * nz];
-        for t in &mesh.triangles {
+        let origin = self.origin_m;
+        let row_y = |j: usize| origin[1] + (j as f64 + 0.5 + JITTER[0]) * h;
+        let row_z = |k: usize| origin[2] + (k as f64 + 0.5 + JITTER[1]) * h;
+        // The rows of centres (first, last) a triangle's extent holds
+        // along an axis, `None` when it holds none.
+        let range = |lo: f64, hi: f64, axis: usize, jitter: f64, n: usize| {
+            let first = ((lo - origin[axis]) / h - 0.5 - jitter).ceil().max(0.0);
+            let last = ((hi - origin[axis]) / h - 0.5 - jitter)
+                .floor()
+                .min(n as f64 - 1.0);
+            (first <= last).then_some((first as usize, last as usize))
+        };
+        // The triangles by the slabs (z rows) they span.
+        let mut slabs: Vec<Vec<u32>> = vec![Vec::new(); nz];
+        for (index, t) in mesh.triangles.iter().enumerate() {
             let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
-            let area2 = (b[1] - a[1]) * (c[2] - a[2]) - (b[2] - a[2]) * (c[1] - a[1]);
-            if area2 == 0.0 || !area2.is_finite() {
-                continue;
+            let lo = a[2].min(b[2]).min(c[2]);
+            let hi = a[2].max(b[2]).max(c[2]);
+            if let Some((k0, k1)) = range(lo, hi, 2, JITTER[1], nz) {
+                for slab in &mut slabs[k0..=k1] {
+                    slab.push(index as u32);
+                }
             }
-            let range = |axis: usize, jitter: f64, n: usize| {
-                let lo = a[axis].min(b[axis]).min(c[axis]);
-                let hi = a[axis].max(b[axis]).max(c[axis]);
-                let first = ((lo - self.origin_m[axis]) / h - 0.5 - jitter)
-                    .ceil()
-                    .max(0.0);
-                let last = ((hi - self.origin_m[axis]) / h - 0.5 - jitter)
-                    .floor()
-                    .min(n as f64 - 1.0);
-                (first as usize, last)
-            };
-            let (j0, j1) = range(1, JITTER[0], ny);
-            let (k0, k1) = range(2, JITTER[1], nz);
-            if j1 < j0 as f64 || k1 < k0 as f64 {
-                continue;
+        }
+        let edge = |p: [f64; 3], q: [f64; 3], y: f64, z: f64| {
+            (q[1] - p[1]) * (z - p[2]) - (q[2] - p[2]) * (y - p[1])
+        };
+        let mut rows: Vec<Vec<(f64, i32)>> = vec![Vec::new(); ny];
+        for (k, slab) in slabs.iter().enumerate() {
+            let z = row_z(k);
+            for row in &mut rows {
+                row.clear();
             }
-            let edge = |p: [f64; 3], q: [f64; 3], y: f64, z: f64| {
-                (q[1] - p[1]) * (z - p[2]) - (q[2] - p[2]) * (y - p[1])
-            };
-            for k in k0..=k1 as usize {
-                let z = row_z(k);
-                for j in j0..=j1 as usize {
+            for &index in slab {
+                let [a, b, c] = mesh.triangles[index as usize].map(|i| mesh.vertices[i as usize]);
+                // Twice the projected area: the x part of the normal.
+                let area2 = (b[1] - a[1]) * (c[2] - a[2]) - (b[2] - a[2]) * (c[1] - a[1]);
+                if area2 == 0.0 || !area2.is_finite() {
+                    continue;
+                }
+                let lo = a[1].min(b[1]).min(c[1]);
+                let hi = a[1].max(b[1]).max(c[1]);
+                let Some((j0, j1)) = range(lo, hi, 1, JITTER[0], ny) else {
+                    continue;
+                };
+                // Facing back along +x (normal x < 0): the row enters.
+                let step = if area2 < 0.0 { 1 } else { -1 };
+                for (j, row) in rows.iter_mut().enumerate().take(j1 + 1).skip(j0) {
                     let y = row_y(j);
                     let w0 = edge(b, c, y, z) / area2;
                     let w1 = edge(c, a, y, z) / area2;
                     let w2 = edge(a, b, y, z) / area2;
                     if w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 {
-                        crossings[j + ny * k].push(w0 * a[0] + w1 * b[0] + w2 * c[0]);
+                        row.push((w0 * a[0] + w1 * b[0] + w2 * c[0], step));
                     }
                 }
             }
-        }
-        for k in 0..nz {
-            for j in 0..ny {
-                let row = &mut crossings[j + ny * k];
+            for (j, row) in rows.iter_mut().enumerate() {
                 if row.len() < 2 {
                     continue;
                 }
-                row.sort_by(f64::total_cmp);
-                for pair in row.chunks_exact(2) {
-                    let first = ((pair[0] - self.origin_m[0]) / h - 0.5).ceil().max(0.0) as usize;
-                    let last = ((pair[1] - self.origin_m[0]) / h - 0.5).floor();
-                    if last < 0.0 {
+                row.sort_by(|p, q| p.0.total_cmp(&q.0));
+                let mut winding = 0;
+                for pair in row.windows(2) {
+                    winding += pair[0].1;
+                    if winding == 0 {
                         continue;
                     }
-                    for i in first..=(last as usize).min(nx - 1) {
+                    let first = ((pair[0].0 - origin[0]) / h - 0.5).ceil().max(0.0);
+                    let last = ((pair[1].0 - origin[0]) / h - 0.5)
+                        .floor()
+                        .min(nx as f64 - 1.0);
+                    if first > last {
+                        continue;
+                    }
+                    for i in first as usize..=last as usize {
                         self.set(i, j, k);
                     }
                 }
@@ -385,17 +425,12 @@ impl Solid {
     fn fill_enclosed(&mut self) {
         let [nx, ny, nz] = self.dims;
         let n = nx * ny * nz;
-        let mut outside = vec![false; n];
+        // The outside, a bit per voxel; the flood's front as indices.
+        let mut outside = vec![0u64; n.div_ceil(64)];
         let mut queue: Vec<usize> = Vec::new();
-        let push = |this: &Self,
-                    outside: &mut Vec<bool>,
-                    queue: &mut Vec<usize>,
-                    i: usize,
-                    j: usize,
-                    k: usize| {
-            let index = this.index(i, j, k);
-            if !outside[index] && !this.get_index(index) {
-                outside[index] = true;
+        let visit = |this: &Self, outside: &mut Vec<u64>, queue: &mut Vec<usize>, index: usize| {
+            if outside[index >> 6] >> (index & 63) & 1 == 0 && !this.get_index(index) {
+                outside[index >> 6] |= 1 << (index & 63);
                 queue.push(index);
             }
         };
@@ -403,7 +438,7 @@ impl Solid {
             for j in 0..ny {
                 for i in 0..nx {
                     if i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1 {
-                        push(self, &mut outside, &mut queue, i, j, k);
+                        visit(self, &mut outside, &mut queue, self.index(i, j, k));
                     }
                 }
             }
@@ -413,28 +448,32 @@ impl Solid {
             let j = (index / nx) % ny;
             let k = index / (nx * ny);
             if i > 0 {
-                push(self, &mut outside, &mut queue, i - 1, j, k);
+                visit(self, &mut outside, &mut queue, index - 1);
             }
             if i + 1 < nx {
-                push(self, &mut outside, &mut queue, i + 1, j, k);
+                visit(self, &mut outside, &mut queue, index + 1);
             }
             if j > 0 {
-                push(self, &mut outside, &mut queue, i, j - 1, k);
+                visit(self, &mut outside, &mut queue, index - nx);
             }
             if j + 1 < ny {
-                push(self, &mut outside, &mut queue, i, j + 1, k);
+                visit(self, &mut outside, &mut queue, index + nx);
             }
             if k > 0 {
-                push(self, &mut outside, &mut queue, i, j, k - 1);
+                visit(self, &mut outside, &mut queue, index - nx * ny);
             }
             if k + 1 < nz {
-                push(self, &mut outside, &mut queue, i, j, k + 1);
+                visit(self, &mut outside, &mut queue, index + nx * ny);
             }
         }
-        for (index, out) in outside.iter().enumerate() {
-            if !out {
-                self.bits[index >> 6] |= 1 << (index & 63);
-            }
+        for (word, out) in self.bits.iter_mut().zip(&outside) {
+            *word |= !out;
+        }
+        // The bits past the last voxel stay clear.
+        if n % 64 != 0
+            && let Some(last) = self.bits.last_mut()
+        {
+            *last &= (1u64 << (n % 64)) - 1;
         }
     }
 
@@ -499,18 +538,20 @@ impl Solid {
         }
     }
 
-    /// Grows the solid: every voxel whose centre is within `padding_m`
-    /// (plus half a voxel, so that the growth is never short) of an
-    /// occupied voxel's centre.
+    /// Grows the solid: every voxel whose cube comes within `padding_m` of
+    /// an occupied voxel's cube (so every point within the padding of the
+    /// solid is in; the growth overshoots by at most a voxel).
     fn dilate(&mut self, padding_m: f64) {
         let h = self.voxel_m;
-        let reach = padding_m / h + 0.5;
-        let r = reach.ceil() as i64;
+        let reach = padding_m / h;
+        let r = reach.ceil() as i64 + 1;
         let mut offsets = Vec::new();
         for dz in -r..=r {
             for dy in -r..=r {
                 for dx in -r..=r {
-                    if ((dx * dx + dy * dy + dz * dz) as f64) <= reach * reach {
+                    // The gap between the two cubes along each axis.
+                    let gap = |d: i64| ((d.abs() - 1).max(0) as f64).powi(2);
+                    if gap(dx) + gap(dy) + gap(dz) <= reach * reach {
                         offsets.push([dx, dy, dz]);
                     }
                 }
@@ -617,9 +658,16 @@ impl Solid {
     /// exact interval when the solid is convex along the line, its hull
     /// otherwise. `None` when the line misses every occupied voxel.
     pub fn line_hull_local(&self, o: [f64; 3], d: [f64; 3]) -> Option<(f64, f64)> {
+        self.hull_from(o, d, f64::NEG_INFINITY)
+    }
+
+    /// `line_hull_local` of the part of the line with `t >= t_min` (a ray
+    /// from its origin with `t_min = 0`: a concave solid behind the origin
+    /// does not stretch the hull over it).
+    pub fn hull_from(&self, o: [f64; 3], d: [f64; 3], t_min: f64) -> Option<(f64, f64)> {
         let (lo, hi) = self.local_bounds()?;
         // The line's parameter range inside the occupied bounds.
-        let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+        let (mut t0, mut t1) = (t_min, f64::INFINITY);
         for a in 0..3 {
             if d[a] == 0.0 {
                 if o[a] < lo[a] || o[a] > hi[a] {
