@@ -4,7 +4,7 @@
 //! thousands of configurations takes seconds).
 //!
 //! The key is the JSON text of everything the prior depends on: a format
-//! version, the robot (its kinematics, bodies, sampling, task; mesh bodies
+//! version, the program (a rebuilt binary starts afresh), the robots (its kinematics, bodies, sampling, task; mesh bodies
 //! by the content hash of their mesh and their voxel and padding), the
 //! static obstacles (the samples that meet them are dropped), the work
 //! cell and eps. Its 64-bit FNV-1a hash names the file; the whole key is
@@ -51,13 +51,29 @@ fn key(scenario: &Scenario) -> Vec<u8> {
     #[derive(serde::Serialize)]
     struct Key<'a> {
         format: u32,
+        /// The program that computed the prior (its version, and the size
+        /// and time of its executable): a rebuilt cellc never trusts a
+        /// prior an older build wrote, whatever changed in the code.
+        program: String,
         robots: &'a [crate::ir::Robot],
         obstacles: &'a [crate::ir::Obstacle],
         workcell: &'a crate::ir::Workcell,
         eps: f64,
     }
+    let program = std::env::current_exe()
+        .and_then(std::fs::metadata)
+        .map(|m| {
+            let modified = m
+                .modified()
+                .ok()
+                .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+                .map_or(0, |d| d.as_nanos());
+            format!("{} {} {modified}", env!("CARGO_PKG_VERSION"), m.len())
+        })
+        .unwrap_or_else(|_| env!("CARGO_PKG_VERSION").to_string());
     serde_json::to_vec(&Key {
         format: FORMAT_VERSION,
+        program,
         robots: &scenario.robots,
         obstacles: &scenario.obstacles,
         workcell: &scenario.workcell,
