@@ -142,10 +142,11 @@ fn the_voxel_solid_of_a_non_convex_mesh_matches_it_to_a_voxel() {
         }
     }
     assert!(inside > 1000);
-    // Volume to within a shell of one voxel.
+    // The volume: the L's and at most a shell of a voxel diagonal's
+    // thickness more (the solid holds the mesh).
     let surface = 2.0 * 1.5 + 8.0 * 0.5;
     assert!(
-        (solid.volume_m3() - 1.5).abs() <= surface * h,
+        solid.volume_m3() >= 1.5 && solid.volume_m3() - 1.5 <= surface * diagonal,
         "{}",
         solid.volume_m3()
     );
@@ -321,4 +322,35 @@ fn a_ray_from_inside_a_concave_solid_starts_ahead() {
         (hit.t_in - 0.2).abs() < 0.02 && (hit.t_out - 0.4).abs() < 0.02,
         "{hit:?}"
     );
+}
+
+/// On a closed mesh the flood of the outside finds the same solid as the
+/// winding number: the surface's voxels leave no gap, also where faces lie
+/// exactly on voxel boundaries (a box drawn on round numbers).
+#[test]
+fn the_enclosed_fill_of_a_closed_mesh_is_its_solid() {
+    use super::voxel::Fill;
+    for (mesh, h) in [
+        (box_mesh([0.0; 3], [0.3, 0.2, 0.1]), 0.01),
+        (box_mesh([0.013, -0.2, 0.07], [0.31, 0.05, 0.2]), 0.01),
+        (l_prism(), 0.05),
+        (l_prism(), 0.03),
+    ] {
+        let parity = Solid::build_with(&mesh, "m", h, 0.0, Fill::Parity).unwrap();
+        let enclosed = Solid::build_with(&mesh, "m", h, 0.0, Fill::Enclosed).unwrap();
+        assert!(enclosed.enclosed_voxels > 0);
+        assert_eq!(parity.occupied, enclosed.occupied);
+        let d = parity.dims();
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    assert_eq!(
+                        parity.voxel(i, j, k),
+                        enclosed.voxel(i, j, k),
+                        "({i}, {j}, {k})"
+                    );
+                }
+            }
+        }
+    }
 }

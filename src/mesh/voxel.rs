@@ -481,7 +481,9 @@ impl Solid {
     /// triangle against the voxel's cube).
     fn mark_surface(&mut self, mesh: &TriangleMesh) {
         let h = self.voxel_m;
-        let half = 0.5 * h;
+        // The cube a hair larger than the voxel: a face exactly on a voxel
+        // boundary must not be lost to rounding on either side.
+        let touch = 0.5 * h * (1.0 + 1e-9);
         let origin = self.origin_m;
         let dims = self.dims;
         let to_index = |x: f64, a: usize| ((x - origin[a]) / h).floor();
@@ -497,9 +499,18 @@ impl Solid {
             let lo: [f64; 3] = std::array::from_fn(|x| a[x].min(b[x]).min(c[x]));
             let hi: [f64; 3] = std::array::from_fn(|x| a[x].max(b[x]).max(c[x]));
             let clamp = |f: f64, a: usize| f.clamp(0.0, (dims[a] - 1) as f64) as usize;
-            let (u0, u1) = (clamp(to_index(lo[u], u), u), clamp(to_index(hi[u], u), u));
-            let (v0, v1) = (clamp(to_index(lo[v], v), v), clamp(to_index(hi[v], v), v));
-            let (w_lo, w_hi) = (clamp(to_index(lo[w], w), w), clamp(to_index(hi[w], w), w));
+            // One voxel of slack around the triangle's box: a face lying on
+            // a voxel boundary touches the voxels on both sides, and both
+            // are tested.
+            let range = |x: usize| {
+                (
+                    clamp(to_index(lo[x], x) - 1.0, x),
+                    clamp(to_index(hi[x], x) + 1.0, x),
+                )
+            };
+            let (u0, u1) = range(u);
+            let (v0, v1) = range(v);
+            let (w_lo, w_hi) = range(w);
             let plane_w = |pu: f64, pv: f64| {
                 if normal[w] == 0.0 {
                     None
@@ -529,7 +540,7 @@ impl Solid {
                         n[v] = iv;
                         n[w] = iw;
                         let centre = self.centre(n[0], n[1], n[2]);
-                        if triangle_meets_cube(a, b, c, centre, half) {
+                        if triangle_meets_cube(a, b, c, centre, touch) {
                             self.set(n[0], n[1], n[2]);
                         }
                     }
