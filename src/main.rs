@@ -7,6 +7,12 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(name = "cellc", version, about, long_about = None)]
 struct Cli {
+    /// A folder where a URDF's `package://NAME/...` paths are looked for
+    /// (`DIR/NAME/...`, or `DIR/...` when DIR is the package NAME); may be
+    /// repeated. Searched before the robot's `packages` statement,
+    /// ROS_PACKAGE_PATH and the folders above the URDF file.
+    #[arg(long = "package-path", value_name = "DIR", global = true)]
+    package_path: Vec<std::path::PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -41,6 +47,7 @@ fn main() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
+    cellc::check::set_package_path(cli.package_path);
     match cli.command {
         Command::Check(args) => cellc::cli::check::run(args),
         Command::Lower(args) => cellc::cli::lower::run(args),

@@ -620,3 +620,44 @@ fn a_mimic_joint_moves_its_own_way() {
         nalgebra::Vector3::new(1.0 + 0.01 * 0.5f64.cos(), 1.0 + 0.01 * 0.5f64.sin(), 0.1);
     assert!((at(0.5) - expected).norm() < 1e-12, "{}", at(0.5));
 }
+
+/// `package://` paths through the command line's `--package-path`: a URDF
+/// copied away from its package finds its meshes only with it.
+#[test]
+fn package_paths_from_the_command_line() {
+    if !Path::new(UR10).exists() {
+        eprintln!(
+            "skipped: {UR10} is absent (the shared robot descriptions are not on this machine)"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(UR10, dir.path().join("ur10.urdf")).unwrap();
+    let main = dir.path().join("main.cell");
+    std::fs::write(
+        &main,
+        "workcell { extent x -1.5 m .. 1.5 m, y -1.5 m .. 1.5 m, z 0 m .. 2.5 m\n cell 10 cm }\nrobot ur10 from urdf \"ur10.urdf\" { sample halton 50 }\n",
+    )
+    .unwrap();
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_cellc"))
+            .args(extra)
+            .arg("check")
+            .arg(&main)
+            .output()
+            .unwrap()
+    };
+    let without = run(&[]);
+    let text = String::from_utf8_lossy(&without.stdout).to_string()
+        + &String::from_utf8_lossy(&without.stderr);
+    assert!(!without.status.success());
+    assert!(
+        text.contains("cell::check::urdf_unreadable") && text.contains("ur_description"),
+        "{text}"
+    );
+    let shared = std::fs::canonicalize("../shared/robots").unwrap();
+    let with = run(&["--package-path", shared.to_str().unwrap()]);
+    let text =
+        String::from_utf8_lossy(&with.stdout).to_string() + &String::from_utf8_lossy(&with.stderr);
+    assert!(with.status.success(), "{text}");
+}

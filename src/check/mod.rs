@@ -32,6 +32,7 @@ pub use codes::ALL as CODES;
 pub use overrides::{AtRole, COMMAND_LINE, Overrides};
 pub use post::{MAX_LOWERING_BYTES, lowering_bytes};
 pub use presets::PRESETS;
+pub use urdf::set_package_path;
 
 use crate::diag::{Diagnostic, SourceFile, Sources};
 use crate::ir::{self, Scenario, Span};

@@ -48,10 +48,22 @@ fn mat_vec(m: &Mat3, v: Vec3) -> Vec3 {
     std::array::from_fn(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
 }
 
-/// Where `package://` paths are looked for: the folders given, then the
-/// environment's `ROS_PACKAGE_PATH`, then every folder above the URDF file.
+/// The folders of the command line's `--package-path` (set once by the
+/// binary; the library's callers may leave it empty).
+static COMMAND_LINE_PACKAGES: std::sync::OnceLock<Vec<PathBuf>> = std::sync::OnceLock::new();
+
+/// Sets the command line's package folders (the first call wins).
+pub fn set_package_path(dirs: Vec<PathBuf>) {
+    let _ = COMMAND_LINE_PACKAGES.set(dirs);
+}
+
+/// Where `package://` paths are looked for: the command line's
+/// `--package-path` folders, then the folders the robot's `packages`
+/// statement gives, then the environment's `ROS_PACKAGE_PATH`, then every
+/// folder above the URDF file.
 pub(super) fn package_roots(given: &[PathBuf], urdf: &Path) -> Vec<PathBuf> {
-    let mut roots: Vec<PathBuf> = given.to_vec();
+    let mut roots: Vec<PathBuf> = COMMAND_LINE_PACKAGES.get().cloned().unwrap_or_default();
+    roots.extend(given.iter().cloned());
     if let Some(env) = std::env::var_os("ROS_PACKAGE_PATH") {
         roots.extend(std::env::split_paths(&env));
     }
