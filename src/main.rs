@@ -35,6 +35,8 @@ enum Command {
     Fmt(cellc::cli::fmt::Args),
     /// Run the language server over stdio (for editors).
     Lsp(cellc::cli::lsp::Args),
+    /// List the sensor presets, with where their figures were published.
+    Presets(cellc::cli::presets::Args),
 }
 
 fn main() -> ExitCode {
@@ -57,5 +59,6 @@ fn main() -> ExitCode {
         Command::Sweep(args) => cellc::cli::sweep::run(args),
         Command::Fmt(args) => cellc::cli::fmt::run(args),
         Command::Lsp(args) => cellc::cli::lsp::run(args),
+        Command::Presets(args) => cellc::cli::presets::run(args),
     }
 }

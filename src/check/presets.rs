@@ -1,9 +1,10 @@
-//! Stage 2: named presets of real depth cameras. A preset fills the image
-//! size, the fields of view and the range; fields written in the sensor
-//! block override it. Sources are listed in docs/language.md.
+//! Stage 2: named presets of real depth cameras, each with where its figures
+//! were published and which are nominal. A preset fills the image size, the
+//! fields of view and the range; fields written in the sensor block override
+//! it. `cellc presets` lists them; docs/language.md tabulates them.
 
-/// One device's figures.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One device's figures, with where they were published.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Preset {
     pub name: &'static str,
     pub description: &'static str,
@@ -12,8 +13,71 @@ pub struct Preset {
     pub fov_h_deg: f64,
     pub fov_v_deg: f64,
     pub range_m: (f64, f64),
+    /// Where the figures were published.
+    pub source: &'static str,
+    /// Which figures are nominal, derived or chosen among several.
+    pub notes: &'static str,
 }
 
+/// The Azure Kinect DK's four depth modes, which the Orbbec Femto Bolt
+/// shares: (suffix, mode, image, fov, range).
+const KINECT_MODES: [(&str, &str, (u32, u32), (f64, f64), (f64, f64)); 4] = [
+    (
+        "nfov",
+        "NFOV unbinned",
+        (640, 576),
+        (75.0, 65.0),
+        (0.5, 3.86),
+    ),
+    (
+        "nfov_binned",
+        "NFOV 2x2 binned",
+        (320, 288),
+        (75.0, 65.0),
+        (0.5, 5.46),
+    ),
+    (
+        "wfov_binned",
+        "WFOV 2x2 binned",
+        (512, 512),
+        (120.0, 120.0),
+        (0.25, 2.88),
+    ),
+    (
+        "wfov",
+        "WFOV unbinned (15 fps at most)",
+        (1024, 1024),
+        (120.0, 120.0),
+        (0.25, 2.21),
+    ),
+];
+
+const fn kinect_mode(
+    name: &'static str,
+    description: &'static str,
+    mode: usize,
+    source: &'static str,
+) -> Preset {
+    let (_, _, image, fov, range) = KINECT_MODES[mode];
+    Preset {
+        name,
+        description,
+        width_px: image.0,
+        height_px: image.1,
+        fov_h_deg: fov.0,
+        fov_v_deg: fov.1,
+        range_m: range,
+        source,
+        notes: "nominal operating range of the depth mode; the random error is at most 17 mm (one standard deviation), the systematic error below 11 mm + 0.1 % of the distance",
+    }
+}
+
+const AZURE: &str = "Microsoft, \"Azure Kinect DK hardware specifications\" (depth camera supported operating modes)";
+const FEMTO: &str =
+    "Orbbec, \"Femto Bolt hardware specifications\" (the Azure Kinect DK's depth modes)";
+
+/// The catalogue of depth cameras (pinhole sensors); `cellc presets` lists
+/// it, docs/language.md tabulates it.
 pub const PRESETS: &[Preset] = &[
     Preset {
         name: "kinect_v1",
@@ -23,15 +87,19 @@ pub const PRESETS: &[Preset] = &[
         fov_h_deg: 57.0,
         fov_v_deg: 43.0,
         range_m: (0.8, 4.0),
+        source: "Microsoft, \"Kinect for Windows Sensor Components and Specifications\" (MSDN)",
+        notes: "the default range (near mode: 0.4 .. 3 m)",
     },
     Preset {
-        name: "azure_kinect_nfov",
-        description: "Microsoft Azure Kinect DK, depth mode NFOV unbinned",
-        width_px: 640,
-        height_px: 576,
-        fov_h_deg: 75.0,
-        fov_v_deg: 65.0,
-        range_m: (0.5, 3.86),
+        name: "kinect_v2",
+        description: "Microsoft Kinect v2 (Kinect for Xbox One / Kinect for Windows v2), depth stream",
+        width_px: 512,
+        height_px: 424,
+        fov_h_deg: 70.6,
+        fov_v_deg: 60.0,
+        range_m: (0.5, 4.5),
+        source: "published measurements of the sensor (for example Corti et al., 2016)",
+        notes: "figures measured by users, not a vendor's datasheet",
     },
     Preset {
         name: "realsense_d435",
@@ -41,6 +109,79 @@ pub const PRESETS: &[Preset] = &[
         fov_h_deg: 87.0,
         fov_v_deg: 58.0,
         range_m: (0.3, 10.0),
+        source: "Intel, \"Intel RealSense Product Family D400 Series Datasheet\" (337029), specification table",
+        notes: "fov nominal (+-3 x +-1 deg); image 848 x 480 of up to 1280 x 720; range from the ideal 0.3 m (min-Z 0.105 m) to about 10 m",
+    },
+    Preset {
+        name: "realsense_d455",
+        description: "Intel RealSense D455, depth stream",
+        width_px: 1280,
+        height_px: 720,
+        fov_h_deg: 87.0,
+        fov_v_deg: 58.0,
+        range_m: (0.6, 6.0),
+        source: "Intel RealSense, D455 product page",
+        notes: "the ideal range; the depth error is below 2 % at 4 m",
+    },
+    kinect_mode(
+        "azure_kinect_nfov",
+        "Microsoft Azure Kinect DK, depth mode NFOV unbinned",
+        0,
+        AZURE,
+    ),
+    kinect_mode(
+        "azure_kinect_nfov_binned",
+        "Microsoft Azure Kinect DK, depth mode NFOV 2x2 binned",
+        1,
+        AZURE,
+    ),
+    kinect_mode(
+        "azure_kinect_wfov_binned",
+        "Microsoft Azure Kinect DK, depth mode WFOV 2x2 binned",
+        2,
+        AZURE,
+    ),
+    kinect_mode(
+        "azure_kinect_wfov",
+        "Microsoft Azure Kinect DK, depth mode WFOV unbinned",
+        3,
+        AZURE,
+    ),
+    kinect_mode(
+        "femto_bolt_nfov",
+        "Orbbec Femto Bolt, depth mode NFOV unbinned",
+        0,
+        FEMTO,
+    ),
+    kinect_mode(
+        "femto_bolt_nfov_binned",
+        "Orbbec Femto Bolt, depth mode NFOV 2x2 binned",
+        1,
+        FEMTO,
+    ),
+    kinect_mode(
+        "femto_bolt_wfov_binned",
+        "Orbbec Femto Bolt, depth mode WFOV 2x2 binned",
+        2,
+        FEMTO,
+    ),
+    kinect_mode(
+        "femto_bolt_wfov",
+        "Orbbec Femto Bolt, depth mode WFOV unbinned",
+        3,
+        FEMTO,
+    ),
+    Preset {
+        name: "basler_blaze_101",
+        description: "Basler blaze-101 time-of-flight camera, depth",
+        width_px: 640,
+        height_px: 480,
+        fov_h_deg: 67.0,
+        // 2 atan(tan(67 deg / 2) * 480 / 640): square pixels.
+        fov_v_deg: 52.8,
+        range_m: (0.5, 5.5),
+        source: "Basler, blaze-101 documentation (\"accuracy and precision\")",
+        notes: "the vertical fov is derived from the published horizontal one and the image's aspect (square pixels); the calibrated range (up to 10 m uncalibrated); accuracy +-5 mm",
     },
 ];
 

@@ -9,5 +9,6 @@ pub mod eval;
 pub mod fmt;
 pub mod lower;
 pub mod lsp;
+pub mod presets;
 pub mod solve;
 pub mod sweep;
