@@ -19,37 +19,36 @@ pub struct Preset {
     pub notes: &'static str,
 }
 
-/// The Azure Kinect DK's four depth modes, which the Orbbec Femto Bolt
-/// shares: (suffix, mode, image, fov, range).
-const KINECT_MODES: [(&str, &str, (u32, u32), (f64, f64), (f64, f64)); 4] = [
-    (
-        "nfov",
-        "NFOV unbinned",
-        (640, 576),
-        (75.0, 65.0),
-        (0.5, 3.86),
-    ),
-    (
-        "nfov_binned",
-        "NFOV 2x2 binned",
-        (320, 288),
-        (75.0, 65.0),
-        (0.5, 5.46),
-    ),
-    (
-        "wfov_binned",
-        "WFOV 2x2 binned",
-        (512, 512),
-        (120.0, 120.0),
-        (0.25, 2.88),
-    ),
-    (
-        "wfov",
-        "WFOV unbinned (15 fps at most)",
-        (1024, 1024),
-        (120.0, 120.0),
-        (0.25, 2.21),
-    ),
+/// A depth mode of the Azure Kinect DK, which the Orbbec Femto Bolt shares.
+struct Mode {
+    image: (u32, u32),
+    fov_deg: (f64, f64),
+    range_m: (f64, f64),
+}
+
+/// NFOV unbinned, NFOV 2x2 binned, WFOV 2x2 binned, WFOV unbinned (15 fps
+/// at most).
+const KINECT_MODES: [Mode; 4] = [
+    Mode {
+        image: (640, 576),
+        fov_deg: (75.0, 65.0),
+        range_m: (0.5, 3.86),
+    },
+    Mode {
+        image: (320, 288),
+        fov_deg: (75.0, 65.0),
+        range_m: (0.5, 5.46),
+    },
+    Mode {
+        image: (512, 512),
+        fov_deg: (120.0, 120.0),
+        range_m: (0.25, 2.88),
+    },
+    Mode {
+        image: (1024, 1024),
+        fov_deg: (120.0, 120.0),
+        range_m: (0.25, 2.21),
+    },
 ];
 
 const fn kinect_mode(
@@ -58,15 +57,15 @@ const fn kinect_mode(
     mode: usize,
     source: &'static str,
 ) -> Preset {
-    let (_, _, image, fov, range) = KINECT_MODES[mode];
+    let m = &KINECT_MODES[mode];
     Preset {
         name,
         description,
-        width_px: image.0,
-        height_px: image.1,
-        fov_h_deg: fov.0,
-        fov_v_deg: fov.1,
-        range_m: range,
+        width_px: m.image.0,
+        height_px: m.image.1,
+        fov_h_deg: m.fov_deg.0,
+        fov_v_deg: m.fov_deg.1,
+        range_m: m.range_m,
         source,
         notes: "nominal operating range of the depth mode; the random error is at most 17 mm (one standard deviation), the systematic error below 11 mm + 0.1 % of the distance",
     }
