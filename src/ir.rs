@@ -443,6 +443,11 @@ pub struct Affine {
 }
 
 impl Affine {
+    /// The constant 0 (no parameter, no offset).
+    pub fn is_zero(&self) -> bool {
+        self.terms.is_empty() && self.constant == 0.0
+    }
+
     pub fn constant(c: f64) -> Self {
         Affine {
             constant: c,
@@ -533,9 +538,19 @@ pub enum Orientation {
     LookAt { target_m: Vec3, up: Vec3 },
     /// A fixed optical axis direction (unit) and up hint.
     Direction { dir: Vec3, up: Vec3 },
-    /// Pan about world z from +x, tilt up from the horizontal (radians,
-    /// affine in s).
-    PanTilt { pan: Affine, tilt: Affine },
+    /// A pan-tilt-roll bracket (radians, affine in s): the sensor frame is
+    /// `Rz(pan) Ry(-tilt) Rx(roll)` of the frame looking along +x with the
+    /// image's left along +y and its up along +z. So pan turns about the
+    /// world's z axis from +x, tilt raises the axis above the horizontal,
+    /// roll turns the image about the optical axis (raising its left
+    /// side), and every angle keeps its meaning at any tilt: looking
+    /// straight down, pan still turns the image.
+    PanTilt {
+        pan: Affine,
+        tilt: Affine,
+        #[serde(skip_serializing_if = "Affine::is_zero")]
+        roll: Affine,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -825,8 +840,14 @@ impl Sensor {
     /// is what the per-sensor cache relies on.
     pub fn params_used(&self) -> Vec<usize> {
         let mut used = self.mount.params_used();
-        if let Orientation::PanTilt { pan, tilt } = &self.orientation {
-            used.extend(pan.terms.iter().chain(&tilt.terms).map(|t| t.0));
+        if let Orientation::PanTilt { pan, tilt, roll } = &self.orientation {
+            used.extend(
+                pan.terms
+                    .iter()
+                    .chain(&tilt.terms)
+                    .chain(&roll.terms)
+                    .map(|t| t.0),
+            );
         }
         used.sort_unstable();
         used.dedup();

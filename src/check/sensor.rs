@@ -436,10 +436,18 @@ impl Checker {
                 let u = up(self, u);
                 Some(ir::Orientation::Direction { dir: d?, up: u? })
             }
-            Look::PanTilt { pan, tilt } => {
+            Look::PanTilt { pan, tilt, roll } => {
                 let p = self.affine(pan, Dimension::Angle, "the pan angle");
                 let t = self.affine(tilt, Dimension::Angle, "the tilt angle");
-                Some(ir::Orientation::PanTilt { pan: p?, tilt: t? })
+                let r = match roll {
+                    Some(roll) => self.affine(roll, Dimension::Angle, "the roll angle"),
+                    None => Some(ir::Affine::constant(0.0)),
+                };
+                Some(ir::Orientation::PanTilt {
+                    pan: p?,
+                    tilt: t?,
+                    roll: r?,
+                })
             }
         }
     }

@@ -343,7 +343,9 @@ fn fixed_cone(
     let sensor = &scenario.sensors[index];
     let fixed = match &sensor.orientation {
         Orientation::Direction { .. } => true,
-        Orientation::PanTilt { pan, tilt } => pan.terms.is_empty() && tilt.terms.is_empty(),
+        Orientation::PanTilt { pan, tilt, roll } => {
+            pan.terms.is_empty() && tilt.terms.is_empty() && roll.terms.is_empty()
+        }
         Orientation::LookAt { .. } => matches!(mounts, Mounts::Affine(m) if m.is_fixed()),
     };
     if !fixed {

@@ -70,8 +70,22 @@ pub fn sensor_pose(
             normalize(*dir).ok_or_else(|| degenerate("the direction"))?,
             *up,
         ),
-        Orientation::PanTilt { pan, tilt } => {
-            let (pan, tilt) = (pan.eval(s), tilt.eval(s));
+        Orientation::PanTilt { pan, tilt, roll } => {
+            let (pan, tilt, roll) = (pan.eval(s), tilt.eval(s), roll.eval(s));
+            if !(pan.is_finite() && tilt.is_finite() && roll.is_finite()) {
+                return Err(degenerate("the pan, tilt and roll angles"));
+            }
+            // Level brackets keep the axis-and-up construction (the same
+            // rotation to rounding, and the same bits as before roll was
+            // a parameter); a roll, or an axis within 1e-9 of the vertical,
+            // takes the bracket's rotation itself.
+            if roll != 0.0 || tilt.cos() < 1e-9 {
+                return Ok(SensorPose {
+                    position_m,
+                    rotation: pan_tilt_roll(pan, tilt, roll),
+                    k: intrinsics(sensor)?,
+                });
+            }
             let axis = [tilt.cos() * pan.cos(), tilt.cos() * pan.sin(), tilt.sin()];
             (
                 normalize(axis).ok_or_else(|| degenerate("the pan/tilt direction"))?,
@@ -85,6 +99,24 @@ pub fn sensor_pose(
         rotation,
         k: intrinsics(sensor)?,
     })
+}
+
+/// The world-from-sensor rotation of a pan-tilt-roll bracket (see
+/// `ir::Orientation::PanTilt`): the body frame (x the optical axis, y the
+/// image's left, z its up) is `Rz(pan) Ry(-tilt) Rx(roll)`; the sensor's
+/// columns are (right, down, axis) = (-y, -z, x) of it.
+pub fn pan_tilt_roll(pan: f64, tilt: f64, roll: f64) -> crate::ir::Mat3 {
+    let (sp, cp) = pan.sin_cos();
+    // Ry(-tilt): pitch = -tilt.
+    let (st, ct) = (-tilt).sin_cos();
+    let (sr, cr) = roll.sin_cos();
+    // Rz(pan) Ry(pitch) Rx(roll), row-major.
+    let b = [
+        [cp * ct, cp * st * sr - sp * cr, cp * st * cr + sp * sr],
+        [sp * ct, sp * st * sr + cp * cr, sp * st * cr - cp * sr],
+        [-st, ct * sr, ct * cr],
+    ];
+    std::array::from_fn(|i| [-b[i][1], -b[i][2], b[i][0]])
 }
 
 /// The world-from-sensor rotation for optical axis `axis` (unit) and up hint.
@@ -362,6 +394,7 @@ mod tests {
         sensor.orientation = Orientation::PanTilt {
             pan: Affine::constant(std::f64::consts::FRAC_PI_2),
             tilt: Affine::constant(-0.5),
+            roll: Affine::constant(0.0),
         };
         let pose = sensor_pose(&one_sensor(sensor), 0, &[0.25]).unwrap();
         let z = column(&pose.rotation, 2);
@@ -371,6 +404,112 @@ mod tests {
                 && (z[2] + 0.5f64.sin()).abs() < 1e-12
         );
         assert_rotation(&pose.rotation);
+    }
+
+    /// The bracket's rotation against its definition, `Rz(pan) Ry(-tilt)
+    /// Rx(roll)` of the body frame, built from elementary matrices; the
+    /// level path (no roll) gives the same rotation; and every angle keeps
+    /// its meaning looking straight down.
+    #[test]
+    fn pan_tilt_roll_against_its_definition() {
+        let rz = |a: f64| {
+            [
+                [a.cos(), -a.sin(), 0.0],
+                [a.sin(), a.cos(), 0.0],
+                [0.0, 0.0, 1.0],
+            ]
+        };
+        let ry = |a: f64| {
+            [
+                [a.cos(), 0.0, a.sin()],
+                [0.0, 1.0, 0.0],
+                [-a.sin(), 0.0, a.cos()],
+            ]
+        };
+        let rx = |a: f64| {
+            [
+                [1.0, 0.0, 0.0],
+                [0.0, a.cos(), -a.sin()],
+                [0.0, a.sin(), a.cos()],
+            ]
+        };
+        let mul = |a: crate::ir::Mat3, b: crate::ir::Mat3| -> crate::ir::Mat3 {
+            std::array::from_fn(|i| {
+                std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum())
+            })
+        };
+        for (pan, tilt, roll) in [
+            (0.3, -0.7, 0.2),
+            (-2.0, 0.4, -1.1),
+            (1.0, -std::f64::consts::FRAC_PI_2, 0.0),
+            (0.5, 0.2, 0.0),
+        ] {
+            let body = mul(mul(rz(pan), ry(-tilt)), rx(roll));
+            let r = pan_tilt_roll(pan, tilt, roll);
+            for i in 0..3 {
+                // (right, down, axis) = (-y, -z, x) of the body frame.
+                assert!((r[i][0] + body[i][1]).abs() < 1e-12);
+                assert!((r[i][1] + body[i][2]).abs() < 1e-12);
+                assert!((r[i][2] - body[i][0]).abs() < 1e-12);
+            }
+            assert_rotation(&r);
+            if roll == 0.0 && tilt.cos() > 1e-6 {
+                let axis = [tilt.cos() * pan.cos(), tilt.cos() * pan.sin(), tilt.sin()];
+                let level = rotation_from_axis_and_up(axis, [0.0, 0.0, 1.0]);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        assert!((level[i][j] - r[i][j]).abs() < 1e-12);
+                    }
+                }
+            }
+            // The attitude report reads the angles back.
+            let [yaw, pitch, roll_back] = crate::lower::attitude::yaw_pitch_roll(&r);
+            if tilt.cos() > 1e-6 {
+                assert!(
+                    (yaw - pan).abs() < 1e-9
+                        && (pitch + tilt).abs() < 1e-9
+                        && (roll_back - roll).abs() < 1e-9
+                );
+            }
+        }
+        // Straight down: pan turns the image about the vertical.
+        let down = -std::f64::consts::FRAC_PI_2;
+        let a = pan_tilt_roll(0.0, down, 0.0);
+        let b = pan_tilt_roll(std::f64::consts::FRAC_PI_2, down, 0.0);
+        assert!((column(&a, 2)[2] + 1.0).abs() < 1e-12 && (column(&b, 2)[2] + 1.0).abs() < 1e-12);
+        assert!(
+            crate::lower::geom::dot(column(&a, 0), column(&b, 0)).abs() < 1e-12,
+            "the image turned a quarter"
+        );
+        // And through `sensor_pose`, with the angles as parameters.
+        let mut sensor = testing::sensor(
+            "cam",
+            SensorKind::Depth,
+            64,
+            48,
+            [0.5, 0.5, 0.9],
+            [0.5, 0.5, 0.0],
+        );
+        sensor.orientation = Orientation::PanTilt {
+            pan: Affine::param(0),
+            tilt: Affine::constant(down),
+            roll: Affine::param(1),
+        };
+        let mut scenario = one_sensor(sensor);
+        scenario.params.push(testing::param("r", -1.0, 1.0, 0.0));
+        assert_eq!(scenario.sensors[0].params_used(), vec![0, 1]);
+        let p0 = sensor_pose(&scenario, 0, &[0.0, 0.0]).unwrap();
+        let p1 = sensor_pose(&scenario, 0, &[0.7, 0.0]).unwrap();
+        let p2 = sensor_pose(&scenario, 0, &[0.0, 0.7]).unwrap();
+        assert!(p0.rotation != p1.rotation && p0.rotation != p2.rotation);
+        // Looking straight down, pan and roll turn the image the same way
+        // about the same (vertical) axis, in opposite senses.
+        let p3 = sensor_pose(&scenario, 0, &[0.7, 0.7]).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((p3.rotation[i][j] - p0.rotation[i][j]).abs() < 1e-12);
+            }
+        }
     }
 
     #[test]

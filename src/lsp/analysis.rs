@@ -416,6 +416,7 @@ pub const STATEMENT_KEYWORDS: &[&str] = &[
     "up",
     "pan",
     "tilt",
+    "roll",
     "preset",
     "k",
     "eps",

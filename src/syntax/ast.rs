@@ -451,6 +451,8 @@ pub enum Look {
     PanTilt {
         pan: Expr,
         tilt: Expr,
+        /// About the optical axis; 0 when absent.
+        roll: Option<Expr>,
     },
 }
 

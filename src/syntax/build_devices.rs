@@ -402,9 +402,11 @@ impl Builder {
             }
             _ => {
                 let pan = self.expr(next(&mut parts));
+                let tilt = self.expr(next(&mut parts));
                 Look::PanTilt {
                     pan,
-                    tilt: self.expr(next(&mut parts)),
+                    tilt,
+                    roll: parts.next().map(|r| self.expr(r)),
                 }
             }
         }

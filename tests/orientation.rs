@@ -1,0 +1,80 @@
+//! Orientation as a design variable: `pan ... tilt ... roll ...` with the
+//! angles as parameters (docs/language.md, "Orientation").
+
+use std::process::Command;
+
+const CELL: &str = r#"
+workcell { extent x 0 cm .. 300 cm, y 0 cm .. 120 cm, z 0 cm .. 200 cm
+ cell 10 cm }
+occupancy aisle {
+    uniform peak 0.1
+    height 0 cm .. 180 cm
+}
+param heading in -180 deg .. 180 deg start 0 deg
+param roll in -90 deg .. 90 deg start 0 deg
+sensor cam: depth {
+    image 64 x 16
+    fov 80 deg x 20 deg
+    range 30 cm .. 4 m
+    resolution 4 cm
+    mount point (150 cm, 60 cm, 200 cm)
+    pan heading tilt -90 deg roll roll
+}
+"#;
+
+fn eval_j(path: &std::path::Path, at: &[&str]) -> f64 {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_cellc"));
+    command.arg("eval").arg(path).arg("--json");
+    for a in at {
+        command.arg("--at").arg(a);
+    }
+    let out = command.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    v["J"].as_f64().unwrap_or_else(|| panic!("{v}"))
+}
+
+/// A narrow camera looking straight down over a long aisle (x): at pan 0
+/// its wide image axis lies across the aisle (image left is +y); turning
+/// it by pan (which keeps its meaning straight down) or by roll to lie
+/// along the aisle sees more of it and lowers J. Looking straight down,
+/// pan and roll turn the image about the vertical in opposite senses, so
+/// equal pan and roll cancel, and the aisle's symmetry makes pan 90 deg
+/// and roll 90 deg equal.
+#[test]
+fn pan_and_roll_turn_a_camera_that_looks_straight_down() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("aisle.cell");
+    std::fs::write(&path, CELL).unwrap();
+    let across = eval_j(&path, &[]);
+    let along = eval_j(&path, &["heading=90deg"]);
+    let rolled = eval_j(&path, &["roll=90deg"]);
+    let cancelled = eval_j(&path, &["heading=40deg", "roll=40deg"]);
+    assert!(along < across * 0.95, "along {along} vs across {across}");
+    assert!(
+        (rolled - along).abs() <= 1e-6 * along,
+        "{rolled} vs {along}"
+    );
+    assert!(
+        (cancelled - across).abs() <= 1e-6 * across,
+        "{cancelled} vs {across}"
+    );
+}
+
+#[test]
+fn roll_is_checked_like_the_other_angles() {
+    let text = CELL.replace("roll roll", "roll 3 cm");
+    let checked = cellc::check::check_source("aisle.cell", &text);
+    assert!(
+        checked
+            .diagnostics
+            .iter()
+            .any(|d| d.code == "cell::check::wrong_unit" && d.message.contains("roll")),
+        "{:?}",
+        checked.diagnostics
+    );
+}
