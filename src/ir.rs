@@ -536,6 +536,9 @@ pub enum Mount {
 pub enum Orientation {
     /// Optical axis towards `target_m`; image x to the right of `up`.
     LookAt { target_m: Vec3, up: Vec3 },
+    /// The optical axis towards a target that moves with the parameters
+    /// (an aim point to optimise); metres, affine in s.
+    LookAtMoving { target: [Affine; 3], up: Vec3 },
     /// A fixed optical axis direction (unit) and up hint.
     Direction { dir: Vec3, up: Vec3 },
     /// A pan-tilt-roll bracket (radians, affine in s): the sensor frame is
@@ -840,6 +843,9 @@ impl Sensor {
     /// is what the per-sensor cache relies on.
     pub fn params_used(&self) -> Vec<usize> {
         let mut used = self.mount.params_used();
+        if let Orientation::LookAtMoving { target, .. } = &self.orientation {
+            used.extend(target.iter().flat_map(|a| a.terms.iter().map(|t| t.0)));
+        }
         if let Orientation::PanTilt { pan, tilt, roll } = &self.orientation {
             used.extend(
                 pan.terms

@@ -78,3 +78,51 @@ fn roll_is_checked_like_the_other_angles() {
         checked.diagnostics
     );
 }
+
+/// `look at` a target that moves with a parameter: the aim point is a
+/// design variable, and the pose follows it.
+#[test]
+fn a_look_at_target_can_move_with_the_parameters() {
+    let text = r#"
+workcell { extent x 0 cm .. 300 cm, y 0 cm .. 120 cm, z 0 cm .. 200 cm
+ cell 10 cm }
+occupancy aisle {
+    uniform peak 0.1
+    height 0 cm .. 180 cm
+}
+param aim in 0 cm .. 300 cm start 150 cm
+sensor cam: depth {
+    image 32 x 24
+    fov 60 deg x 45 deg
+    range 30 cm .. 5 m
+    resolution 4 cm
+    mount point (20 cm, 60 cm, 200 cm)
+    look at (aim, 60 cm, 0 cm)
+}
+"#;
+    let checked = cellc::check::check_source("aim.cell", text);
+    assert!(!checked.has_errors(), "{:?}", checked.diagnostics);
+    let scenario = checked.scenario.unwrap();
+    assert_eq!(scenario.sensors[0].params_used(), vec![0]);
+    let axis = |aim: f64| {
+        let pose = cellc::lower::sensor_pose(&scenario, 0, &[aim]).unwrap();
+        cellc::lower::attitude::optical_axis(&pose.rotation)
+    };
+    // Aiming at (x, 0.6, 0) from (0.2, 0.6, 2): the axis is along
+    // (x - 0.2, 0, -2), normalised.
+    for aim in [0.2, 1.5, 3.0] {
+        let a = axis(aim);
+        let d = [aim - 0.2, 0.0, -2.0];
+        let n = (d[0] * d[0] + d[2] * d[2]).sqrt();
+        assert!(
+            (0..3).all(|k| (a[k] - d[k] / n).abs() < 1e-12),
+            "{aim}: {a:?}"
+        );
+    }
+    // Formatting keeps the moving target.
+    let formatted = cellc::fmt::format_source(text).unwrap();
+    assert!(
+        formatted.contains("look at (aim, 60 cm, 0 cm)"),
+        "{formatted}"
+    );
+}

@@ -431,6 +431,22 @@ impl Checker {
                     up: u?,
                 })
             }
+            Look::AtMoving { target, up: u } => {
+                let coords: Vec<Option<ir::Affine>> = target
+                    .iter()
+                    .map(|e| self.affine(e, Dimension::Length, "a coordinate of the target"))
+                    .collect();
+                let u = up(self, u);
+                let [Some(x), Some(y), Some(z)] =
+                    [coords[0].clone(), coords[1].clone(), coords[2].clone()]
+                else {
+                    return None;
+                };
+                Some(ir::Orientation::LookAtMoving {
+                    target: [x, y, z],
+                    up: u?,
+                })
+            }
             Look::Along { dir, up: u } => {
                 let d = self.direction(dir, "the optical axis");
                 let u = up(self, u);

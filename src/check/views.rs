@@ -347,6 +347,10 @@ fn fixed_cone(
             pan.terms.is_empty() && tilt.terms.is_empty() && roll.terms.is_empty()
         }
         Orientation::LookAt { .. } => matches!(mounts, Mounts::Affine(m) if m.is_fixed()),
+        Orientation::LookAtMoving { target, .. } => {
+            target.iter().all(|a| a.terms.is_empty())
+                && matches!(mounts, Mounts::Affine(m) if m.is_fixed())
+        }
     };
     if !fixed {
         return None;

@@ -66,6 +66,14 @@ pub fn sensor_pose(
                 })?;
             (axis, *up)
         }
+        Orientation::LookAtMoving { target, up } => {
+            let target_m = [target[0].eval(s), target[1].eval(s), target[2].eval(s)];
+            let axis = normalize(sub(target_m, position_m)).ok_or(PoseError::TargetAtPosition {
+                sensor: sensor.name.clone(),
+                position_m,
+            })?;
+            (axis, *up)
+        }
         Orientation::Direction { dir, up } => (
             normalize(*dir).ok_or_else(|| degenerate("the direction"))?,
             *up,

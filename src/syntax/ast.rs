@@ -444,6 +444,12 @@ pub enum Look {
         target: Tuple,
         up: Option<Direction>,
     },
+    /// `look at (EXPR, EXPR, EXPR)`: a target that moves with the
+    /// parameters.
+    AtMoving {
+        target: [Expr; 3],
+        up: Option<Direction>,
+    },
     Along {
         dir: Direction,
         up: Option<Direction>,

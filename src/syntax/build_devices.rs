@@ -387,9 +387,19 @@ impl Builder {
         let mut parts = pair.into_inner();
         match rule {
             Rule::look_at => {
-                let target = self.tuple(next(&mut parts));
+                let target = next(&mut parts);
+                if target.as_rule() == Rule::look_target {
+                    let mut coords = target.into_inner();
+                    let x = self.expr(next(&mut coords));
+                    let y = self.expr(next(&mut coords));
+                    let z = self.expr(next(&mut coords));
+                    return Look::AtMoving {
+                        target: [x, y, z],
+                        up: parts.next().map(|d| self.direction(d)),
+                    };
+                }
                 Look::At {
-                    target,
+                    target: self.tuple(target),
                     up: parts.next().map(|d| self.direction(d)),
                 }
             }
