@@ -54,16 +54,12 @@ pub(super) enum MeshProblem {
     Voxels(String),
 }
 
-/// The length unit of a mesh file, as a scale to metres.
+/// The length unit of a mesh file, as a scale to metres: the language's
+/// own length units.
 pub(super) fn unit_scale(unit: &str) -> Option<f64> {
-    match unit {
-        "m" => Some(1.0),
-        "cm" => Some(0.01),
-        "mm" => Some(0.001),
-        "in" => Some(0.0254),
-        "ft" => Some(0.3048),
-        _ => None,
-    }
+    crate::units::unit(unit)
+        .filter(|u| u.dimension == Dimension::Length)
+        .map(|u| u.to_si)
 }
 
 /// The solid of a mesh file (cached; see the module's documentation).
@@ -233,23 +229,21 @@ impl Checker {
     ) -> Option<ir::Shape> {
         let scale = match &m.units {
             None => Some(1.0),
-            Some(u) => {
-                match unit_scale(&u.value) {
-                    Some(s) => Some(s),
-                    None => {
-                        self.push(
+            Some(u) => match unit_scale(&u.value) {
+                Some(s) => Some(s),
+                None => {
+                    self.push(
                         Diagnostic::error(
                             codes::UNKNOWN_UNIT,
                             format!("`{}` is not a length unit of mesh files", u.value),
                             u.span,
                             "not a unit",
                         )
-                        .with_help("write the unit the file was drawn in: `units mm`, `cm`, `m` or `in`"),
+                        .with_help("write the unit the file was drawn in: `units mm`, `cm` or `m`"),
                     );
-                        None
-                    }
+                    None
                 }
-            }
+            },
         };
         let at = match &m.at {
             Some(t) => self.point(t, "the mesh's position"),

@@ -16,7 +16,8 @@ use super::Checker;
 use super::codes;
 use super::meshes::{MeshProblem, load_solid};
 use crate::diag::Diagnostic;
-use crate::ir::{self, Elementary, JointKind, Mat3, Span, Vec3};
+use crate::ir::{self, Elementary, JointKind, Mat3, Span};
+use crate::lower::geom::mat_vec;
 use crate::syntax::ast::Spanned;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -34,18 +35,8 @@ pub(super) struct UrdfRobot {
 /// yaw about z, all about the parent's fixed axes: `Rz(yaw) Ry(pitch)
 /// Rx(roll)`.
 pub fn rpy_matrix(rpy: [f64; 3]) -> Mat3 {
-    let (sr, cr) = rpy[0].sin_cos();
-    let (sp, cp) = rpy[1].sin_cos();
-    let (sy, cy) = rpy[2].sin_cos();
-    [
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ]
-}
-
-fn mat_vec(m: &Mat3, v: Vec3) -> Vec3 {
-    std::array::from_fn(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+    use crate::syntax::ast::Axis;
+    super::values::rotation_matrix(&[(Axis::Z, rpy[2]), (Axis::Y, rpy[1]), (Axis::X, rpy[0])])
 }
 
 /// The folders of the command line's `--package-path` (set once by the

@@ -29,6 +29,18 @@ pub fn fnv1a_64(bytes: &[u8]) -> u64 {
     hash
 }
 
+/// Writes `bytes` to `path` atomically (a temporary file beside it, then a
+/// rename), creating the folder: a reader never sees half a file. The
+/// caches on disk (these maps, `lower::cache`'s priors) write this way.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let temporary = path.with_extension(format!("tmp{}", std::process::id()));
+    std::fs::write(&temporary, bytes)?;
+    std::fs::rename(&temporary, path)
+}
+
 /// The key bytes of a map set.
 pub fn cache_key(model: &RobotModel, views: &[SensorView], configs: &[Vec<f64>]) -> Vec<u8> {
     #[derive(serde::Serialize)]
@@ -86,9 +98,6 @@ pub fn load_or_build(
 
 /// Writes a map set (atomically: a temporary file, then a rename).
 pub fn write(path: &Path, key: &[u8], set: &MapSet) -> std::io::Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
     let mut out = Vec::with_capacity(64 + key.len() + set.size_bytes());
     out.extend_from_slice(MAGIC);
     let put = |out: &mut Vec<u8>, x: u64| out.extend_from_slice(&x.to_le_bytes());
@@ -112,9 +121,7 @@ pub fn write(path: &Path, key: &[u8], set: &MapSet) -> std::io::Result<()> {
     }
     put(&mut out, set.deltas.len() as u64);
     out.extend_from_slice(&set.deltas);
-    let temporary = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&temporary, &out)?;
-    std::fs::rename(&temporary, path)
+    write_atomically(path, &out)
 }
 
 /// A little-endian reader that fails (returns `None`) instead of panicking.

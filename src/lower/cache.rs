@@ -119,9 +119,6 @@ pub fn robot_volume_cached(
 }
 
 fn write(path: &Path, key: &[u8], volume: &RobotVolume) -> std::io::Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
     let n = volume.p_robot.len();
     let mut out = Vec::with_capacity(32 + key.len() + 24 * n);
     out.extend_from_slice(MAGIC);
@@ -133,9 +130,7 @@ fn write(path: &Path, key: &[u8], volume: &RobotVolume) -> std::io::Result<()> {
             out.extend_from_slice(&x.to_le_bytes());
         }
     }
-    let temporary = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&temporary, &out)?;
-    std::fs::rename(&temporary, path)
+    crate::collide::cache::write_atomically(path, &out)
 }
 
 fn read(path: &Path, key: &[u8], n_cells: usize) -> Option<RobotVolume> {

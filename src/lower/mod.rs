@@ -187,10 +187,7 @@ pub fn priors(scenario: &crate::ir::Scenario, grid: &Grid, progress: bool) -> Pr
             let steps = if consistent {
                 grid.dims[2]
             } else {
-                robots
-                    .iter()
-                    .map(|r| robot::sample_configurations(r).len())
-                    .sum()
+                robots.iter().map(robot::n_samples).sum()
             } as u64;
             let bar = indicatif::ProgressBar::with_draw_target(
                 Some(steps),

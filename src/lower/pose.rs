@@ -83,22 +83,11 @@ pub fn sensor_pose(
             if !(pan.is_finite() && tilt.is_finite() && roll.is_finite()) {
                 return Err(degenerate("the pan, tilt and roll angles"));
             }
-            // Level brackets keep the axis-and-up construction (the same
-            // rotation to rounding, and the same bits as before roll was
-            // a parameter); a roll, or an axis within 1e-9 of the vertical,
-            // takes the bracket's rotation itself.
-            if roll != 0.0 || tilt.cos() < 1e-9 {
-                return Ok(SensorPose {
-                    position_m,
-                    rotation: pan_tilt_roll(pan, tilt, roll),
-                    k: intrinsics(sensor)?,
-                });
-            }
-            let axis = [tilt.cos() * pan.cos(), tilt.cos() * pan.sin(), tilt.sin()];
-            (
-                normalize(axis).ok_or_else(|| degenerate("the pan/tilt direction"))?,
-                [0.0, 0.0, 1.0],
-            )
+            return Ok(SensorPose {
+                position_m,
+                rotation: pan_tilt_roll(pan, tilt, roll),
+                k: intrinsics(sensor)?,
+            });
         }
     };
     let rotation = rotation_from_axis_and_up(axis, up);

@@ -237,7 +237,7 @@ pub const TIME_TICKS: u64 = 1 << 40;
 /// `TIME_TICKS` equally and the task's configurations `share` of it by
 /// their time shares.
 pub fn sample_weights(robot: &Robot) -> Vec<u64> {
-    let n_sampled = sampled_configurations(robot).len();
+    let n_sampled = n_sampled(robot);
     let Some(task) = &robot.task else {
         return vec![1; n_sampled];
     };
@@ -254,6 +254,22 @@ pub fn sample_weights(robot: &Robot) -> Vec<u64> {
             .map(|w| (task.share * w * ticks).round() as u64),
     );
     weights
+}
+
+/// How many configurations `ir::Sampling` gives (without making them).
+fn n_sampled(robot: &Robot) -> usize {
+    match &robot.sampling {
+        Sampling::Grid { counts } => (0..robot.joints.len())
+            .map(|j| counts.get(j).copied().unwrap_or(1).max(1))
+            .product(),
+        Sampling::Halton { n } => *n,
+        Sampling::List { configs } => configs.len(),
+    }
+}
+
+/// How many configurations `sample_configurations` gives.
+pub fn n_samples(robot: &Robot) -> usize {
+    n_sampled(robot) + robot.task.as_ref().map_or(0, |t| t.configs.len())
 }
 
 /// The configurations of `ir::Sampling` alone.
@@ -782,13 +798,10 @@ pub fn robots_prior_volume(
                 .zip(mu_layer.iter_mut())
                 .enumerate()
             {
-                let cells: Vec<&[u64]> = counts
-                    .iter()
-                    .map(|c| &c[offset * points..(offset + 1) * points])
-                    .collect();
-                if let [cell] = cells.as_slice() {
+                let cell = |k: usize| &counts[k][offset * points..(offset + 1) * points];
+                if let [r] = prepared.as_slice() {
                     // One robot: the plain frequencies.
-                    let r = &prepared[0];
+                    let cell = cell(0);
                     let n = r.total_weight as f64;
                     let total: u64 = cell.iter().sum();
                     *p = if total == points as u64 * r.total_weight {
@@ -798,7 +811,7 @@ pub fn robots_prior_volume(
                     };
                     let mut weight = 0.0;
                     let mut attenuation = 0.0;
-                    for &c in cell.iter() {
+                    for &c in cell {
                         let p_point = c as f64 / n;
                         if p_point <= weight_limit {
                             weight += p_point;
@@ -812,8 +825,8 @@ pub fn robots_prior_volume(
                 let (mut share, mut weight, mut attenuation) = (0.0, 0.0, 0.0);
                 for point in 0..points {
                     let mut free = 1.0;
-                    for (cell, r) in cells.iter().zip(&prepared) {
-                        let c = cell[point];
+                    for (k, r) in prepared.iter().enumerate() {
+                        let c = cell(k)[point];
                         let p_point = if c == r.total_weight {
                             1.0
                         } else {
@@ -877,17 +890,17 @@ fn count_layer(
                     continue;
                 }
                 intervals.clear();
-                for (shape, fastened) in &shapes[first..] {
+                for ((shape, fastened), bbox) in shapes[first..].iter().zip(&boxes[first..]) {
                     if !*fastened {
-                        row_intervals(grid, shape, y, z, intervals);
+                        row_intervals(grid, shape, Some(bbox), y, z, intervals);
                         continue;
                     }
                     // The part outside every mounting obstacle.
                     let mut pieces = Vec::new();
-                    row_intervals(grid, shape, y, z, &mut pieces);
+                    row_intervals(grid, shape, Some(bbox), y, z, &mut pieces);
                     let mut cuts = Vec::new();
                     for mount in mounts {
-                        row_intervals(grid, mount, y, z, &mut cuts);
+                        row_intervals(grid, mount, None, y, z, &mut cuts);
                     }
                     for &(c, d) in &cuts {
                         // [a, b] less [c, d]: what lies before c and after d.
@@ -949,7 +962,15 @@ fn count_layer(
 /// each from half a lattice step before its first point to half a step
 /// after its last (so that `count_layer` counts exactly those points, and
 /// a run cut out of a fastened body removes exactly them).
-fn row_intervals(grid: &Grid, shape: &Shape, y: f64, z: f64, out: &mut Vec<(f64, f64)>) {
+/// `bbox` is the shape's bounding box when the caller has it.
+fn row_intervals(
+    grid: &Grid,
+    shape: &Shape,
+    bbox: Option<&(Vec3, Vec3)>,
+    y: f64,
+    z: f64,
+    out: &mut Vec<(f64, f64)>,
+) {
     let Shape::Mesh {
         solid,
         rotation,
@@ -961,7 +982,7 @@ fn row_intervals(grid: &Grid, shape: &Shape, y: f64, z: f64, out: &mut Vec<(f64,
         }
         return;
     };
-    let (lo, hi) = bounding_box(shape);
+    let (lo, hi) = bbox.copied().unwrap_or_else(|| bounding_box(shape));
     let Some((k0, k1)) = lattice_range(grid, 0, lo[0], hi[0]) else {
         return;
     };

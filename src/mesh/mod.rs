@@ -10,6 +10,7 @@
 
 pub mod voxel;
 
+use crate::lower::geom;
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -129,13 +130,8 @@ impl TriangleMesh {
         self.triangles
             .iter()
             .map(|t| {
-                let [a, b, c] = t.map(|i| {
-                    let v = self.vertices[i as usize];
-                    [v[0] - centre[0], v[1] - centre[1], v[2] - centre[2]]
-                });
-                (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-                    + a[2] * (b[0] * c[1] - b[1] * c[0]))
-                    / 6.0
+                let [a, b, c] = t.map(|i| geom::sub(self.vertices[i as usize], centre));
+                geom::dot(a, geom::cross(b, c)) / 6.0
             })
             .sum()
     }
@@ -347,16 +343,8 @@ pub fn to_ascii_stl(mesh: &TriangleMesh, name: &str) -> String {
     let mut out = format!("solid {name}\n");
     for t in &mesh.triangles {
         let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
-        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let n = [
-            u[1] * v[2] - u[2] * v[1],
-            u[2] * v[0] - u[0] * v[2],
-            u[0] * v[1] - u[1] * v[0],
-        ];
-        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-            .sqrt()
-            .max(f64::MIN_POSITIVE);
+        let n = geom::cross(geom::sub(b, a), geom::sub(c, a));
+        let len = geom::norm(n).max(f64::MIN_POSITIVE);
         out.push_str(&format!(
             "  facet normal {} {} {}\n    outer loop\n",
             n[0] / len,

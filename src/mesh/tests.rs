@@ -175,7 +175,7 @@ fn line_hulls_match_the_box_to_a_voxel() {
         ([-1.0, -1.0, 0.1], [0.6, 0.6, 0.0]),
         ([0.3, 0.2, 2.0], [0.0, 0.0, -1.0]),
     ] {
-        let (t0, t1) = solid.line_hull_local(o, d).unwrap();
+        let (t0, t1) = solid.hull_from(o, d, f64::NEG_INFINITY).unwrap();
         let exact = crate::lower::raycast::box_interval(
             [0.5, 0.25, 0.125],
             [0.5, 0.25, 0.125],
@@ -191,7 +191,7 @@ fn line_hulls_match_the_box_to_a_voxel() {
     }
     assert!(
         solid
-            .line_hull_local([-1.0, 2.0, 0.1], [1.0, 0.0, 0.0])
+            .hull_from([-1.0, 2.0, 0.1], [1.0, 0.0, 0.0], f64::NEG_INFINITY)
             .is_none()
     );
 }
@@ -210,7 +210,7 @@ fn a_thin_plate_still_blocks() {
     assert!(solid.contains_local([0.25, 0.25, 0.001]));
     assert!(
         solid
-            .line_hull_local([0.25, 0.25, 1.0], [0.0, 0.0, -1.0])
+            .hull_from([0.25, 0.25, 1.0], [0.0, 0.0, -1.0], f64::NEG_INFINITY)
             .is_some()
     );
 }

@@ -24,6 +24,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::TriangleMesh;
+use crate::lower::geom::{cross, dot, sub};
 use std::sync::Arc;
 
 /// Voxels per block side of the coarse occupancy that walks and overlap
@@ -124,22 +125,6 @@ impl serde::Serialize for Solid {
         }
         .serialize(serializer)
     }
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 impl Solid {
@@ -664,17 +649,13 @@ impl Solid {
         }
     }
 
-    /// The interval of the local line `o + t d` (every real t) from where
-    /// it first enters an occupied voxel to where it last leaves one: the
-    /// exact interval when the solid is convex along the line, its hull
-    /// otherwise. `None` when the line misses every occupied voxel.
-    pub fn line_hull_local(&self, o: [f64; 3], d: [f64; 3]) -> Option<(f64, f64)> {
-        self.hull_from(o, d, f64::NEG_INFINITY)
-    }
-
-    /// `line_hull_local` of the part of the line with `t >= t_min` (a ray
-    /// from its origin with `t_min = 0`: a concave solid behind the origin
-    /// does not stretch the hull over it).
+    /// The interval of the local line `o + t d`, over the part with
+    /// `t >= t_min`, from where it first enters an occupied voxel to where
+    /// it last leaves one: the exact interval when the solid is convex
+    /// along the line, its hull otherwise; `None` when it misses every
+    /// occupied voxel. A ray from its origin takes `t_min = 0` (a concave
+    /// solid behind the origin does not stretch the hull over it); the
+    /// whole line `f64::NEG_INFINITY`.
     pub fn hull_from(&self, o: [f64; 3], d: [f64; 3], t_min: f64) -> Option<(f64, f64)> {
         let (lo, hi) = self.local_bounds()?;
         // The line's parameter range inside the occupied bounds.
