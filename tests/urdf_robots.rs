@@ -19,12 +19,18 @@ fn scenario(label: &str, text: &str) -> Scenario {
     checked.scenario.expect("a scenario")
 }
 
-fn codes(label: &str, text: &str) -> Vec<(String, String)> {
-    check_source(label, text)
+/// Asserts that checking `text` gives a diagnostic of `code` whose message
+/// contains `fragment` (any message for an empty one).
+fn expect_code(label: &str, text: &str, code: &str, fragment: &str) {
+    let found: Vec<(String, String)> = check_source(label, text)
         .diagnostics
         .iter()
         .map(|d| (d.code.to_string(), d.message.clone()))
-        .collect()
+        .collect();
+    assert!(
+        found.iter().any(|(c, m)| c == code && m.contains(fragment)),
+        "expected {code} ({fragment}): {found:?}"
+    );
 }
 
 const WORKCELL: &str =
@@ -115,20 +121,20 @@ fn joints_narrow_and_hold_within_the_files_limits() {
     let wide = format!(
         "{WORKCELL}robot arm from urdf \"robots/elbow-arm.urdf\" {{\n joints {{ q2 in 0 deg .. 120 deg }}\n sample halton 50\n}}\n"
     );
-    let found = codes("scenarios/wide.cell", &wide);
-    assert!(
-        found
-            .iter()
-            .any(|(c, m)| c == "cell::check::range_order" && m.contains("beyond")),
-        "{found:?}"
+    expect_code(
+        "scenarios/wide.cell",
+        &wide,
+        "cell::check::range_order",
+        "beyond",
     );
     let unknown = format!(
         "{WORKCELL}robot arm from urdf \"robots/elbow-arm.urdf\" {{\n joints {{ q4 in 0 deg .. 10 deg }}\n sample halton 50\n}}\n"
     );
-    let found = codes("scenarios/unknown.cell", &unknown);
-    assert!(
-        found.iter().any(|(c, _)| c == "cell::check::unknown_name"),
-        "{found:?}"
+    expect_code(
+        "scenarios/unknown.cell",
+        &unknown,
+        "cell::check::unknown_name",
+        "",
     );
 }
 
@@ -143,43 +149,39 @@ fn xacro_missing_files_and_dh_tables_beside_urdf_are_diagnostics() {
     .unwrap();
     let main = dir.path().join("main.cell");
     let text = format!("{WORKCELL}robot arm from urdf \"arm.urdf.xacro\" {{ sample halton 5 }}\n");
-    let found = codes(main.to_str().unwrap(), &text);
-    assert!(
-        found
-            .iter()
-            .any(|(c, m)| c == "cell::check::urdf_unsupported" && m.contains("xacro")),
-        "{found:?}"
+    expect_code(
+        main.to_str().unwrap(),
+        &text,
+        "cell::check::urdf_unsupported",
+        "xacro",
     );
 
     let text = format!("{WORKCELL}robot arm from urdf \"nowhere.urdf\" {{ sample halton 5 }}\n");
-    let found = codes(main.to_str().unwrap(), &text);
-    assert!(
-        found
-            .iter()
-            .any(|(c, _)| c == "cell::check::urdf_unreadable"),
-        "{found:?}"
+    expect_code(
+        main.to_str().unwrap(),
+        &text,
+        "cell::check::urdf_unreadable",
+        "",
     );
 
     let broken = dir.path().join("broken.urdf");
     std::fs::write(&broken, "<robot name=\"x\"><link name=\"a\"></robot>").unwrap();
     let text = format!("{WORKCELL}robot arm from urdf \"broken.urdf\" {{ sample halton 5 }}\n");
-    let found = codes(main.to_str().unwrap(), &text);
-    assert!(
-        found
-            .iter()
-            .any(|(c, _)| c == "cell::check::urdf_unreadable"),
-        "{found:?}"
+    expect_code(
+        main.to_str().unwrap(),
+        &text,
+        "cell::check::urdf_unreadable",
+        "",
     );
 
     let text = format!(
         "{WORKCELL}robot arm from urdf \"robots/elbow-arm.urdf\" {{\n links {{ 1: capsule radius 5 cm }}\n sample halton 5\n}}\n"
     );
-    let found = codes("scenarios/links.cell", &text);
-    assert!(
-        found
-            .iter()
-            .any(|(c, _)| c == "cell::check::not_applicable"),
-        "{found:?}"
+    expect_code(
+        "scenarios/links.cell",
+        &text,
+        "cell::check::not_applicable",
+        "",
     );
 }
 
@@ -241,13 +243,11 @@ fn an_open_mesh_is_a_diagnostic_with_its_edge_count() {
     .unwrap();
     let main = dir.path().join("main.cell");
     let text = format!("{WORKCELL}obstacle lid {{ mesh \"open.stl\" at (1 m, 1 m, 0 m) }}\n");
-    let found = codes(main.to_str().unwrap(), &text);
-    assert!(
-        found
-            .iter()
-            .any(|(c, m)| c == "cell::check::mesh_not_closed"
-                && m.contains("3 edges on one triangle")),
-        "{found:?}"
+    expect_code(
+        main.to_str().unwrap(),
+        &text,
+        "cell::check::mesh_not_closed",
+        "3 edges on one triangle",
     );
     // A box missing one triangle is still a solid to the flood fill only
     // if the hole is narrower than a voxel: this one (20 cm) is not, and
@@ -255,12 +255,11 @@ fn an_open_mesh_is_a_diagnostic_with_its_edge_count() {
     // mesh is a warning.
     assert!(check_source(main.to_str().unwrap(), &text).has_errors());
     let text = format!("{WORKCELL}obstacle lid {{ mesh \"missing.stl\" }}\n");
-    let found = codes(main.to_str().unwrap(), &text);
-    assert!(
-        found
-            .iter()
-            .any(|(c, _)| c == "cell::check::mesh_unreadable"),
-        "{found:?}"
+    expect_code(
+        main.to_str().unwrap(),
+        &text,
+        "cell::check::mesh_unreadable",
+        "",
     );
 }
 
@@ -319,26 +318,50 @@ fn a_task_weighs_each_configuration_by_its_share_of_the_cycle() {
     );
 
     // A task beside uniform samples needs its share; a bad row is named.
-    let found = codes(
+    expect_code(
         main.to_str().unwrap(),
         &robot("sample halton 20\n task \"cycle.csv\""),
-    );
-    assert!(
-        found.iter().any(|(c, _)| c == "cell::check::task_file"),
-        "{found:?}"
+        "cell::check::task_file",
+        "",
     );
     std::fs::write(
         dir.path().join("back.csv"),
         "0, 0, 0, 0\n2, 0, 0, 0\n1, 0, 0, 0\n",
     )
     .unwrap();
-    let found = codes(main.to_str().unwrap(), &robot("task \"back.csv\""));
-    assert!(
-        found
-            .iter()
-            .any(|(c, m)| c == "cell::check::task_file" && m.contains("line 3")),
-        "{found:?}"
+    expect_code(
+        main.to_str().unwrap(),
+        &robot("task \"back.csv\""),
+        "cell::check::task_file",
+        "line 3",
     );
+    // A share of 1 beside sampled configurations leaves them no time.
+    expect_code(
+        main.to_str().unwrap(),
+        &robot("sample halton 20\n task \"cycle.csv\" share 1"),
+        "cell::check::probability_range",
+        "no time",
+    );
+    // A joint named twice in the header.
+    std::fs::write(
+        dir.path().join("twice.csv"),
+        "t, q1, q1, q2, q3\n0, 0, 0, 0, 0\n1, 0, 0, 0, 0\n",
+    )
+    .unwrap();
+    expect_code(
+        main.to_str().unwrap(),
+        &robot("task \"twice.csv\""),
+        "cell::check::task_file",
+        "twice",
+    );
+    // A spreadsheet's byte-order mark before a first row without a header.
+    std::fs::write(
+        dir.path().join("bom.csv"),
+        "\u{feff}0, 0, 0.2, 0\n1, 0, 0.3, 0\n",
+    )
+    .unwrap();
+    let bom = scenario(main.to_str().unwrap(), &robot("task \"bom.csv\""));
+    assert_eq!(bom.robots[0].task.as_ref().unwrap().configs.len(), 2);
 }
 
 const UR10: &str = "../shared/robots/ur_description/urdf/ur10_robot.urdf";
@@ -507,12 +530,11 @@ fn several_robots_combine_as_independent_bodies() {
 
     // Names must differ.
     let twice = TWO_ARMS.replace("robot right", "robot left");
-    let found = codes("scenarios/two.cell", &format!("{WORKCELL}{twice}"));
-    assert!(
-        found
-            .iter()
-            .any(|(c, m)| c == "cell::check::duplicate_name" && m.contains("robot")),
-        "{found:?}"
+    expect_code(
+        "scenarios/two.cell",
+        &format!("{WORKCELL}{twice}"),
+        "cell::check::duplicate_name",
+        "robot",
     );
 }
 
