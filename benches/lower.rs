@@ -82,9 +82,11 @@ fn main() {
     let sensor = &sensor;
     let mut pose = sensor_pose(&scenario, 0, &[0.0]).expect("the example pose is valid");
     // The same field of view with fewer pixels.
-    for row in &mut pose.k[..2] {
-        for value in row.iter_mut() {
-            *value /= scale as f64;
+    if let cellc::lower::PixelRays::Pinhole { k } = &mut pose.projection {
+        for row in &mut k[..2] {
+            for value in row.iter_mut() {
+                *value /= scale as f64;
+            }
         }
     }
     println!("machine: {} rayon threads", rayon::current_num_threads());

@@ -386,6 +386,10 @@ pub struct Robot {
     pub bodies: Vec<Body>,
     /// Every body is inflated by this much.
     pub padding_m: f64,
+    /// The time the robot takes to stop once a sensor trips (ISO 13855's
+    /// t2), for the safety distances of scanners and light curtains.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopping_s: Option<f64>,
     pub sampling: Sampling,
     /// The thickness of the robot's links along a line of sight: the
     /// correlation length of its attenuation in the consistent model. By
@@ -418,6 +422,8 @@ pub enum Dimension {
     Length,
     /// Radians.
     Angle,
+    /// Seconds (response and stopping times).
+    Time,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -556,19 +562,73 @@ pub enum Orientation {
     },
 }
 
+/// How a sensor's pixels make their rays (docs/model.md section 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Projection {
+    /// A pinhole camera: `width x height` pixels spanning the fields of view
+    /// `fov_h_rad x fov_v_rad`, all rays through the focal centre.
+    #[default]
+    Pinhole,
+    /// A laser scanner's fan: `width` beams spread evenly over the angular
+    /// range `fov_h_rad` (up to a full turn), symmetric about the optical
+    /// axis, turning about the image's up axis; one image row per scan
+    /// plane, at these elevations above the optical axis (radians); each
+    /// plane `fov_v_rad` high (the beam's height as an angle).
+    Fan { elevations_rad: Vec<f64> },
+    /// A light curtain or grid: `width` parallel beams along the optical
+    /// axis, from points spread evenly over `length_m` along the image's up
+    /// direction from the mount (the emitter's first beam), each
+    /// `thickness_m` across; the receiver is at the far end of the range.
+    /// Presence only, one row.
+    Parallel { length_m: f64, thickness_m: f64 },
+}
+
+impl Projection {
+    pub fn is_pinhole(&self) -> bool {
+        matches!(self, Projection::Pinhole)
+    }
+
+    /// The word results and messages use: `pinhole`, `fan`, `parallel`.
+    pub fn word(&self) -> &'static str {
+        match self {
+            Projection::Pinhole => "pinhole",
+            Projection::Fan { .. } => "fan",
+            Projection::Parallel { .. } => "parallel",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Sensor {
     pub name: String,
     pub kind: SensorKind,
+    /// How the pixels make rays; `width_px x height_px` is the number of
+    /// beams by the number of scan planes for a fan, and of beams by 1 for
+    /// parallel beams.
+    #[serde(skip_serializing_if = "Projection::is_pinhole")]
+    pub projection: Projection,
     pub width_px: u32,
     pub height_px: u32,
-    /// Full horizontal and vertical fields of view, each in (0, pi).
+    /// Full horizontal and vertical fields of view, each in (0, pi), of a
+    /// pinhole; a fan's angular range (up to 2 pi) and beam height; unused
+    /// (0) for parallel beams.
     pub fov_h_rad: f64,
     pub fov_v_rad: f64,
     /// [rho_min, rho_max): required for depth sensors, optional for presence.
     pub range_m: Option<(f64, f64)>,
     /// Depth resolution (depth sensors).
     pub resolution_m: Option<f64>,
+    /// How the slices widen with depth, a fraction of the depth (0: every
+    /// slice `slice_m` wide; docs/model.md section 3, depth noise).
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub slice_growth: f64,
+    /// The sensor's response time t1 for ISO 13855's minimum distance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub response_s: Option<f64>,
+    /// The smallest object the sensor detects for sure (ISO 13855's d).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub detection_m: Option<f64>,
     /// Width of a depth slice: the resolution for a depth sensor; for a
     /// presence sensor the declared width, else `DEFAULT_PRESENCE_SLICE_M`
     /// under the consistent model and the cell side under the paper's.
@@ -632,6 +692,11 @@ pub struct Objective {
     pub model: Model,
     /// The aggregation of the paper's model (unused by the consistent one).
     pub aggregate: Aggregate,
+    /// `safety constrain`: J adds `safety_weight * sum shortfall^2` (metres)
+    /// of ISO 13855's distances; 0 (`safety warn`, the default) only
+    /// reports them.
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub safety_weight: f64,
     /// Where `model` was written; `None` for the default or an override.
     #[serde(skip)]
     pub model_span: Option<Span>,
@@ -685,11 +750,17 @@ impl Default for Objective {
             separation_weight: 1.0,
             model: Model::Consistent,
             aggregate: Aggregate::Union,
+            safety_weight: 0.0,
             model_span: None,
             span: None,
         }
     }
 }
+
+/// The penalty weight of `safety constrain`, per square metre of shortfall:
+/// 10 cm short adds 1 to J, far more than any placement's J (a share of
+/// the robot-weighted volume, at most 1 + k).
+pub const DEFAULT_SAFETY_WEIGHT: f64 = 100.0;
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SolverSettings {
@@ -788,10 +859,16 @@ impl Scenario {
         self
     }
 
-    /// The same scenario with every sensor's image resized (`--image-size`),
-    /// the fields of view kept.
+    /// The same scenario with every camera's image resized (`--image-size`),
+    /// the fields of view kept; scanners and light curtains keep their beams.
     pub fn with_image_size(mut self, width_px: u32, height_px: u32) -> Self {
-        for sensor in &mut self.sensors {
+        // Scanners and light curtains have beams, not images: their counts
+        // are physical and stay.
+        for sensor in self
+            .sensors
+            .iter_mut()
+            .filter(|s| s.projection.is_pinhole())
+        {
             sensor.width_px = width_px;
             sensor.height_px = height_px;
         }
@@ -878,4 +955,8 @@ impl Mount {
         used.dedup();
         used
     }
+}
+
+fn is_zero_f64(v: &f64) -> bool {
+    *v == 0.0
 }

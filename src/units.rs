@@ -1,4 +1,5 @@
-//! Units of the `.cell` language: lengths (mm, cm, m) and angles (deg, rad),
+//! Units of the `.cell` language: lengths (mm, cm, m), angles (deg, rad)
+//! and times (ms, s),
 //! converted to SI. Shared by the checker and by command-line overrides such
 //! as `--cell-size 6cm`.
 
@@ -38,6 +39,16 @@ pub const UNITS: &[Unit] = &[
         dimension: Dimension::Angle,
         to_si: 1.0,
     },
+    Unit {
+        name: "ms",
+        dimension: Dimension::Time,
+        to_si: 1e-3,
+    },
+    Unit {
+        name: "s",
+        dimension: Dimension::Time,
+        to_si: 1.0,
+    },
 ];
 
 /// Looks a unit up by its name.
@@ -51,6 +62,7 @@ pub fn suggested_unit(dimension: Dimension) -> &'static str {
     match dimension {
         Dimension::Length => "cm",
         Dimension::Angle => "deg",
+        Dimension::Time => "ms",
         Dimension::None => "",
     }
 }
@@ -132,6 +144,17 @@ pub fn dimension_name(dimension: Dimension) -> &'static str {
         Dimension::None => "a pure number",
         Dimension::Length => "a length",
         Dimension::Angle => "an angle",
+        Dimension::Time => "a time",
+    }
+}
+
+/// The SI unit of a dimension: `m`, `rad`, `s`, or `""` for a pure number.
+pub fn si_symbol(dimension: Dimension) -> &'static str {
+    match dimension {
+        Dimension::None => "",
+        Dimension::Length => "m",
+        Dimension::Angle => "rad",
+        Dimension::Time => "s",
     }
 }
 

@@ -75,7 +75,7 @@ fn exported_files_read_back_equal_the_model() {
         );
         assert_eq!(
             (file.k, file.r_world_from_sensor, file.position_m),
-            (pose.k, pose.rotation, pose.position_m)
+            (pose.projection.k().copied(), pose.rotation, pose.position_m)
         );
         assert_eq!(file.slice_m, sensor.slice_m);
         let incidence = lower_sensor(&grid, sensor, &pose);

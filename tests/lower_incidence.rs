@@ -187,9 +187,9 @@ proptest! {
         let grid = small_grid(dims, cell_m, [0.0, 0.1, -0.2]);
         let Some(pose) = pose_looking_at(&sensor, position_m, target_m) else { return Ok(()) };
         let range = if depth {
-            RangeAndSlices { range_min_m, range_max_m: range_min_m + range_len_m, slice_m, subrays }
+            RangeAndSlices { range_min_m, range_max_m: range_min_m + range_len_m, slice_m, subrays, growth: 0.0 }
         } else {
-            RangeAndSlices { range_min_m: 0.0, range_max_m: f64::INFINITY, slice_m, subrays }
+            RangeAndSlices { range_min_m: 0.0, range_max_m: f64::INFINITY, slice_m, subrays, growth: 0.0 }
         };
         assert_matches_brute_force(&grid, width, height, &range, &pose);
     }
@@ -348,7 +348,9 @@ fn the_range_clips_by_centre_depth_and_bins_start_at_range_min() {
     let pose = SensorPose {
         position_m: [-0.5, 0.0, 0.0],
         rotation: [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]],
-        k: [[1.0, 0.0, 0.5], [0.0, 1.0, 0.5], [0.0, 0.0, 1.0]],
+        projection: cellc::lower::PixelRays::Pinhole {
+            k: [[1.0, 0.0, 0.5], [0.0, 1.0, 0.5], [0.0, 0.0, 1.0]],
+        },
     };
     // Centre depths are 0.5, 1.5, ..., 9.5.
     let range = RangeAndSlices {
@@ -356,6 +358,7 @@ fn the_range_clips_by_centre_depth_and_bins_start_at_range_min() {
         range_max_m: 5.5,
         slice_m: 2.0,
         subrays: 1,
+        growth: 0.0,
     };
     let incidence = lower_with(&grid, 1, 1, &range, &pose);
     assert_eq!(incidence.cells, vec![1, 2, 3, 4]);
@@ -403,6 +406,7 @@ fn the_packet_walk_matches_the_scalar_walk_on_tie_heavy_poses() {
         range_max_m: 10.0,
         slice_m: 0.05,
         subrays: 1,
+        growth: 0.0,
     };
     let focal_points = [
         [0.4, 0.4, -0.3],
@@ -416,7 +420,9 @@ fn the_packet_walk_matches_the_scalar_walk_on_tie_heavy_poses() {
             let pose = SensorPose {
                 position_m,
                 rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-                k: [[focal, 0.0, 2.5], [0.0, focal, 2.5], [0.0, 0.0, 1.0]],
+                projection: cellc::lower::PixelRays::Pinhole {
+                    k: [[focal, 0.0, 2.5], [0.0, focal, 2.5], [0.0, 0.0, 1.0]],
+                },
             };
             if i == 0 && focal == 2.5 {
                 // On x86-64 with AVX2 (every development and CI machine so
@@ -530,13 +536,16 @@ fn the_packet_walk_declines_what_its_lanes_cannot_hold() {
     let pose = SensorPose {
         position_m: [-1.0, 0.5, 0.5],
         rotation: [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]],
-        k: [[4.0, 0.0, 4.0], [0.0, 4.0, 4.0], [0.0, 0.0, 1.0]],
+        projection: cellc::lower::PixelRays::Pinhole {
+            k: [[4.0, 0.0, 4.0], [0.0, 4.0, 4.0], [0.0, 0.0, 1.0]],
+        },
     };
     let mut range = RangeAndSlices {
         range_min_m: 0.0,
         range_max_m: 10.0,
         slice_m: -0.1,
         subrays: 1,
+        growth: 0.0,
     };
     let small = small_grid([4, 4, 4], 0.25, [0.125; 3]);
     // One long row of cells: fewer than 2^31 of them, but 8 lane buffers of

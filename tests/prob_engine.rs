@@ -40,6 +40,7 @@ fn random_case(seed: u64) -> (cellc::ir::Scenario, Arc<FakeLowering>) {
         } else {
             Aggregate::Mean
         },
+        safety_weight: 0.0,
         span: None,
     };
     let priors = random_priors(&mut rng, n_cells);

@@ -31,7 +31,7 @@ mod weights;
 pub use codes::ALL as CODES;
 pub use overrides::{AtRole, COMMAND_LINE, Overrides};
 pub use post::{MAX_LOWERING_BYTES, lowering_bytes};
-pub use presets::PRESETS;
+pub use presets::{Beams, PRESETS, Preset};
 pub use urdf::set_package_path;
 
 use crate::diag::{Diagnostic, SourceFile, Sources};

@@ -24,7 +24,7 @@ impl Checker {
             return out;
         };
         out.span = Some(block.span);
-        let mut seen: [Option<((), Span)>; 6] = [None; 6];
+        let mut seen: [Option<((), Span)>; 7] = [None; 7];
         let mut aggregate_span = None;
         for stmt in &block.stmts {
             match stmt {
@@ -71,6 +71,35 @@ impl Checker {
                     } else {
                         ir::Aggregate::Union
                     };
+                }
+                ast::ObjectiveStmt::Safety {
+                    constrain,
+                    weight,
+                    span,
+                } => {
+                    self.once(&mut seen[6], (), *span, "the safety setting");
+                    out.safety_weight = if *constrain {
+                        ir::DEFAULT_SAFETY_WEIGHT
+                    } else {
+                        0.0
+                    };
+                    if let Some(w) = weight {
+                        if !*constrain {
+                            self.push(
+                                Diagnostic::error(
+                                    codes::NOT_APPLICABLE,
+                                    "`safety warn` has no weight",
+                                    w.span,
+                                    "a weight of the search's penalty",
+                                )
+                                .with_help("write `safety constrain weight 100` to let the search keep the distances"),
+                            );
+                        } else if let Some(v) =
+                            self.positive(w, Dimension::None, "the safety weight")
+                        {
+                            out.safety_weight = v;
+                        }
+                    }
                 }
                 ast::ObjectiveStmt::Model { paper, span } => {
                     self.once(&mut seen[5], (), *span, "the model");
@@ -121,7 +150,7 @@ impl Checker {
             return out;
         };
         out.span = Some(block.span);
-        let mut seen: [Option<((), Span)>; 6] = [None; 6];
+        let mut seen: [Option<((), Span)>; 7] = [None; 7];
         for stmt in &block.stmts {
             match stmt {
                 ast::SolverStmt::MeshTolerance(q, span) => {

@@ -37,6 +37,7 @@ impl Checker {
         let mut packages: Vec<ast::Spanned<String>> = Vec::new();
         let mut voxel: Option<(Option<f64>, Span)> = None;
         let mut task: Option<(TaskStmt, Span)> = None;
+        let mut stopping: Option<(Option<f64>, Span)> = None;
         for stmt in &r.stmts {
             match stmt {
                 RobotStmt::Base {
@@ -81,6 +82,10 @@ impl Checker {
                 }
                 RobotStmt::Task { file, share, span } => {
                     self.once(&mut task, (file, share.as_ref()), *span, "the task")
+                }
+                RobotStmt::Stopping(q, span) => {
+                    let v = self.positive(q, Dimension::Time, "the stopping time");
+                    self.once(&mut stopping, v, *span, "the stopping time");
                 }
             }
         }
@@ -221,6 +226,10 @@ impl Checker {
             task,
             bodies,
             padding_m,
+            stopping_s: match stopping {
+                Some((v, _)) => Some(v?),
+                None => None,
+            },
             sampling,
             thickness_m,
             thickness_span,
@@ -394,6 +403,14 @@ impl Checker {
             let (kind, dimension) = match dim {
                 Dimension::Length => (JointKind::Prismatic, Dimension::Length),
                 Dimension::Angle => (JointKind::Revolute, Dimension::Angle),
+                Dimension::Time => {
+                    self.push(
+                        Diagnostic::error(codes::WRONG_UNIT, format!("{what} is a time"), d.range.lo.span, "an angle or a length expected")
+                            .with_help("a revolute joint's range is in angles (`deg`), a prismatic joint's in lengths (`cm`)"),
+                    );
+                    ok = false;
+                    continue;
+                }
                 Dimension::None => {
                     self.push(
                         Diagnostic::error(codes::MISSING_UNIT, format!("{what} needs a unit"), d.range.lo.span, "an angle or a length expected")

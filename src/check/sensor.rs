@@ -1,6 +1,6 @@
 //! Stage 2: sensors (intrinsics, presets, mounts, orientation) -> IR.
 
-use super::presets::{PRESETS, preset};
+use super::presets::{Beams, PRESETS, Preset, preset};
 use super::values::{cross, dot, normalise, written};
 use super::{Checker, codes};
 use crate::diag::Diagnostic;
@@ -12,6 +12,37 @@ use std::f64::consts::PI;
 /// memory estimate would overflow long before).
 pub const MAX_IMAGE_SIDE: u64 = 16384;
 pub const MAX_SUBRAYS: u64 = 16;
+/// Scan planes of one scanner at most.
+pub const MAX_SCAN_PLANES: usize = 16;
+
+/// A `scan` as written: each field `None` when not written.
+#[derive(Debug, Clone, Default)]
+struct ScanSpec {
+    range_rad: Option<f64>,
+    step_rad: Option<f64>,
+    beam_rad: Option<f64>,
+    planes_rad: Option<Vec<f64>>,
+}
+
+/// `beams` as written: `None` not written, `Some(None)` refused.
+#[derive(Debug, Clone, Copy, Default)]
+struct BeamSpec {
+    length_m: Option<Option<f64>>,
+    spacing_m: Option<Option<f64>>,
+    thickness_m: Option<Option<f64>>,
+}
+
+/// A scanner's or a light curtain's beams, checked.
+#[derive(Debug, Clone)]
+struct Shaped {
+    width_px: u32,
+    height_px: u32,
+    /// The angular range and beam height of a fan; 0 for parallel beams.
+    fov_rad: (f64, f64),
+    projection: ir::Projection,
+}
+
+
 
 /// The default start direction of a circle mount with this unit normal:
 /// +-z -> +x, +-x -> +y, +-y -> +z, otherwise normal x (0, 0, 1) (or
@@ -53,6 +84,11 @@ impl Checker {
         let mut subrays: Option<(Option<u32>, Span)> = None;
         let mut mount: Option<(Option<ir::Mount>, Span)> = None;
         let mut look: Option<(Option<ir::Orientation>, Span)> = None;
+        let mut scan: Option<(Option<ScanSpec>, Span)> = None;
+        let mut beams: Option<(Option<BeamSpec>, Span)> = None;
+        let mut response: Option<(Option<f64>, Span)> = None;
+        let mut detects: Option<(Option<f64>, Span)> = None;
+        let mut growth: Option<f64> = None;
         for stmt in &s.stmts {
             match stmt {
                 SensorStmt::Preset(name, span) => {
@@ -85,7 +121,7 @@ impl Checker {
                     });
                     self.once(&mut range, v, *span, "the range");
                 }
-                SensorStmt::Resolution(q, span) => {
+                SensorStmt::Resolution(q, percent, span) => {
                     if kind == SensorKind::Presence {
                         self.not_applicable(
                             *span,
@@ -95,7 +131,64 @@ impl Checker {
                         continue;
                     }
                     let v = self.positive(q, Dimension::Length, "the depth resolution");
+                    if let Some(p) = percent {
+                        growth = self.percent(p, "the resolution's growth with depth");
+                    }
                     self.once(&mut resolution, v, *span, "the depth resolution");
+                }
+                SensorStmt::Scan {
+                    range,
+                    step,
+                    beam,
+                    planes,
+                    span,
+                } => {
+                    let v = self.scan(
+                        range.as_ref(),
+                        step.as_ref(),
+                        beam.as_ref(),
+                        planes.as_deref(),
+                    );
+                    self.once(&mut scan, v, *span, "the scan");
+                }
+                SensorStmt::Beams {
+                    length,
+                    spacing,
+                    beam,
+                    span,
+                } => {
+                    if kind == SensorKind::Depth {
+                        self.not_applicable(
+                            *span,
+                            "a light curtain's beams only report that they are interrupted",
+                            "declare the sensor `presence`",
+                        );
+                        continue;
+                    }
+                    let what = |w| format!("the curtain's {w}");
+                    let v = BeamSpec {
+                        length_m: length
+                            .as_ref()
+                            .map(|q| self.positive(q, Dimension::Length, &what("length"))),
+                        spacing_m: spacing
+                            .as_ref()
+                            .map(|q| self.positive(q, Dimension::Length, &what("beam spacing"))),
+                        thickness_m: beam
+                            .as_ref()
+                            .map(|q| self.positive(q, Dimension::Length, &what("beam thickness"))),
+                    };
+                    let ok = [v.length_m, v.spacing_m, v.thickness_m]
+                        .iter()
+                        .all(|f| !matches!(f, Some(None)));
+                    self.once(&mut beams, ok.then_some(v), *span, "the beams");
+                }
+                SensorStmt::Response(q, span) => {
+                    let v = self.positive(q, Dimension::Time, "the response time");
+                    self.once(&mut response, v, *span, "the response time");
+                }
+                SensorStmt::Detects(q, span) => {
+                    let v = self.positive(q, Dimension::Length, "the detection capability");
+                    self.once(&mut detects, v, *span, "the detection capability");
                 }
                 SensorStmt::Slice(q, span) => {
                     if kind == SensorKind::Depth {
@@ -151,10 +244,29 @@ impl Checker {
             }
         }
         let name = &s.name.value;
-        let (width_px, height_px) = match (image, from_preset) {
-            (Some((v, _)), _) => v?,
-            (None, Some(p)) => (p.width_px, p.height_px),
-            (None, None) => {
+        // A camera's figures serve a presence camera too, and a scanner's a
+        // presence fan; a light curtain only reports interruptions.
+        if let (Some(p), Some((preset_name, _))) = (from_preset, preset_slot)
+            && matches!(p.beams, Beams::Parallel { .. })
+            && kind == SensorKind::Depth
+        {
+            self.push(
+                Diagnostic::error(
+                    codes::NOT_APPLICABLE,
+                    format!("preset `{}` is a {} sensor", p.name, p.kind),
+                    preset_name.span,
+                    format!("a {} sensor", p.kind),
+                )
+                .with_help(format!("declare `sensor {name}: {} {{ ... }}`", p.kind)),
+            );
+            return None;
+        }
+        let shaped = self.beams_projection(s, scan, beams, from_preset, image, fov)?;
+        let (width_px, height_px) = match (&shaped, image, from_preset) {
+            (Some(b), _, _) => (b.width_px, b.height_px),
+            (None, Some((v, _)), _) => v?,
+            (None, None, Some(p)) => (p.width_px, p.height_px),
+            (None, None, None) => {
                 self.missing(
                     s.span,
                     &format!("the image size of `{name}`"),
@@ -163,10 +275,11 @@ impl Checker {
                 return None;
             }
         };
-        let (fov_h_rad, fov_v_rad) = match (fov, from_preset) {
-            (Some((v, _)), _) => v?,
-            (None, Some(p)) => (p.fov_h_deg.to_radians(), p.fov_v_deg.to_radians()),
-            (None, None) => {
+        let (fov_h_rad, fov_v_rad) = match (&shaped, fov, from_preset) {
+            (Some(b), _, _) => b.fov_rad,
+            (None, Some((v, _)), _) => v?,
+            (None, None, Some(p)) => (p.fov_h_deg.to_radians(), p.fov_v_deg.to_radians()),
+            (None, None, None) => {
                 self.missing(
                     s.span,
                     &format!("the field of view of `{name}`"),
@@ -175,9 +288,29 @@ impl Checker {
                 return None;
             }
         };
-        let range_m = match (range, from_preset) {
+        let curtain = matches!(
+            shaped,
+            Some(Shaped {
+                projection: ir::Projection::Parallel { .. },
+                ..
+            })
+        );
+        // A light curtain's preset has no range: the receiver's distance is
+        // the installation's.
+        let preset_range = from_preset.filter(|p| p.range_m.1 > 0.0).map(|p| p.range_m);
+        let range_m = match (range, preset_range) {
             (Some((v, _)), _) => Some(v?),
-            (None, Some(p)) => Some(p.range_m),
+            (None, Some(r)) => Some(r),
+            (None, None) if curtain => {
+                self.missing(
+                    s.span,
+                    &format!(
+                        "the distance from the emitter to the receiver of light curtain `{name}`"
+                    ),
+                    "range 0 m .. 2 m",
+                );
+                return None;
+            }
             (None, None) if kind == SensorKind::Depth => {
                 self.missing(
                     s.span,
@@ -266,6 +399,7 @@ impl Checker {
                 SensorKind::Depth => ir::SensorKind::Depth,
                 SensorKind::Presence => ir::SensorKind::Presence,
             },
+            projection: shaped.map_or(ir::Projection::Pinhole, |b| b.projection),
             width_px,
             height_px,
             fov_h_rad,
@@ -273,6 +407,15 @@ impl Checker {
             range_m,
             resolution_m,
             slice_m,
+            slice_growth: growth.unwrap_or(0.0),
+            response_s: match response {
+                Some((v, _)) => Some(v?),
+                None => from_preset.and_then(|p| p.response_ms).map(|ms| ms * 1e-3),
+            },
+            detection_m: match detects {
+                Some((v, _)) => Some(v?),
+                None => from_preset.and_then(|p| p.detection_mm).map(|mm| mm * 1e-3),
+            },
             slice_declared,
             subrays,
             mount: mount?,
@@ -280,6 +423,259 @@ impl Checker {
             preset: preset_name,
             span: Some(s.name.span),
         })
+    }
+
+    /// A scan's values as written (`None` inside: not written).
+    fn scan(
+        &mut self,
+        range: Option<&ast::Quantity>,
+        step: Option<&ast::Quantity>,
+        beam: Option<&ast::Quantity>,
+        planes: Option<&[ast::Quantity]>,
+    ) -> Option<ScanSpec> {
+        let mut ok = true;
+        let mut angle = |this: &mut Self, q: Option<&ast::Quantity>, what: &str| {
+            let v = q.map(|q| this.positive(q, Dimension::Angle, what));
+            ok &= !matches!(v, Some(None));
+            v.flatten()
+        };
+        let range_rad = angle(self, range, "the scan's angular range");
+        let step_rad = angle(self, step, "the scan's angular step");
+        let beam_rad = angle(self, beam, "the beam height");
+        if let Some((q, v)) = range.zip(range_rad)
+            && v > 2.0 * PI + 1e-9
+        {
+            self.push(
+                Diagnostic::error(
+                    codes::FOV_RANGE,
+                    "a scan's angular range is at most a full turn",
+                    q.span,
+                    format!("{} is more than 360 deg", written(q)),
+                )
+                .with_help(
+                    "safety laser scanners sweep up to 275 deg; write at most `scan 360 deg`",
+                ),
+            );
+            ok = false;
+        }
+        let planes_rad = match planes {
+            None => None,
+            Some(qs) => {
+                let mut out = Vec::new();
+                for q in qs {
+                    let v = self.value(q, Dimension::Angle, "a scan plane's elevation");
+                    match v {
+                        Some(v) if v.abs() < 80f64.to_radians() => out.push(v),
+                        Some(_) => {
+                            self.push(
+                                Diagnostic::error(
+                                    codes::FOV_RANGE,
+                                    "a scan plane's elevation must be within 80 deg of the optical axis",
+                                    q.span,
+                                    "too steep",
+                                )
+                                .with_help("tilt the scanner (`pan ... tilt ...`) and keep its planes near 0 deg"),
+                            );
+                            ok = false;
+                        }
+                        None => ok = false,
+                    }
+                }
+                Some(out)
+            }
+        };
+        ok.then_some(ScanSpec {
+            range_rad,
+            step_rad,
+            beam_rad,
+            planes_rad,
+        })
+    }
+
+    /// The projection of a scanner or a light curtain, from its `scan` or
+    /// `beams` and its preset; `Some(None)` for a pinhole camera, `None`
+    /// after an error.
+    fn beams_projection(
+        &mut self,
+        s: &ast::Sensor,
+        scan: Option<(Option<ScanSpec>, Span)>,
+        beams: Option<(Option<BeamSpec>, Span)>,
+        from_preset: Option<&Preset>,
+        image: Option<(Option<(u32, u32)>, Span)>,
+        fov: Option<(Option<(f64, f64)>, Span)>,
+    ) -> Option<Option<Shaped>> {
+        let name = &s.name.value;
+        let preset_beams = from_preset.map_or(Beams::Pinhole, |p| p.beams);
+        let scanner = scan.is_some() || matches!(preset_beams, Beams::Fan { .. });
+        let curtain = beams.is_some() || matches!(preset_beams, Beams::Parallel { .. });
+        if !scanner && !curtain {
+            return Some(None);
+        }
+        if scanner && curtain {
+            let span = scan
+                .map(|(_, span)| span)
+                .or(beams.map(|(_, span)| span))
+                .unwrap_or(s.name.span);
+            self.push(
+                Diagnostic::error(
+                    codes::NOT_APPLICABLE,
+                    format!("`{name}` is declared both a scanner and a light curtain"),
+                    span,
+                    "here",
+                )
+                .with_help("a scanner's fan is `scan`, a light curtain's beams are `beams`: keep one (and a preset of that kind)"),
+            );
+            return None;
+        }
+        for (span, what) in [
+            (image.map(|(_, span)| span), "an image size"),
+            (fov.map(|(_, span)| span), "a field of view"),
+        ] {
+            if let Some(span) = span {
+                let help = if scanner {
+                    "a scanner's beams are `scan RANGE step STEP beam HEIGHT`"
+                } else {
+                    "a light curtain's beams are `beams LENGTH spacing SPACING`"
+                };
+                self.not_applicable(
+                    span,
+                    &format!("a scanner or light curtain has no {what}"),
+                    help,
+                );
+                return None;
+            }
+        }
+        if scanner {
+            let scan_span = scan.as_ref().map_or(s.name.span, |(_, span)| *span);
+            let spec = match scan {
+                Some((spec, _)) => spec?,
+                None => ScanSpec::default(),
+            };
+            let (preset_range, preset_step, preset_beam) = match (from_preset, preset_beams) {
+                (Some(p), Beams::Fan { step_deg }) => (
+                    Some(p.fov_h_deg.to_radians()),
+                    Some(step_deg.to_radians()),
+                    Some(p.fov_v_deg.to_radians()),
+                ),
+                _ => (None, None, None),
+            };
+            let Some(range_rad) = spec.range_rad.or(preset_range) else {
+                self.missing(
+                    s.span,
+                    &format!("the angular range of scanner `{name}`"),
+                    "scan 275 deg step 0.5 deg",
+                );
+                return None;
+            };
+            let Some(step_rad) = spec.step_rad.or(preset_step) else {
+                self.missing(
+                    s.span,
+                    &format!("the angular step of scanner `{name}`"),
+                    "scan 275 deg step 0.5 deg",
+                );
+                return None;
+            };
+            let n = (range_rad / step_rad).round();
+            if !(1.0..=MAX_IMAGE_SIDE as f64).contains(&n) {
+                let span = scan_span;
+                self.push(
+                    Diagnostic::error(
+                        codes::FOV_RANGE,
+                        format!("the scan of `{name}` has {n} beams"),
+                        span,
+                        "range / step",
+                    )
+                    .with_help(format!("a scan has from 1 to {MAX_IMAGE_SIDE} beams: choose a step between the range / {MAX_IMAGE_SIDE} and the range")),
+                );
+                return None;
+            }
+            // A square angular pixel unless the beam height is given.
+            let beam_rad = spec.beam_rad.or(preset_beam).unwrap_or(range_rad / n);
+            let elevations_rad = spec.planes_rad.unwrap_or_else(|| vec![0.0]);
+            if elevations_rad.len() > MAX_SCAN_PLANES {
+                self.push(
+                    Diagnostic::error(codes::FOV_RANGE, format!("`{name}` has more than {MAX_SCAN_PLANES} scan planes"), scan_span, "planes")
+                        .with_help("multi-layer scanners have up to a few planes; a pinhole camera suits a dense image"),
+                );
+                return None;
+            }
+            return Some(Some(Shaped {
+                width_px: n as u32,
+                height_px: elevations_rad.len() as u32,
+                fov_rad: (range_rad, beam_rad),
+                projection: ir::Projection::Fan { elevations_rad },
+            }));
+        }
+        let spec = match beams {
+            Some((spec, _)) => spec?,
+            None => BeamSpec::default(),
+        };
+        let (preset_spacing, preset_length) = match preset_beams {
+            Beams::Parallel {
+                spacing_mm,
+                length_mm,
+            } => (Some(spacing_mm * 1e-3), length_mm.map(|mm| mm * 1e-3)),
+            _ => (None, None),
+        };
+        let Some(spacing_m) = spec.spacing_m.flatten().or(preset_spacing) else {
+            self.missing(
+                s.span,
+                &format!("the beam spacing of light curtain `{name}`"),
+                "beams 1200 mm spacing 30 mm",
+            );
+            return None;
+        };
+        let Some(length_m) = spec.length_m.flatten().or(preset_length) else {
+            self.missing(
+                s.span,
+                &format!("the length of light curtain `{name}`"),
+                "beams 1200 mm",
+            );
+            return None;
+        };
+        let n = (length_m / spacing_m).round();
+        if !(1.0..=MAX_IMAGE_SIDE as f64).contains(&n) {
+            self.push(
+                Diagnostic::error(
+                    codes::FOV_RANGE,
+                    format!("light curtain `{name}` has {n} beams"),
+                    beams.map_or(s.name.span, |(_, span)| span),
+                    "length / spacing",
+                )
+                .with_help(format!("a curtain has from 1 to {MAX_IMAGE_SIDE} beams: its length at least one spacing")),
+            );
+            return None;
+        }
+        Some(Some(Shaped {
+            width_px: n as u32,
+            height_px: 1,
+            fov_rad: (0.0, 0.0),
+            projection: ir::Projection::Parallel {
+                length_m,
+                thickness_m: spec.thickness_m.flatten().unwrap_or(spacing_m),
+            },
+        }))
+    }
+
+    /// A percentage written `0.1 %`, as a fraction.
+    fn percent(&mut self, text: &ast::Spanned<String>, what: &str) -> Option<f64> {
+        match text.value.parse::<f64>() {
+            Ok(v) if v.is_finite() && (0.0..100.0).contains(&v) => Some(v / 100.0),
+            _ => {
+                self.push(
+                    Diagnostic::error(
+                        codes::BAD_NUMBER,
+                        format!("{what} must be a percentage from 0 to 100"),
+                        text.span,
+                        "percent",
+                    )
+                    .with_help(
+                        "write the datasheet's figure, for example `resolution 11 mm + 0.1 %`",
+                    ),
+                );
+                None
+            }
+        }
     }
 
     fn not_applicable(&mut self, span: Span, message: &str, help: &str) {

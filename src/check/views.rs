@@ -356,7 +356,8 @@ fn fixed_cone(
         return None;
     }
     let pose = crate::lower::sensor_pose(scenario, index, &scenario.start()).ok()?;
-    ViewRegion::new(&pose, sensor.width_px, sensor.height_px, range).map(|r| r.inward_normals())
+    ViewRegion::new(&pose, sensor.width_px, sensor.height_px, range)
+        .and_then(|r| r.inward_normals())
 }
 
 /// The distance from `p` to the farthest corner of the box `[low, high]`.

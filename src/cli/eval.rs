@@ -197,7 +197,7 @@ fn s_display(scenario: &Scenario, s: &[f64]) -> Map<String, Value> {
 /// The JSON object of one evaluation: `J`, `so`, `uo`, `penalty`, `s`
 /// (display units), `coverage`, `weighting`, `model`, `sensors`.
 pub fn evaluation_json(scenario: &Scenario, evaluation: &Evaluation) -> Value {
-    json!({
+    let mut out = json!({
         "J": evaluation.j,
         "so": evaluation.so,
         "uo": evaluation.uo,
@@ -207,7 +207,47 @@ pub fn evaluation_json(scenario: &Scenario, evaluation: &Evaluation) -> Value {
         "weighting": evaluation.weighting,
         "model": evaluation.model,
         "sensors": evaluation.sensors,
-    })
+    });
+    if !evaluation.safety.is_empty() || !evaluation.safety_unchecked.is_empty() {
+        out["safety"] = json!({
+            "standard": "ISO 13855",
+            "guards": evaluation.safety,
+            "unchecked": evaluation.safety_unchecked,
+        });
+    }
+    out
+}
+
+/// The ISO 13855 distances of an evaluation's scanners and light curtains,
+/// one line each ("" without any).
+pub fn safety_text(evaluation: &Evaluation) -> String {
+    let mut out = String::new();
+    if evaluation.safety.is_empty() && evaluation.safety_unchecked.is_empty() {
+        return out;
+    }
+    out += "safety distances (ISO 13855):\n";
+    for f in &evaluation.safety {
+        let verdict = if f.ok() { "ok" } else { "NOT MET" };
+        let what = match f.covered {
+            Some(covered) => format!(
+                "scanner, fields cover {} % of the floor within S of the robot's reach",
+                crate::prob::standards::percent_down(covered)
+            ),
+            None => format!(
+                "light curtain, {:.0} mm from the robot's reach",
+                f.reach_m * 1e3
+            ),
+        };
+        out += &format!(
+            "  {}: {what}; S = {:.0} mm: {verdict}\n",
+            f.sensor,
+            f.required_m * 1e3
+        );
+    }
+    for u in &evaluation.safety_unchecked {
+        out += &format!("  {}: not checked ({})\n", u.sensor, u.reason);
+    }
+    out
 }
 
 /// The text report of one evaluation.
@@ -243,6 +283,7 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
         100.0 * c.unviewed
     );
     out += &format!("model: {}\n", e.model.label());
+    out += &safety_text(e);
     out += &crate::cli::common::sensors_text(&e.sensors);
     out
 }

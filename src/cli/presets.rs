@@ -28,18 +28,16 @@ pub fn run(args: Args) -> ExitCode {
 pub fn table() -> String {
     let mut out = String::from(
         "Sensor presets (`preset NAME` in a sensor block; the block's own fields override them).\n\
-         Presets give no depth resolution: write `resolution` for a depth sensor.\n\n",
+         Presets give no depth resolution: write `resolution` for a depth sensor. A light\n\
+         curtain's length (`beams`) and emitter-receiver distance (`range`) are the\n\
+         installation's.\n\n",
     );
     for p in PRESETS {
         out.push_str(&format!(
-            "{:<26} {:>4} x {:<4} px  {:>5} x {:<5} deg  {} .. {} m\n    {}\n    source: {}\n    notes: {}\n",
+            "{:<26} {:<8} {}\n    {}\n    source: {}\n    notes: {}\n",
             p.name,
-            p.width_px,
-            p.height_px,
-            crate::check::format_number(p.fov_h_deg),
-            crate::check::format_number(p.fov_v_deg),
-            crate::check::format_number(p.range_m.0),
-            crate::check::format_number(p.range_m.1),
+            p.kind,
+            p.figures(),
             p.description,
             p.source,
             p.notes

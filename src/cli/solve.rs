@@ -190,10 +190,9 @@ pub fn scenario_context(scenario: &Scenario) -> Vec<ContextEntry> {
         .params
         .iter()
         .map(|p| {
-            let unit = match p.dimension {
-                crate::ir::Dimension::None => "",
-                crate::ir::Dimension::Length => " m",
-                crate::ir::Dimension::Angle => " rad",
+            let unit = match crate::units::si_symbol(p.dimension) {
+                "" => String::new(),
+                symbol => format!(" {symbol}"),
             };
             format!("{} = {}{unit}", p.name, p.start)
         })
@@ -1012,6 +1011,11 @@ pub fn result_table(
             resolution(coarse),
             resolution(scenario),
         ));
+    }
+    for line in crate::cli::eval::safety_text(evaluation).lines() {
+        out.push_str("  ");
+        out.push_str(line);
+        out.push('\n');
     }
     out.push('\n');
     for line in crate::cli::common::sensors_text(&evaluation.sensors).lines() {

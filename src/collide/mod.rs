@@ -207,19 +207,25 @@ impl SensorView {
         self.width_px as usize * self.height_px as usize
     }
 
-    /// The unit world direction of pixel `(u, v)`'s central ray,
-    /// `R K^-1 (u + 0.5, v + 0.5, 1)` normalised (the same bits as
-    /// `row_rays(v).at(u)`, which the renderers use).
+    /// The unit world direction of pixel `(u, v)`'s central ray (the same
+    /// bits as `row_rays(v).at(u)`, which the renderers use).
     #[inline]
     pub fn ray(&self, u: u32, v: u32) -> Option<Vec3> {
         self.row_rays(v).at(u)
     }
 
-    /// The parts of the pixel rays of row `v` that do not depend on u:
-    /// `R K^-1 (u + 0.5, v + 0.5, 1) = base + (u + 0.5) step`.
+    /// The rays of image row `v`: for a pinhole, the parts of
+    /// `R K^-1 (u + 0.5, v + 0.5, 1) = base + (u + 0.5) step` that do not
+    /// depend on u; scanners and curtains ask the pose for each ray.
     #[inline]
-    pub fn row_rays(&self, v: u32) -> RowRays {
-        let k = &self.pose.k;
+    pub fn row_rays(&self, v: u32) -> RowRays<'_> {
+        let Some(k) = self.pose.projection.k() else {
+            return RowRays {
+                pose: &self.pose,
+                v: v as f64 + 0.5,
+                pinhole: None,
+            };
+        };
         let r = &self.pose.rotation;
         let y = (v as f64 + 0.5 - k[1][2]) / k[1][1];
         let x0 = (-k[0][2] - k[0][1] * y) / k[0][0];
@@ -227,20 +233,33 @@ impl SensorView {
         let column = |c: usize| [r[0][c], r[1][c], r[2][c]];
         let (c0, c1, c2) = (column(0), column(1), column(2));
         RowRays {
-            base: std::array::from_fn(|a| c1[a] * y + c2[a] + c0[a] * x0),
-            step: std::array::from_fn(|a| c0[a] * inv_fx),
+            pose: &self.pose,
+            v: v as f64 + 0.5,
+            pinhole: Some((
+                std::array::from_fn(|a| c1[a] * y + c2[a] + c0[a] * x0),
+                std::array::from_fn(|a| c0[a] * inv_fx),
+            )),
         }
     }
 
+    /// The image point `(u, v)` (pixel units) and the depth of a world
+    /// point (its distance to the focal centre, or along the beam for a
+    /// light curtain); `None` when it is behind a pinhole or between a
+    /// scanner's planes. The point is in pixel `(floor(u), floor(v))` when
+    /// that is in the image.
+    pub fn locate(&self, point_m: Vec3) -> Option<(f64, f64, f64)> {
+        self.pose.locate(point_m)
+    }
+
     /// The image point `(u, v)` (pixel units) and the optical-axis
-    /// coordinate z of a world point; `None` when it is not in front of the
-    /// sensor.
+    /// coordinate z of a world point seen by a pinhole; `None` when it is
+    /// not in front of the sensor, and for scanners and curtains.
     pub fn project(&self, point_m: Vec3) -> Option<(f64, f64, f64)> {
+        let k = self.pose.projection.k()?;
         let p = mat_t_vec(&self.pose.rotation, sub(point_m, self.pose.position_m));
         if !(p[2] > 1e-9) {
             return None;
         }
-        let k = &self.pose.k;
         let (x, y) = (p[0] / p[2], p[1] / p[2]);
         Some((
             k[0][0] * x + k[0][1] * y + k[0][2],
@@ -286,17 +305,33 @@ impl SensorView {
 
 /// The rays of one image row (see `SensorView::row_rays`).
 #[derive(Debug, Clone, Copy)]
-pub struct RowRays {
-    pub base: Vec3,
-    pub step: Vec3,
+pub struct RowRays<'a> {
+    pose: &'a crate::lower::SensorPose,
+    /// The row's image coordinate, `v + 0.5`.
+    v: f64,
+    /// A pinhole's `base` and `step`.
+    pinhole: Option<(Vec3, Vec3)>,
 }
 
-impl RowRays {
+impl RowRays<'_> {
     /// The unit direction of pixel `u` of the row.
     #[inline]
     pub fn at(&self, u: u32) -> Option<Vec3> {
+        self.ray(u).map(|(_, dir)| dir)
+    }
+
+    /// The origin and unit direction of pixel `u`'s ray: the focal centre
+    /// but for a light curtain's beams, which start along its emitter.
+    #[inline]
+    pub fn ray(&self, u: u32) -> Option<(Vec3, Vec3)> {
         let t = u as f64 + 0.5;
-        crate::lower::geom::normalize(std::array::from_fn(|a| self.base[a] + t * self.step[a]))
+        match self.pinhole {
+            Some((base, step)) => Some((
+                self.pose.position_m,
+                crate::lower::geom::normalize(std::array::from_fn(|a| base[a] + t * step[a]))?,
+            )),
+            None => self.pose.ray(t, self.v),
+        }
     }
 }
 
@@ -403,5 +438,56 @@ mod tests {
         assert_eq!(view.depth_code(0.3399), 2);
         assert_eq!(view.depth_code(0.34), 3);
         assert_eq!(view.code_depth_m(3), 0.3 + 2.0 * 0.02);
+    }
+
+    /// Scanners and curtains: the renderers' rays are the lowering's, bit
+    /// for bit, origins included, and a point on a ray locates in its
+    /// pixel.
+    #[test]
+    fn fan_and_curtain_rays_agree_with_the_lowering() {
+        use crate::ir::Projection;
+        let mut scenario = crate::lower::testing::scenario([0.0; 3], [3.0, 3.0, 2.0], 0.1);
+        let mut fan = crate::lower::testing::sensor(
+            "fan",
+            SensorKind::Depth,
+            90,
+            2,
+            [1.5, 1.5, 0.3],
+            [3.0, 1.5, 0.3],
+        );
+        fan.projection = Projection::Fan {
+            elevations_rad: vec![0.0, 0.05],
+        };
+        fan.fov_h_rad = 4.0;
+        fan.fov_v_rad = 0.01;
+        let mut curtain = crate::lower::testing::sensor(
+            "curtain",
+            SensorKind::Presence,
+            20,
+            1,
+            [0.5, 1.0, 0.1],
+            [2.5, 1.0, 0.1],
+        );
+        curtain.projection = Projection::Parallel {
+            length_m: 1.0,
+            thickness_m: 0.05,
+        };
+        curtain.range_m = Some((0.0, 2.0));
+        scenario.sensors = vec![fan, curtain];
+        for index in 0..2 {
+            let view = SensorView::new(&scenario, index, &[]).unwrap();
+            let pose = crate::lower::sensor_pose(&scenario, index, &[]).unwrap();
+            for v in 0..view.height_px {
+                for u in 0..view.width_px {
+                    let ours = view.row_rays(v).ray(u).unwrap();
+                    let theirs = pose.ray(u as f64 + 0.5, v as f64 + 0.5).unwrap();
+                    assert_eq!(ours, theirs);
+                    let point = std::array::from_fn(|a| ours.0[a] + 1.3 * ours.1[a]);
+                    let (pu, pv, depth) = view.locate(point).unwrap();
+                    assert_eq!((pu as u32, pv as u32), (u, v));
+                    assert!((depth - 1.3).abs() < 1e-9);
+                }
+            }
+        }
     }
 }

@@ -68,9 +68,13 @@ impl PixelBox {
 /// The pixels whose central ray may meet `shape`: the projection of the
 /// corners of its world bounding box (a convex set in front of the sensor
 /// projects into the hull of its corners' images), widened by one pixel.
-/// The whole image when the box reaches behind the sensor; empty when it is
-/// wholly behind.
+/// The whole image when the box reaches behind the sensor, and for
+/// scanners and curtains; empty when it is wholly behind.
 pub fn pixel_box(view: &SensorView, shape: &Shape) -> PixelBox {
+    if view.pose.projection.k().is_none() {
+        // A scanner's or a curtain's few thousand beams are all tried.
+        return PixelBox::full(view);
+    }
     let (lo, hi) = bounding_box(shape);
     let mut u_range = (f64::INFINITY, f64::NEG_INFINITY);
     let mut v_range = (f64::INFINITY, f64::NEG_INFINITY);
@@ -269,12 +273,13 @@ pub fn static_layer(view: &SensorView, scene: &Scene) -> StaticLayer {
                 if !on_row.iter().any(|&i| boxes[i].contains(u, v)) {
                     continue;
                 }
-                let Some(dir) = rays.at(u) else { continue };
+                let Some((origin, dir)) = rays.ray(u) else {
+                    continue;
+                };
                 for &i in on_row.iter() {
                     if boxes[i].contains(u, v)
-                        && let Some(hit) = castables[i]
-                            .interval(view.pose.position_m, dir)
-                            .and_then(|h| h.forward())
+                        && let Some(hit) =
+                            castables[i].interval(origin, dir).and_then(|h| h.forward())
                         && hit.t_in < view.range_max_m
                         && (hit.t_in < *depth || (hit.t_in == *depth && !is_mounting(i)))
                     {
@@ -350,16 +355,14 @@ pub fn obstacle_map_over(view: &SensorView, scene: &Scene, layer: &StaticLayer) 
                     };
                     // The ray is computed only for pixels some box holds.
                     if on_row.iter().any(|&i| boxes[i].contains(u32_u, v))
-                        && let Some(dir) = rays.at(u32_u)
+                        && let Some((origin, dir)) = rays.ray(u32_u)
                     {
                         for &i in on_row.iter() {
                             if !boxes[i].contains(u32_u, v) {
                                 continue;
                             }
-                            let Some(hit) = classes[i]
-                                .1
-                                .interval(view.pose.position_m, dir)
-                                .and_then(|h| h.forward())
+                            let Some(hit) =
+                                classes[i].1.interval(origin, dir).and_then(|h| h.forward())
                             else {
                                 continue;
                             };
@@ -467,15 +470,14 @@ impl BodyRays {
         &self,
         view: &SensorView,
         on_row: &[usize],
-        rays: &super::RowRays,
+        rays: &super::RowRays<'_>,
         u: u32,
         v: u32,
     ) -> Option<f64> {
         if !on_row.iter().any(|&i| self.boxes[i].contains(u, v)) {
             return None;
         }
-        let dir = rays.at(u)?;
-        let origin = view.pose.position_m;
+        let (origin, dir) = rays.ray(u)?;
         let mut deepest: Option<f64> = None;
         for &i in on_row {
             if !self.boxes[i].contains(u, v) {

@@ -32,14 +32,13 @@ pub const NOT_CLEARED_DARK: u8 = 2;
 
 /// The class of world point `point_m` for one sensor.
 pub fn classify_point(view: &SensorView, obstacle: &ObstacleMap, point_m: crate::ir::Vec3) -> u8 {
-    let Some((u, v, _)) = view.project(point_m) else {
+    let Some((u, v, depth_m)) = view.locate(point_m) else {
         return DARK;
     };
     if !(u >= 0.0 && v >= 0.0 && u < view.width_px as f64 && v < view.height_px as f64) {
         return DARK;
     }
     let pixel = v as usize * view.width_px as usize + u as usize;
-    let depth_m = crate::lower::geom::norm(crate::lower::geom::sub(point_m, view.pose.position_m));
     if !view.in_window(depth_m) {
         return DARK;
     }

@@ -4,7 +4,6 @@
 //! the reference forms derived from it (the faer matrix A, the row labels,
 //! the seen vector E).
 
-use super::geom::{mat_vec, normalize};
 use super::packet::{LANES, Packet, PacketOut};
 use super::traverse::{GridAxes, Ray, traverse, visit_bound};
 use super::{Grid, Incidence, SensorPose};
@@ -20,6 +19,11 @@ pub struct RangeAndSlices {
     pub slice_m: f64,
     /// k x k sub-rays per pixel.
     pub subrays: u32,
+    /// How the slices widen with depth: slice i spans `[b_i, b_i+1)` with
+    /// `b_0 = range_min` and `b_i+1 = b_i + slice_m + growth b_i` (0: every
+    /// slice `slice_m` wide). A depth sensor's noise as its datasheet
+    /// states it, "a + b % of the distance".
+    pub growth: f64,
 }
 
 impl RangeAndSlices {
@@ -37,25 +41,51 @@ impl RangeAndSlices {
             range_max_m,
             slice_m,
             subrays: sensor.subrays.max(1),
+            growth: if sensor.slice_growth > 0.0 && sensor.slice_growth.is_finite() {
+                sensor.slice_growth
+            } else {
+                0.0
+            },
         }
     }
 
     /// The depth bin of a centre depth.
     #[inline(always)]
     pub fn bin(&self, depth_m: f64) -> u32 {
+        if self.growth > 0.0 {
+            return self.growing_bin(depth_m);
+        }
         // The quotient is non-negative for a depth in range, so the
         // saturating cast is the floor (and needs no call to `floor`).
         ((depth_m - self.range_min_m) / self.slice_m) as u32
     }
+
+    /// The bin of a depth when slices widen: with `c = slice_m / growth`,
+    /// `b_i + c = (b_0 + c) (1 + growth)^i`, so the bin is the floor of
+    /// `ln((depth + c) / (b_0 + c)) / ln(1 + growth)`.
+    fn growing_bin(&self, depth_m: f64) -> u32 {
+        let c = self.slice_m / self.growth;
+        let ratio = (depth_m + c) / (self.range_min_m + c);
+        (ratio.ln() / self.growth.ln_1p()) as u32
+    }
+
+    /// The near end of bin `bin`, `b_bin` (the inverse of `bin`).
+    pub fn bin_start_m(&self, bin: u32) -> f64 {
+        if self.growth > 0.0 {
+            let c = self.slice_m / self.growth;
+            (self.range_min_m + c) * (f64::from(bin) * self.growth.ln_1p()).exp() - c
+        } else {
+            self.range_min_m + f64::from(bin) * self.slice_m
+        }
+    }
 }
 
 /// The unit world direction of the ray through image point `(u, v)` (pixel
-/// units, pixel centres at `+0.5`): `R K^-1 (u, v, 1)`, normalised.
+/// units, pixel centres at `+0.5`): for a pinhole `R K^-1 (u, v, 1)`,
+/// normalised; see `projection` for the other kinds, whose rays may also
+/// start elsewhere than the focal centre (`SensorPose::ray`).
 pub fn ray_direction(pose: &SensorPose, u: f64, v: f64) -> Option<Vec3> {
-    let k = &pose.k;
-    let y = (v - k[1][2]) / k[1][1];
-    let x = (u - k[0][2] - k[0][1] * y) / k[0][0];
-    normalize(mat_vec(&pose.rotation, [x, y, 1.0]))
+    pose.ray(u, v).map(|(_, dir)| dir)
 }
 
 /// The image points of the sub-rays of pixel `(u, v)`: `k x k` points at
@@ -116,13 +146,22 @@ fn pixel_entries(
     let (t_lo, t_hi) = traversal_window(grid, range);
     let nx = grid.dims[0];
     let nxy = grid.dims[0] * grid.dims[1];
-    let [sq_x, sq_y, sq_z] = squares;
     let window = DepthWindow::new(range);
+    // Parallel beams start at their own points: depths are measured from
+    // the pixel's own origin (that of its central ray).
+    let own;
+    let [sq_x, sq_y, sq_z] = match pixel_origin(pose, u, v) {
+        Some(origin) => {
+            own = squared_offsets(axes, origin);
+            &own
+        }
+        None => squares,
+    };
     for (pu, pv) in subray_points(u, v, range.subrays) {
-        let Some(dir) = ray_direction(pose, pu, pv) else {
+        let Some((origin, dir)) = pose.ray(pu, pv) else {
             continue;
         };
-        let ray = Ray::new(pose.position_m, dir);
+        let ray = Ray::new(origin, dir);
         traverse(axes, &ray, t_lo, t_hi, |ix, iy, iz, chord_m| {
             let depth_sq = sq_x[ix] + sq_y[iy] + sq_z[iz];
             if window.holds(depth_sq) {
@@ -174,6 +213,16 @@ fn pixel_entries(
             entry.chord_m *= per_ray;
         }
     }
+}
+
+/// The origin of pixel `(u, v)`'s central ray when the pixels' rays do
+/// not all start at the focal centre (parallel beams); `None` otherwise.
+fn pixel_origin(pose: &SensorPose, u: u32, v: u32) -> Option<Vec3> {
+    if pose.projection.shares_origin() {
+        return None;
+    }
+    pose.ray(u as f64 + 0.5, v as f64 + 0.5)
+        .map(|(origin, _)| origin)
 }
 
 /// The range test `range_min <= sqrt(depth_sq) < range_max` on squared
@@ -277,27 +326,21 @@ fn pixel_count(
     (u, v): (u32, u32),
     scratch: &mut Vec<Entry>,
 ) -> u32 {
-    if range.subrays > 1 {
+    if range.subrays > 1 || !pose.projection.shares_origin() {
         scratch.clear();
         pixel_entries(axes, grid, pose, range, squares, (u, v), scratch);
         return scratch.len() as u32;
     }
     let (t_lo, t_hi) = traversal_window(grid, range);
     let [sq_x, sq_y, sq_z] = squares;
-    let Some(dir) = ray_direction(pose, u as f64 + 0.5, v as f64 + 0.5) else {
+    let Some((origin, dir)) = pose.ray(u as f64 + 0.5, v as f64 + 0.5) else {
         return 0;
     };
     let window = DepthWindow::new(range);
     let mut count = 0u32;
-    traverse(
-        axes,
-        &Ray::new(pose.position_m, dir),
-        t_lo,
-        t_hi,
-        |ix, iy, iz, _| {
-            count += window.holds(sq_x[ix] + sq_y[iy] + sq_z[iz]) as u32;
-        },
-    );
+    traverse(axes, &Ray::new(origin, dir), t_lo, t_hi, |ix, iy, iz, _| {
+        count += window.holds(sq_x[ix] + sq_y[iy] + sq_z[iz]) as u32;
+    });
     count
 }
 
@@ -543,9 +586,9 @@ pub fn lower_into(
             (0..width)
                 .map(|u| {
                     subray_points(u, v, range.subrays)
-                        .filter_map(|(pu, pv)| ray_direction(pose, pu, pv))
-                        .map(|dir| {
-                            visit_bound(axes, &Ray::new(pose.position_m, dir), t_lo, t_hi) as u64
+                        .filter_map(|(pu, pv)| pose.ray(pu, pv))
+                        .map(|(origin, dir)| {
+                            visit_bound(axes, &Ray::new(origin, dir), t_lo, t_hi) as u64
                         })
                         .sum::<u64>()
                         .min(out.n_cells as u64)
@@ -763,7 +806,7 @@ mod tests {
             end in any::<bool>(),
             ulps in -64i64..64,
         ) {
-            let range = RangeAndSlices { range_min_m, range_max_m: range_min_m + length_m, slice_m: 0.02, subrays: 1 };
+            let range = RangeAndSlices { range_min_m, range_max_m: range_min_m + length_m, slice_m: 0.02, subrays: 1, growth: 0.0 };
             let window = DepthWindow::new(&range);
             let edge = if end { range.range_max_m } else { range.range_min_m };
             let edge_sq = edge * edge;
@@ -771,6 +814,54 @@ mod tests {
             let depth_m = depth_sq.sqrt();
             prop_assert_eq!(window.holds(depth_sq), range.range_min_m <= depth_m && depth_m < range.range_max_m);
         }
+    }
+
+    proptest! {
+        /// Widening slices: the closed form of `bin` agrees with walking
+        /// the boundaries `b_i+1 = b_i + slice + growth b_i` one by one,
+        /// and `bin_start_m` inverts it.
+        #[test]
+        fn widening_slices_bin_as_the_boundaries_say(
+            range_min_m in 0.0f64..1.0,
+            slice_m in 0.002f64..0.05,
+            growth in 0.0001f64..0.05,
+            depth_m in 0.0f64..6.0,
+        ) {
+            let range = RangeAndSlices { range_min_m, range_max_m: 7.0, slice_m, subrays: 1, growth };
+            let depth_m = range_min_m + depth_m;
+            let mut b = range_min_m;
+            let mut bin = 0u32;
+            while b + slice_m + growth * b <= depth_m {
+                b += slice_m + growth * b;
+                bin += 1;
+            }
+            // Away from a boundary (by more than rounding), the two agree.
+            let next = b + slice_m + growth * b;
+            if depth_m - b > 1e-9 && next - depth_m > 1e-9 {
+                prop_assert_eq!(range.bin(depth_m), bin);
+            }
+            prop_assert!((range.bin_start_m(bin) - b).abs() < 1e-9 * (1.0 + b));
+        }
+    }
+
+    #[test]
+    fn widening_slices_widen_and_none_is_uniform() {
+        let flat = RangeAndSlices {
+            range_min_m: 0.5,
+            range_max_m: 5.0,
+            slice_m: 0.02,
+            subrays: 1,
+            growth: 0.0,
+        };
+        assert_eq!(flat.bin(0.5 + 0.02 * 10.5), 10);
+        let wide = RangeAndSlices {
+            growth: 0.01,
+            ..flat
+        };
+        // Slice widths grow: 2 cm + 1 % of the depth.
+        let width = |i: u32| wide.bin_start_m(i + 1) - wide.bin_start_m(i);
+        assert!((width(0) - (0.02 + 0.01 * 0.5)).abs() < 1e-12);
+        assert!(width(50) > width(0) * 1.5);
     }
 
     #[test]

@@ -97,8 +97,10 @@ pub struct SensorPose {
     /// World-from-sensor rotation; its columns are the sensor's x (right),
     /// y (down) and z (optical axis) in world coordinates.
     pub rotation: Mat3,
-    /// Intrinsics: pixel (u, v) has its centre at (u + 0.5, v + 0.5).
-    pub k: Mat3,
+    /// How the pixels make rays (pixel (u, v) has its centre at
+    /// (u + 0.5, v + 0.5)): the intrinsics K of a pinhole, a scanner's fan
+    /// or a light curtain's parallel beams (`projection.rs`).
+    pub projection: PixelRays,
 }
 
 /// The incidence of cells in the depth slices of one sensor at one pose, in
@@ -148,6 +150,7 @@ pub mod obstacle;
 pub mod overlap;
 pub mod packet;
 pub mod pose;
+pub mod projection;
 pub mod raycast;
 pub mod robot;
 pub mod shape;
@@ -158,6 +161,7 @@ pub mod view;
 pub use incidence::{lower_sensor, ray_direction};
 pub use matrix::SliceRow;
 pub use pose::{PoseError, sensor_pose, separation_penalty};
+pub use projection::{PixelRays, locate, pixel_ray};
 
 /// The priors of a scenario on its grid: P_O from the obstacles and
 /// occupancy, P_R by sampling the robot (0 everywhere without a robot, whose

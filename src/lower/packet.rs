@@ -143,7 +143,12 @@ impl Packet {
         range: &RangeAndSlices,
         window: (f64, f64),
     ) -> Option<Packet> {
-        if !available_kernels().contains(&unit) || range.subrays != 1 {
+        // One focal centre for every lane, and bins of one width.
+        if !available_kernels().contains(&unit)
+            || range.subrays != 1
+            || range.growth != 0.0
+            || !pose.projection.shares_origin()
+        {
             return None;
         }
         let n_cells = grid.n_cells();

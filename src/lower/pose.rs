@@ -4,7 +4,9 @@
 
 use super::SensorPose;
 use super::geom::{add, circle_axes, cross, from_columns, norm, normalize, scale, sub};
-use crate::ir::{Mount, Objective, Orientation, Scenario, Sensor, Vec3};
+use super::projection::PixelRays;
+use crate::ir::{Mount, Objective, Orientation, Projection, Scenario, Sensor, Vec3};
+use std::f64::consts::PI;
 
 /// Why a sensor has no pose at some s.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -86,7 +88,7 @@ pub fn sensor_pose(
             return Ok(SensorPose {
                 position_m,
                 rotation: pan_tilt_roll(pan, tilt, roll),
-                k: intrinsics(sensor)?,
+                projection: pixel_rays(sensor)?,
             });
         }
     };
@@ -94,7 +96,7 @@ pub fn sensor_pose(
     Ok(SensorPose {
         position_m,
         rotation,
-        k: intrinsics(sensor)?,
+        projection: pixel_rays(sensor)?,
     })
 }
 
@@ -128,6 +130,60 @@ pub fn rotation_from_axis_and_up(axis: Vec3, up: Vec3) -> crate::ir::Mat3 {
         .unwrap_or([1.0, 0.0, 0.0]);
     let down = cross(axis, right);
     from_columns(right, down, axis)
+}
+
+/// How the sensor's pixels make rays (`projection.rs`): K for a pinhole;
+/// a fan's first azimuth and angular step from its range and beam count;
+/// parallel beams' spacing from the emitter's length and beam count.
+pub fn pixel_rays(sensor: &Sensor) -> Result<PixelRays, PoseError> {
+    let bad = |what| PoseError::BadIntrinsics {
+        sensor: sensor.name.clone(),
+        what,
+    };
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    match &sensor.projection {
+        Projection::Pinhole => Ok(PixelRays::Pinhole {
+            k: intrinsics(sensor)?,
+        }),
+        Projection::Fan { elevations_rad } => {
+            let range = sensor.fov_h_rad;
+            if sensor.width_px == 0 || !(positive(range) && range <= 2.0 * PI + 1e-12) {
+                return Err(bad(
+                    "the scan's beams and angular range (up to a full turn)",
+                ));
+            }
+            if elevations_rad.is_empty()
+                || elevations_rad.len() != sensor.height_px as usize
+                || !elevations_rad
+                    .iter()
+                    .all(|e| e.is_finite() && e.abs() < PI / 2.0)
+                || !positive(sensor.fov_v_rad)
+            {
+                return Err(bad("the scan planes and the beam height"));
+            }
+            Ok(PixelRays::Fan {
+                first_rad: -0.5 * range,
+                step_rad: range / f64::from(sensor.width_px),
+                elevations_rad: elevations_rad.clone(),
+                beam_rad: sensor.fov_v_rad,
+            })
+        }
+        Projection::Parallel {
+            length_m,
+            thickness_m,
+        } => {
+            if sensor.width_px == 0 || sensor.height_px != 1 || !positive(*length_m) {
+                return Err(bad("the curtain's beams and length"));
+            }
+            if !positive(*thickness_m) {
+                return Err(bad("the beams' thickness"));
+            }
+            Ok(PixelRays::Parallel {
+                spacing_m: length_m / f64::from(sensor.width_px),
+                thickness_m: *thickness_m,
+            })
+        }
+    }
 }
 
 /// K from the image size and the fields of view.
@@ -259,7 +315,7 @@ mod tests {
     /// Projects a world point with K [R^T | -R^T F].
     fn project(pose: &SensorPose, point_m: Vec3) -> (f64, f64) {
         let local = crate::lower::geom::mat_t_vec(&pose.rotation, sub(point_m, pose.position_m));
-        let image = mat_vec(&pose.k, local);
+        let image = mat_vec(pose.projection.k().unwrap(), local);
         (image[0] / image[2], image[1] / image[2])
     }
 
@@ -283,8 +339,8 @@ mod tests {
         let fx = 320.0 / (sensor.fov_h_rad / 2.0).tan();
         let fy = 240.0 / (sensor.fov_v_rad / 2.0).tan();
         assert_eq!(
-            pose.k,
-            [[fx, 0.0, 320.0], [0.0, fy, 240.0], [0.0, 0.0, 1.0]]
+            pose.projection.k(),
+            Some(&[[fx, 0.0, 320.0], [0.0, fy, 240.0], [0.0, 0.0, 1.0]])
         );
         // The corner ray of the image makes half the horizontal fov with the axis in x.
         let (u_edge, _) = project(

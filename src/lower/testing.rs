@@ -3,8 +3,8 @@
 //! end. Not used by the compiler itself.
 
 use crate::ir::{
-    Affine, Axis, Body, Elementary, Joint, JointKind, Mount, Objective, Orientation, Robot,
-    Sampling, Scenario, Sensor, SensorKind, SolverSettings, Vec3, Workcell,
+    Affine, Axis, Body, Elementary, Joint, JointKind, Mount, Objective, Orientation, Projection,
+    Robot, Sampling, Scenario, Sensor, SensorKind, SolverSettings, Vec3, Workcell,
 };
 
 /// An empty scenario over the box `min_m..max_m` with cells of `cell_m`.
@@ -41,6 +41,7 @@ pub fn sensor(
     Sensor {
         name: name.into(),
         kind,
+        projection: Projection::Pinhole,
         width_px,
         height_px,
         fov_h_rad: 58f64.to_radians(),
@@ -54,6 +55,9 @@ pub fn sensor(
             SensorKind::Presence => None,
         },
         slice_m: 0.02,
+        slice_growth: 0.0,
+        response_s: None,
+        detection_m: None,
         slice_declared: true,
         subrays: 1,
         mount: Mount::Point {
@@ -145,6 +149,7 @@ pub fn arm_3r(base_m: Vec3, h0: f64, l1: f64, l2: f64, radius_m: f64, counts: [u
             },
         ],
         padding_m: 0.0,
+        stopping_s: None,
         mounted_on: Vec::new(),
         sampling: Sampling::Grid {
             counts: counts.to_vec(),

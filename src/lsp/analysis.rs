@@ -151,11 +151,13 @@ pub fn quantity_hover(number: f64, unit: Option<&str>) -> String {
     match unit.and_then(units::unit) {
         Some(u) => {
             let si = number * u.to_si;
-            let (name, si_unit) = match u.dimension {
-                Dimension::Length => ("length", "m"),
-                Dimension::Angle => ("angle", "rad"),
-                Dimension::None => ("number", ""),
+            let name = match u.dimension {
+                Dimension::Length => "length",
+                Dimension::Angle => "angle",
+                Dimension::Time => "time",
+                Dimension::None => "number",
             };
+            let si_unit = units::si_symbol(u.dimension);
             format!("{name}: `{number} {}` = `{si} {si_unit}`", u.name)
         }
         None => format!(
@@ -322,10 +324,9 @@ pub fn name_hover(declaration: &Declaration, checked: &Checked) -> String {
         .and_then(|s| s.params.iter().find(|p| &p.name == name))
         .filter(|_| declaration.kind == "parameter")
     {
-        let unit = match param.dimension {
-            Dimension::Length => " m",
-            Dimension::Angle => " rad",
-            Dimension::None => "",
+        let unit = match units::si_symbol(param.dimension) {
+            "" => String::new(),
+            symbol => format!(" {symbol}"),
         };
         out.push_str(&format!(
             " in [{}{unit}, {}{unit}], start {}{unit}",

@@ -13,7 +13,12 @@ pub const SENSOR_SEES_NOTHING: &str = "cell::eval::sensor_sees_nothing";
 
 /// Every code of this module, for docs/diagnostics.md (a test keeps the
 /// two in step).
-pub const CODES: &[&str] = &[PAPER_MODEL_SATURATES, SENSOR_SEES_NOTHING];
+pub const CODES: &[&str] = &[
+    PAPER_MODEL_SATURATES,
+    SENSOR_SEES_NOTHING,
+    crate::prob::standards::SAFETY_DISTANCE,
+    crate::prob::standards::SAFETY_UNCHECKED,
+];
 
 /// The share of the robot-weighted volume with P_GA above
 /// `cost::SATURATED_P_GA` beyond which the paper's union aggregation is
@@ -22,6 +27,9 @@ pub const SATURATION_SHARE: f64 = 0.5;
 
 /// The warnings an evaluation of `scenario` calls for:
 ///
+/// - a scanner or light curtain nearer to the robot's reach than ISO
+///   13855's minimum distance, or whose distance cannot be checked
+///   (`standards`);
 /// - a sensor that sees no cell at the evaluated placement (it looks away
 ///   from the work cell, or the cell is out of its range): it adds nothing
 ///   to J, and a search cannot tell its placements apart;
@@ -33,6 +41,11 @@ pub const SATURATION_SHARE: f64 = 0.5;
 pub fn evaluation_warnings(scenario: &Scenario, evaluation: &Evaluation) -> Vec<Diagnostic> {
     let objective = &scenario.objective;
     let mut out = sensors_seeing_nothing(scenario, evaluation);
+    out.extend(crate::prob::standards::diagnostics(
+        scenario,
+        &evaluation.safety,
+        &evaluation.safety_unchecked,
+    ));
     let saturated = evaluation.coverage.saturated;
     if objective.model == Model::Paper
         && objective.aggregate == Aggregate::Union

@@ -173,6 +173,13 @@ pub struct Evaluation {
     /// The parameters, SI units, declaration order.
     pub s: Vec<f64>,
     pub sensors: Vec<SensorPlacement>,
+    /// ISO 13855's distances of the scanners and light curtains
+    /// (`standards`); empty when there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub safety: Vec<crate::prob::standards::SafetyFinding>,
+    /// The guards whose distance could not be checked, and why.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub safety_unchecked: Vec<crate::prob::standards::Unchecked>,
     #[serde(skip)]
     pub timings: Timings,
 }
@@ -235,6 +242,9 @@ pub struct Evaluator {
     /// Per sensor: the indices of the parameters its pose depends on.
     params_used: Vec<Vec<usize>>,
     caches: Vec<Mutex<SensorCache>>,
+    /// The robot's reach and the obstacles for ISO 13855's distances, when
+    /// the scenario has scanners or light curtains.
+    safety: Option<crate::prob::standards::Safety>,
     evaluations: AtomicUsize,
     lowerings: AtomicUsize,
     cache_hits: AtomicUsize,
@@ -302,6 +312,7 @@ impl Evaluator {
                 .iter()
                 .map(|_| Mutex::new(SensorCache::default()))
                 .collect(),
+            safety: crate::prob::standards::Safety::new(scenario, &grid, &priors),
             scenario: scenario.clone(),
             grid,
             priors,
@@ -506,7 +517,12 @@ impl Evaluator {
         );
         timings.fuse_s = started.elapsed().as_secs_f64();
         let positions: Vec<Vec3> = poses.iter().map(|p| p.position_m).collect();
-        let penalty = self.lowering.separation_penalty(&positions, objective);
+        let (safety, safety_unchecked) = match &self.safety {
+            Some(safety) => safety.check(&self.scenario, &poses),
+            None => Default::default(),
+        };
+        let penalty = self.lowering.separation_penalty(&positions, objective)
+            + crate::prob::standards::penalty(&safety, objective.safety_weight);
         let placements = sensors
             .iter()
             .zip(&poses)
@@ -531,6 +547,8 @@ impl Evaluator {
             model: objective.model_info(),
             s: s.to_vec(),
             sensors: placements,
+            safety,
+            safety_unchecked,
             timings,
         };
         Ok((evaluation, fields))

@@ -12,6 +12,7 @@ pub mod cost;
 pub mod engine;
 pub mod slices;
 pub mod stage3;
+pub mod standards;
 
 /// The version of the cost model: bump it when J(s) changes for the same
 /// scenario (a new recurrence, another fusion), so that `cellc solve

@@ -40,8 +40,14 @@ pub struct SensorFile {
     pub kind: String,
     pub width: u32,
     pub height: u32,
-    #[serde(rename = "K")]
-    pub k: Mat3,
+    /// A pinhole's intrinsics.
+    #[serde(rename = "K", default, skip_serializing_if = "Option::is_none")]
+    pub k: Option<Mat3>,
+    /// How a scanner's or a light curtain's beams are made (docs/model.md
+    /// section 3): the fan's first azimuth, step, plane elevations and beam
+    /// height, or the beams' spacing and thickness.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beams: Option<crate::lower::PixelRays>,
     /// Columns are the sensor's x (right), y (down), z (optical axis) in the world.
     #[serde(rename = "R_world_from_sensor")]
     pub r_world_from_sensor: Mat3,
@@ -151,7 +157,12 @@ impl SensorFile {
             },
             width: sensor.width_px,
             height: sensor.height_px,
-            k: pose.k,
+            k: pose.projection.k().copied(),
+            beams: pose
+                .projection
+                .k()
+                .is_none()
+                .then(|| pose.projection.clone()),
             r_world_from_sensor: pose.rotation,
             position_m: pose.position_m,
             range_m: (

@@ -376,6 +376,8 @@ pub enum RobotStmt {
     Packages(Vec<Spanned<String>>, Span),
     /// `voxel 5 mm`: the voxel side of the mesh links.
     Voxel(Quantity, Span),
+    /// The stopping time (ISO 13855's t2).
+    Stopping(Quantity, Span),
     /// `task "cycle.csv" share 70%`.
     Task {
         file: Spanned<String>,
@@ -478,8 +480,31 @@ pub enum SensorStmt {
         span: Span,
     },
     Range(Range, Span),
-    Resolution(Quantity, Span),
+    /// The depth resolution, and how much the slices widen with depth, in
+    /// percent of it (`resolution 11 mm + 0.1 %`).
+    Resolution(Quantity, Option<Spanned<String>>, Span),
     Slice(Quantity, Span),
+    /// A laser scanner's fan: angular range, step, beam height, the scan
+    /// planes' elevations.
+    Scan {
+        range: Option<Quantity>,
+        step: Option<Quantity>,
+        beam: Option<Quantity>,
+        planes: Option<Vec<Quantity>>,
+        span: Span,
+    },
+    /// A light curtain's parallel beams: the emitter's length, the beam
+    /// spacing, the beams' thickness.
+    Beams {
+        length: Option<Quantity>,
+        spacing: Option<Quantity>,
+        beam: Option<Quantity>,
+        span: Span,
+    },
+    /// ISO 13855's t1.
+    Response(Quantity, Span),
+    /// ISO 13855's d.
+    Detects(Quantity, Span),
     Subrays(Spanned<String>, Span),
     Mount(Mount, Span),
     Look(Look, Span),
@@ -513,6 +538,12 @@ pub enum ObjectiveStmt {
     /// `model consistent` or `model paper`.
     Model {
         paper: bool,
+        span: Span,
+    },
+    /// `safety warn` or `safety constrain [weight W]`.
+    Safety {
+        constrain: bool,
+        weight: Option<Quantity>,
         span: Span,
     },
 }

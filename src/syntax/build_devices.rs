@@ -159,6 +159,7 @@ impl Builder {
             },
             Rule::packages => RobotStmt::Packages(parts.map(|p| self.string(p)).collect(), span),
             Rule::voxel => RobotStmt::Voxel(self.quantity(next(&mut parts)), span),
+            Rule::stopping => RobotStmt::Stopping(self.quantity(next(&mut parts)), span),
             Rule::task => RobotStmt::Task {
                 file: self.string(next(&mut parts)),
                 share: parts.next().map(|q| self.quantity(q)),
@@ -323,7 +324,56 @@ impl Builder {
                 SensorStmt::Fov { h, v, span }
             }
             Rule::sensor_range => SensorStmt::Range(self.range(next(&mut parts)), span),
-            Rule::resolution => SensorStmt::Resolution(self.quantity(next(&mut parts)), span),
+            Rule::resolution => {
+                let q = self.quantity(next(&mut parts));
+                // The percentage's number, without the `%`.
+                let growth = parts.next().map(|p| {
+                    let mut text = self.text(&p);
+                    text.value = text.value.trim_end_matches('%').trim().to_string();
+                    text
+                });
+                SensorStmt::Resolution(q, growth, span)
+            }
+            Rule::scan => {
+                let (mut range, mut step, mut beam, mut planes) = (None, None, None, None);
+                for p in parts {
+                    match p.as_rule() {
+                        Rule::scan_step => step = Some(self.quantity(next(&mut p.into_inner()))),
+                        Rule::beam_size => beam = Some(self.quantity(next(&mut p.into_inner()))),
+                        Rule::scan_planes => {
+                            planes = Some(p.into_inner().map(|q| self.quantity(q)).collect())
+                        }
+                        _ => range = Some(self.quantity(p)),
+                    }
+                }
+                SensorStmt::Scan {
+                    range,
+                    step,
+                    beam,
+                    planes,
+                    span,
+                }
+            }
+            Rule::beams => {
+                let (mut length, mut spacing, mut beam) = (None, None, None);
+                for p in parts {
+                    match p.as_rule() {
+                        Rule::beam_spacing => {
+                            spacing = Some(self.quantity(next(&mut p.into_inner())))
+                        }
+                        Rule::beam_size => beam = Some(self.quantity(next(&mut p.into_inner()))),
+                        _ => length = Some(self.quantity(p)),
+                    }
+                }
+                SensorStmt::Beams {
+                    length,
+                    spacing,
+                    beam,
+                    span,
+                }
+            }
+            Rule::response => SensorStmt::Response(self.quantity(next(&mut parts)), span),
+            Rule::detects => SensorStmt::Detects(self.quantity(next(&mut parts)), span),
             Rule::slice => SensorStmt::Slice(self.quantity(next(&mut parts)), span),
             Rule::subrays => SensorStmt::Subrays(self.text(&next(&mut parts)), span),
             Rule::mount => SensorStmt::Mount(self.mount(next(&mut parts)), span),
@@ -446,6 +496,11 @@ impl Builder {
                             span: s_span,
                         }
                     }
+                    Rule::obj_safety => ObjectiveStmt::Safety {
+                        constrain: next(&mut parts).as_str() == "constrain",
+                        weight: parts.next().map(|w| self.quantity(w)),
+                        span: s_span,
+                    },
                     Rule::obj_model => ObjectiveStmt::Model {
                         paper: next(&mut parts).as_str() == "paper",
                         span: s_span,

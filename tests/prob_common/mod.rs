@@ -26,6 +26,7 @@ pub fn scenario(
         .map(|(i, &kind)| Sensor {
             name: format!("sensor{i}"),
             kind,
+            projection: Projection::Pinhole,
             width_px: 1,
             height_px: 1,
             fov_h_rad: 1.0,
@@ -33,6 +34,9 @@ pub fn scenario(
             range_m: None,
             resolution_m: None,
             slice_m: 1.0,
+            slice_growth: 0.0,
+            response_s: None,
+            detection_m: None,
             slice_declared: true,
             subrays: 1,
             mount: Mount::Circle {
@@ -138,7 +142,7 @@ impl Lowering for FakeLowering {
         Ok(SensorPose {
             position_m: [sensor_index as f64, s[sensor_index], 0.0],
             rotation: IDENTITY,
-            k: IDENTITY,
+            projection: cellc::lower::PixelRays::Pinhole { k: IDENTITY },
         })
     }
     fn lower_sensor(&self, _grid: &Grid, _sensor: &Sensor, pose: &SensorPose) -> Incidence {
