@@ -114,7 +114,53 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
         plural(s.constraints.len(), "constraint"),
     );
     text += &robot_text(s);
+    text += &guards_text(s);
     text += &model_text(s);
+    text
+}
+
+/// The scanners and light curtains, a line each, with what ISO 13855's
+/// distances will use.
+fn guards_text(s: &crate::ir::Scenario) -> String {
+    use crate::ir::Projection;
+    let n = crate::check::format_number;
+    let mut text = String::new();
+    for sensor in &s.sensors {
+        let what = match &sensor.projection {
+            Projection::Pinhole => continue,
+            Projection::Fan { elevations_rad } => format!(
+                "scanner `{}`: {} beams over {} deg, {}",
+                sensor.name,
+                sensor.width_px,
+                n(sensor.fov_h_rad.to_degrees()),
+                plural(elevations_rad.len(), "scan plane")
+            ),
+            Projection::Parallel { length_m, .. } => format!(
+                "light curtain `{}`: {} beams over {} cm",
+                sensor.name,
+                sensor.width_px,
+                n(length_m * 100.0)
+            ),
+        };
+        let response = match sensor.response_s {
+            Some(t) => format!("response {} ms", n(t * 1e3)),
+            None => "no response time (its safety distance is not checked)".to_string(),
+        };
+        text += &format!("  {what}, {response}\n");
+    }
+    if !text.is_empty() {
+        let stopping: Vec<String> = s
+            .robots
+            .iter()
+            .map(|r| match r.stopping_s {
+                Some(t) => format!("robot `{}` stops in {} ms", r.name, n(t * 1e3)),
+                None => format!("robot `{}` has no stopping time", r.name),
+            })
+            .collect();
+        if !stopping.is_empty() {
+            text += &format!("  ISO 13855: {}\n", stopping.join(", "));
+        }
+    }
     text
 }
 

@@ -22,7 +22,8 @@
 //! **Depth codes.** Every comparison is done on integer codes, so that the
 //! check is exact, fast and independent of the float path that produced the
 //! maps: `code(d) = 0` for `d < rho_min`, else `1 + floor((d - rho_min) /
-//! resolution)` (capped at `NEVER - 1`). An obstacle pixel's code is the code
+//! resolution)` (capped at `NEVER - 1`; with depth noise that grows with
+//! distance, the lowering's widening slices, `incidence::slice_position`). An obstacle pixel's code is the code
 //! of its nearest surface (so O_DM is that depth rounded down to the
 //! resolution, a conservative quantisation), a manipulator pixel's code is
 //! the code of M_DM. Test [4], `M_DM >= O_DM`, is then `code(M) >= code(O)`
@@ -147,6 +148,9 @@ pub struct SensorView {
     /// The depth resolution of the codes (depth sensors: the declared
     /// resolution, else the slice width; presence sensors: `PRESENCE_BIN_M`).
     pub resolution_m: f64,
+    /// How the code bins widen with depth (a depth sensor's `resolution L
+    /// + P %`; 0 otherwise): the lowering's slices (docs/model.md section 3).
+    pub growth: f64,
 }
 
 impl SensorView {
@@ -193,6 +197,10 @@ impl SensorView {
             range_min_m,
             range_max_m,
             resolution_m,
+            growth: match sensor.kind {
+                SensorKind::Depth if sensor.slice_growth > 0.0 => sensor.slice_growth,
+                _ => 0.0,
+            },
         })
     }
 
@@ -282,7 +290,12 @@ impl SensorView {
         }
         // Non-negative here, so truncation is the floor (and avoids a libm
         // call on baseline x86-64).
-        let bin = (depth_m - self.range_min_m) / self.resolution_m;
+        let bin = crate::lower::incidence::slice_position(
+            depth_m,
+            self.range_min_m,
+            self.resolution_m,
+            self.growth,
+        );
         if bin >= (NEVER - 2) as f64 {
             NEVER - 1
         } else {
@@ -298,7 +311,12 @@ impl SensorView {
         } else if code == 0 {
             self.range_min_m
         } else {
-            self.range_min_m + (code - 1) as f64 * self.resolution_m
+            crate::lower::incidence::slice_start_m(
+                f64::from(code - 1),
+                self.range_min_m,
+                self.resolution_m,
+                self.growth,
+            )
         }
     }
 }

@@ -64,19 +64,37 @@ impl RangeAndSlices {
     /// `b_i + c = (b_0 + c) (1 + growth)^i`, so the bin is the floor of
     /// `ln((depth + c) / (b_0 + c)) / ln(1 + growth)`.
     fn growing_bin(&self, depth_m: f64) -> u32 {
-        let c = self.slice_m / self.growth;
-        let ratio = (depth_m + c) / (self.range_min_m + c);
-        (ratio.ln() / self.growth.ln_1p()) as u32
+        slice_position(depth_m, self.range_min_m, self.slice_m, self.growth) as u32
     }
 
     /// The near end of bin `bin`, `b_bin` (the inverse of `bin`).
     pub fn bin_start_m(&self, bin: u32) -> f64 {
-        if self.growth > 0.0 {
-            let c = self.slice_m / self.growth;
-            (self.range_min_m + c) * (f64::from(bin) * self.growth.ln_1p()).exp() - c
-        } else {
-            self.range_min_m + f64::from(bin) * self.slice_m
-        }
+        slice_start_m(f64::from(bin), self.range_min_m, self.slice_m, self.growth)
+    }
+}
+
+/// Where depth `depth_m` falls among slices that start at `range_min_m`
+/// and are `slice_m + growth b` wide at their start b: the slice index
+/// with its fraction (its floor is the bin). Shared by the lowering and the
+/// collision check's depth codes.
+#[inline]
+pub fn slice_position(depth_m: f64, range_min_m: f64, slice_m: f64, growth: f64) -> f64 {
+    if growth > 0.0 {
+        let c = slice_m / growth;
+        ((depth_m + c) / (range_min_m + c)).ln() / growth.ln_1p()
+    } else {
+        (depth_m - range_min_m) / slice_m
+    }
+}
+
+/// The depth where slice position `position` starts (the inverse of
+/// `slice_position`).
+pub fn slice_start_m(position: f64, range_min_m: f64, slice_m: f64, growth: f64) -> f64 {
+    if growth > 0.0 {
+        let c = slice_m / growth;
+        (range_min_m + c) * (position * growth.ln_1p()).exp() - c
+    } else {
+        range_min_m + position * slice_m
     }
 }
 
