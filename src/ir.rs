@@ -515,9 +515,10 @@ pub enum Mount {
     Point { coords: [Affine; 3] },
     /// A point on a circle or arc: `centre + radius * (cos t * u + sin t * v)`
     /// with `t = from + at * (to - from)`, `u` the start direction, `v =
-    /// normal x u`. `at` is normally a parameter in [0, 1].
+    /// normal x u`. `at` is normally a parameter in [0, 1]. The centre is
+    /// affine in s (metres): fixed, or carried by a linear axis.
     Circle {
-        centre_m: Vec3,
+        centre: [Affine; 3],
         radius_m: f64,
         normal: Vec3,
         start_dir: Vec3,
@@ -939,13 +940,26 @@ impl Sensor {
 }
 
 impl Mount {
+    /// A circle's centre when it does not move with the parameters.
+    pub fn fixed_circle_centre(&self) -> Option<Vec3> {
+        match self {
+            Mount::Circle { centre, .. } if centre.iter().all(|a| a.terms.is_empty()) => {
+                Some(centre.each_ref().map(|a| a.constant))
+            }
+            _ => None,
+        }
+    }
+
     /// Indices of the parameters the focal centre depends on, sorted.
     pub fn params_used(&self) -> Vec<usize> {
         let mut used = Vec::new();
         let mut add = |a: &Affine| used.extend(a.terms.iter().map(|t| t.0));
         match self {
             Mount::Point { coords } => coords.iter().for_each(&mut add),
-            Mount::Circle { at, .. } => add(at),
+            Mount::Circle { at, centre, .. } => {
+                add(at);
+                centre.iter().for_each(&mut add);
+            }
             Mount::Rectangle { a, b, .. } => {
                 add(a);
                 add(b);

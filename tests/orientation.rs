@@ -126,3 +126,58 @@ sensor cam: depth {
         "{formatted}"
     );
 }
+
+/// A circle whose centre moves with a parameter (a circular rail carried
+/// by a linear axis): the focal centre moves with it, and the aim point
+/// may move too.
+#[test]
+fn a_circle_centre_and_a_target_move_with_the_parameters() {
+    let text = r#"
+workcell { extent x 0 cm .. 300 cm, y 0 cm .. 200 cm, z 0 cm .. 200 cm
+ cell 10 cm }
+occupancy aisle { uniform peak 0.1 }
+param x_rail in 50 cm .. 250 cm start 100 cm
+param around in 0 .. 1 start 0
+sensor cam: depth {
+    image 32 x 24
+    fov 60 deg x 45 deg
+    range 30 cm .. 4 m
+    resolution 4 cm
+    mount circle centre (x_rail, 100 cm, 190 cm) radius 30 cm normal z at around
+    look at (x_rail, 100 cm, 0 cm)
+}
+"#;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("rail.cell");
+    std::fs::write(&path, text).unwrap();
+    let position = |at: &[&str]| {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_cellc"));
+        command.arg("eval").arg(&path).arg("--json");
+        for a in at {
+            command.arg("--at").arg(a);
+        }
+        let out = command.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let p = &v["sensors"][0]["position_m"];
+        [0, 1, 2].map(|i| p[i].as_f64().unwrap())
+    };
+    // At the start of the circle (+x from the centre).
+    let a = position(&[]);
+    assert!(
+        (a[0] - 1.3).abs() < 1e-9 && (a[1] - 1.0).abs() < 1e-9 && (a[2] - 1.9).abs() < 1e-9,
+        "{a:?}"
+    );
+    let b = position(&["x_rail=200cm"]);
+    assert!((b[0] - 2.3).abs() < 1e-9, "{b:?}");
+    // A quarter turn later: +y from the centre.
+    let c = position(&["x_rail=200cm", "around=0.25"]);
+    assert!(
+        (c[0] - 2.0).abs() < 1e-9 && (c[1] - 1.3).abs() < 1e-9,
+        "{c:?}"
+    );
+}

@@ -62,7 +62,10 @@ fn a_narrow_scan_agrees_with_a_one_row_pinhole() {
     let along = "look along +x up +z";
     let a = seen(&sensor(fan, along));
     let b = seen(&sensor(pinhole, along));
-    assert!(a.0 > 1e-3 && a.1 > 1e-3, "the scanner sees something: {a:?}");
+    assert!(
+        a.0 > 1e-3 && a.1 > 1e-3,
+        "the scanner sees something: {a:?}"
+    );
     assert!(close(a, b, 0.03), "scan {a:?} vs pinhole {b:?}");
     // Looking down at the floor the view is shorter: both see less.
     let down = "look along (1, 0, -1) up +z";

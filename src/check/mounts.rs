@@ -365,6 +365,22 @@ fn nearest_inside(placements: &Polytope, mount: &AffineMount, inner: &Shape) -> 
     (value.max(0.0).sqrt() <= radius + REACH_TOLERANCE_M).then(|| z[..n].to_vec())
 }
 
+/// Per obstacle, whether the start placement's focal centre is inside it
+/// (a mount the programs above cannot follow, such as a circle whose
+/// centre moves).
+fn start_reach(start: &[f64], sensor: &Sensor, interiors: &[Option<Shape>]) -> Vec<Reach> {
+    let Ok(position) = crate::lower::pose::mount_position(sensor, start) else {
+        return vec![Reach::Never; interiors.len()];
+    };
+    interiors
+        .iter()
+        .map(|inner| match inner {
+            Some(inner) if contains(inner, position) => Reach::Sometimes(start.to_vec()),
+            _ => Reach::Never,
+        })
+        .collect()
+}
+
 /// Per obstacle, whether a circle mount reaches its interior: the interval
 /// of `at` over the placements, sampled every `ARC_STEP_M` of arc.
 fn circle_reach(
@@ -384,6 +400,10 @@ fn circle_reach(
     else {
         return never();
     };
+    // A centre that moves is checked at the start placement only.
+    let Some(centre_m) = sensor.mount.fixed_circle_centre() else {
+        return start_reach(start, sensor, interiors);
+    };
     let Some((low, high)) = range_over(placements, at) else {
         return never();
     };
@@ -401,7 +421,7 @@ fn circle_reach(
         } else {
             low + (high - low) * k as f64 / (samples - 1) as f64
         };
-        let Ok(position) = crate::lower::pose::circle_position(sensor, value) else {
+        let Ok(position) = crate::lower::pose::circle_position(sensor, centre_m, value) else {
             // A degenerate circle is the pose's own diagnostic.
             return never();
         };

@@ -42,8 +42,6 @@ struct Shaped {
     projection: ir::Projection,
 }
 
-
-
 /// The default start direction of a circle mount with this unit normal:
 /// +-z -> +x, +-x -> +y, +-y -> +z, otherwise normal x (0, 0, 1) (or
 /// normal x (1, 0, 0) when the normal is vertical).
@@ -712,7 +710,28 @@ impl Checker {
                 span_angles,
                 at,
             } => {
-                let c = self.point(centre, "the circle centre");
+                let c = match centre {
+                    ast::Centre::Fixed(t) => self
+                        .point(t, "the circle centre")
+                        .map(|p| p.map(ir::Affine::constant)),
+                    ast::Centre::Moving(coords) => {
+                        let names = ["x", "y", "z"];
+                        let v: Option<Vec<ir::Affine>> = coords
+                            .iter()
+                            .zip(names)
+                            .map(|(e, n)| {
+                                self.affine(
+                                    e,
+                                    Dimension::Length,
+                                    &format!("the circle centre's {n}"),
+                                )
+                            })
+                            .collect::<Vec<_>>()
+                            .into_iter()
+                            .collect();
+                        v.and_then(|v| <[ir::Affine; 3]>::try_from(v).ok())
+                    }
+                };
                 let r = self.positive(radius, Dimension::Length, "the circle radius");
                 let n = self.direction(normal, "the circle normal");
                 let st = start
@@ -767,7 +786,7 @@ impl Checker {
                     None => (0.0, 2.0 * PI),
                 };
                 Some(ir::Mount::Circle {
-                    centre_m: c,
+                    centre: c,
                     radius_m: r,
                     normal: n,
                     start_dir,

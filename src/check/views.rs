@@ -296,7 +296,6 @@ fn blind(
 /// circle.
 fn circle_hull(sensor: &Sensor) -> Option<(AffineMount, Polytope)> {
     let Mount::Circle {
-        centre_m,
         radius_m,
         normal,
         start_dir,
@@ -305,6 +304,7 @@ fn circle_hull(sensor: &Sensor) -> Option<(AffineMount, Polytope)> {
     else {
         return None;
     };
+    let centre_m = &sensor.mount.fixed_circle_centre()?;
     let normal = normalize(*normal)?;
     let (u, v) = circle_axes(normal, *start_dir)?;
     let row = |coeffs: Vec3, rhs: f64| crate::polytope::Row {
@@ -409,17 +409,18 @@ fn circle_through(
     placements: &Polytope,
 ) -> Option<Vec<f64>> {
     let Mount::Circle {
-        centre_m,
         radius_m,
         normal,
         start_dir,
         from_rad,
         to_rad,
         at,
+        ..
     } = &sensor.mount
     else {
         return None;
     };
+    let centre_m = &sensor.mount.fixed_circle_centre()?;
     let normal = normalize(*normal)?;
     let (u, v) = circle_axes(normal, *start_dir)?;
     let d = sub(target, *centre_m);

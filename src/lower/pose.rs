@@ -213,7 +213,10 @@ pub fn mount_position(sensor: &Sensor, s: &[f64]) -> Result<Vec3, PoseError> {
     };
     let position_m = match &sensor.mount {
         Mount::Point { coords } => [coords[0].eval(s), coords[1].eval(s), coords[2].eval(s)],
-        Mount::Circle { at, .. } => return circle_position(sensor, at.eval(s)),
+        Mount::Circle { at, centre, .. } => {
+            let centre_m = [centre[0].eval(s), centre[1].eval(s), centre[2].eval(s)];
+            return circle_position(sensor, centre_m, at.eval(s));
+        }
         Mount::Rectangle {
             origin_m,
             u,
@@ -229,16 +232,16 @@ pub fn mount_position(sensor: &Sensor, s: &[f64]) -> Result<Vec3, PoseError> {
     }
 }
 
-/// The focal centre of a sensor on a circle or arc at the position
-/// `at_value` along it (0 at its start, 1 at its end), whatever parameters
-/// give that value; an error for a sensor not on a circle.
-pub fn circle_position(sensor: &Sensor, at_value: f64) -> Result<Vec3, PoseError> {
+/// The focal centre of a sensor on a circle or arc with centre `centre_m`
+/// at the position `at_value` along it (0 at its start, 1 at its end),
+/// whatever parameters give those values; an error for a sensor not on a
+/// circle.
+pub fn circle_position(sensor: &Sensor, centre_m: Vec3, at_value: f64) -> Result<Vec3, PoseError> {
     let degenerate = |what| PoseError::Degenerate {
         sensor: sensor.name.clone(),
         what,
     };
     let Mount::Circle {
-        centre_m,
         radius_m,
         normal,
         start_dir,
@@ -254,7 +257,7 @@ pub fn circle_position(sensor: &Sensor, at_value: f64) -> Result<Vec3, PoseError
         circle_axes(normal, *start_dir).ok_or_else(|| degenerate("the circle start direction"))?;
     let t = from_rad + at_value * (to_rad - from_rad);
     let position_m = add(
-        *centre_m,
+        centre_m,
         scale(add(scale(u, t.cos()), scale(v, t.sin())), *radius_m),
     );
     if position_m.iter().all(|c| c.is_finite()) {
@@ -409,7 +412,7 @@ mod tests {
     fn circle_rectangle_and_pan_tilt_mounts() {
         let mut sensor = testing::sensor("c", SensorKind::Depth, 64, 48, [0.0; 3], [0.0, 0.0, 1.0]);
         sensor.mount = Mount::Circle {
-            centre_m: [0.0, 0.0, 1.5],
+            centre: [0.0, 0.0, 1.5].map(crate::ir::Affine::constant),
             radius_m: 1.7,
             normal: [0.0, 0.0, 1.0],
             start_dir: [1.0, 0.0, 0.0],

@@ -190,7 +190,7 @@ pub fn paper_example_a() -> Scenario {
     );
     depth.range_m = Some((0.5, 5.0));
     depth.mount = Mount::Circle {
-        centre_m: [0.0, 0.0, 1.5],
+        centre: [0.0, 0.0, 1.5].map(Affine::constant),
         radius_m: 1.7,
         normal: [0.0, 0.0, 1.0],
         start_dir: [1.0, 0.0, 0.0],

@@ -423,7 +423,7 @@ pub enum SensorKind {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Mount {
     Circle {
-        centre: Tuple,
+        centre: Centre,
         radius: Quantity,
         normal: Direction,
         start: Option<Direction>,
@@ -462,6 +462,15 @@ pub enum Look {
         /// About the optical axis; 0 when absent.
         roll: Option<Expr>,
     },
+}
+
+// The AST is built once per file and read once: variant sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+/// A circle mount's centre: a point, or one that moves with the parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Centre {
+    Fixed(Tuple),
+    Moving([Expr; 3]),
 }
 
 // The AST is built once per file and read once: variant sizes do not matter.

@@ -381,12 +381,26 @@ impl Builder {
         }
     }
 
+    /// `(EXPR, EXPR, EXPR)`.
+    fn moving_point(&self, pair: P) -> [Expr; 3] {
+        let mut coords = pair.into_inner();
+        let x = self.expr(next(&mut coords));
+        let y = self.expr(next(&mut coords));
+        let z = self.expr(next(&mut coords));
+        [x, y, z]
+    }
+
     fn mount(&self, pair: P) -> Mount {
         let rule = pair.as_rule();
         let mut parts = pair.into_inner();
         match rule {
             Rule::mount_circle => {
-                let centre = self.tuple(next(&mut parts));
+                let centre = next(&mut parts);
+                let centre = if centre.as_rule() == Rule::moving_point {
+                    Centre::Moving(self.moving_point(centre))
+                } else {
+                    Centre::Fixed(self.tuple(centre))
+                };
                 let radius = self.quantity(next(&mut parts));
                 let normal = self.direction(next(&mut parts));
                 let mut start = None;
@@ -438,13 +452,9 @@ impl Builder {
         match rule {
             Rule::look_at => {
                 let target = next(&mut parts);
-                if target.as_rule() == Rule::look_target {
-                    let mut coords = target.into_inner();
-                    let x = self.expr(next(&mut coords));
-                    let y = self.expr(next(&mut coords));
-                    let z = self.expr(next(&mut coords));
+                if target.as_rule() == Rule::moving_point {
                     return Look::AtMoving {
-                        target: [x, y, z],
+                        target: self.moving_point(target),
                         up: parts.next().map(|d| self.direction(d)),
                     };
                 }

@@ -40,7 +40,7 @@ pub fn scenario(
             slice_declared: true,
             subrays: 1,
             mount: Mount::Circle {
-                centre_m: [0.0; 3],
+                centre: [0.0; 3].map(Affine::constant),
                 radius_m: 1.0,
                 normal: [0.0, 0.0, 1.0],
                 start_dir: [1.0, 0.0, 0.0],
