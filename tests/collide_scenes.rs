@@ -415,3 +415,47 @@ fn a_surface_nearer_than_rho_min_blinds_a_depth_sensor_and_an_empty_ray_never_fl
     assert!(blind.obstacles[0].codes.iter().filter(|&&c| c == 1).count() > 80 * 60 / 2);
     assert!(!blind.check_q(&deg([0.0, 0.0, 0.0]), true).free);
 }
+
+/// A floor scanner sees only the sheet of the robot that crosses its
+/// plane: an arm swinging behind the human, above the plane, must not be
+/// cleared by the scanner's empty view (it abstains in fusion [5]). The
+/// camera that sees the arm behind the human decides; and with the
+/// scanner alone nothing is cleared.
+#[test]
+fn a_scanner_never_clears_an_arm_it_cannot_see() {
+    let mut scenario = cell_with_arm();
+    scenario.sensors.push(sensor(
+        "front",
+        SensorKind::Depth,
+        80,
+        60,
+        [1.95, 0.0, 0.8],
+        [1.95, 1.5, 0.8],
+    ));
+    let mut scanner = sensor(
+        "floor",
+        SensorKind::Depth,
+        360,
+        1,
+        [0.3, 0.3, 0.1],
+        [1.0, 0.3, 0.1],
+    );
+    scanner.projection = cellc::ir::Projection::Fan {
+        elevations_rad: vec![0.0],
+    };
+    scanner.fov_h_rad = std::f64::consts::PI;
+    scanner.fov_v_rad = 0.01;
+    scenario.sensors.push(scanner);
+    let human = vec![standing_human(1.95, 0.8, 0.15)];
+    let p = prepared(&scenario, human.clone(), deg(AWAY));
+    let behind = p.check_q(&deg([0.0, 0.0, 0.0]), false);
+    assert!(!behind.free, "{behind:?}");
+    assert_eq!(behind.flagged_by, vec![0]);
+    assert_eq!(behind.cleared_by, None);
+    assert!(!p.obstacles[1].witness && p.obstacles[0].witness);
+    // The scanner alone clears nothing, not even a configuration away
+    // from the human.
+    scenario.sensors.remove(0);
+    let alone = prepared(&scenario, human, deg(AWAY));
+    assert!(!alone.check_q(&deg([0.0, -90.0, 0.0]), false).free);
+}

@@ -14,6 +14,8 @@ pub const MAX_IMAGE_SIDE: u64 = 16384;
 pub const MAX_SUBRAYS: u64 = 16;
 /// Scan planes of one scanner at most.
 pub const MAX_SCAN_PLANES: usize = 16;
+/// The highest beam of a scanner (10 deg).
+const MAX_BEAM_RAD: f64 = 10.0 * PI / 180.0;
 
 /// A `scan` as written: each field `None` when not written.
 #[derive(Debug, Clone, Default)]
@@ -259,7 +261,29 @@ impl Checker {
             );
             return None;
         }
+        let spacing_written = beams
+            .as_ref()
+            .and_then(|(spec, _)| spec.as_ref())
+            .is_some_and(|spec| spec.spacing_m.is_some());
         let shaped = self.beams_projection(s, scan, beams, from_preset, image, fov)?;
+        if shaped.is_none() {
+            for (span, what) in [
+                (response.as_ref().map(|(_, span)| *span), "a response time"),
+                (
+                    detects.as_ref().map(|(_, span)| *span),
+                    "a detection capability",
+                ),
+            ] {
+                if let Some(span) = span {
+                    self.not_applicable(
+                        span,
+                        &format!("only scanners and light curtains take {what}"),
+                        "ISO 13855's distances are checked for scanners (`scan`) and light curtains (`beams`); remove it from a camera",
+                    );
+                    return None;
+                }
+            }
+        }
         let (width_px, height_px) = match (&shaped, image, from_preset) {
             (Some(b), _, _) => (b.width_px, b.height_px),
             (None, Some((v, _)), _) => v?,
@@ -412,6 +436,9 @@ impl Checker {
             },
             detection_m: match detects {
                 Some((v, _)) => Some(v?),
+                // A curtain's detection capability is its resolution: a
+                // spacing written over the preset's replaces it.
+                None if spacing_written => None,
                 None => from_preset.and_then(|p| p.detection_mm).map(|mm| mm * 1e-3),
             },
             slice_declared,
@@ -441,7 +468,7 @@ impl Checker {
         let step_rad = angle(self, step, "the scan's angular step");
         let beam_rad = angle(self, beam, "the beam height");
         if let Some((q, v)) = range.zip(range_rad)
-            && v > 2.0 * PI + 1e-9
+            && v > crate::lower::pose::FULL_TURN_RAD
         {
             self.push(
                 Diagnostic::error(
@@ -526,8 +553,8 @@ impl Checker {
             return None;
         }
         for (span, what) in [
-            (image.map(|(_, span)| span), "an image size"),
-            (fov.map(|(_, span)| span), "a field of view"),
+            (image.map(|(_, span)| span), "image size"),
+            (fov.map(|(_, span)| span), "field of view"),
         ] {
             if let Some(span) = span {
                 let help = if scanner {
@@ -587,9 +614,49 @@ impl Checker {
                 );
                 return None;
             }
-            // A square angular pixel unless the beam height is given.
-            let beam_rad = spec.beam_rad.or(preset_beam).unwrap_or(range_rad / n);
+            // A square angular pixel unless the beam height is given (a
+            // step written over a preset's makes the beam follow it).
+            let beam_rad = spec
+                .beam_rad
+                .or(if spec.step_rad.is_some() {
+                    None
+                } else {
+                    preset_beam
+                })
+                .unwrap_or(range_rad / n);
+            if beam_rad > MAX_BEAM_RAD {
+                self.push(
+                    Diagnostic::error(
+                        codes::FOV_RANGE,
+                        format!("the beam height of `{name}` is more than 10 deg"),
+                        scan_span,
+                        "beam",
+                    )
+                    .with_help("a scanner's beam is a fraction of a degree high; a wide view is a camera's (`image` and `fov`)"),
+                );
+                return None;
+            }
             let elevations_rad = spec.planes_rad.unwrap_or_else(|| vec![0.0]);
+            // Each point of the view belongs to one plane: the planes in
+            // increasing elevation, at least a beam height apart.
+            if elevations_rad
+                .windows(2)
+                .any(|w| w[1] - w[0] < beam_rad - 1e-12)
+            {
+                self.push(
+                    Diagnostic::error(
+                        codes::FOV_RANGE,
+                        format!("the scan planes of `{name}` overlap or are not in increasing order"),
+                        scan_span,
+                        "planes",
+                    )
+                    .with_help(format!(
+                        "write the planes from the lowest up, at least the beam height ({} deg) apart",
+                        crate::check::format_number(beam_rad.to_degrees())
+                    )),
+                );
+                return None;
+            }
             if elevations_rad.len() > MAX_SCAN_PLANES {
                 self.push(
                     Diagnostic::error(codes::FOV_RANGE, format!("`{name}` has more than {MAX_SCAN_PLANES} scan planes"), scan_span, "planes")

@@ -72,6 +72,11 @@ impl Checker {
             if self.check_target(scenario, sensor, &mounts, placements) {
                 continue; // no pose at all
             }
+            // A light curtain's beams start along its emitter, not at its
+            // mount alone: the distance tests below do not apply.
+            if matches!(sensor.projection, crate::ir::Projection::Parallel { .. }) {
+                continue;
+            }
             if let Some(blind) = blind(scenario, index, &grid, &mounts, placements) {
                 self.report_blind(sensor, &mounts, &blind);
             }

@@ -229,6 +229,14 @@ pub fn safety_text(evaluation: &Evaluation) -> String {
     for f in &evaluation.safety {
         let verdict = if f.ok() { "ok" } else { "NOT MET" };
         let what = match f.covered {
+            Some(covered) if f.reach_m < f.required_m => format!(
+                "scanner, fields cover {} % of the floor within S of the robot's reach, all of it up to {:.0} mm{}",
+                crate::prob::standards::percent_down(covered),
+                f.reach_m * 1e3,
+                f.uncovered_at_m
+                    .map(|p| format!(" (uncovered at ({:.2}, {:.2}) m)", p[0], p[1]))
+                    .unwrap_or_default()
+            ),
             Some(covered) => format!(
                 "scanner, fields cover {} % of the floor within S of the robot's reach",
                 crate::prob::standards::percent_down(covered)
@@ -243,6 +251,9 @@ pub fn safety_text(evaluation: &Evaluation) -> String {
             f.sensor,
             f.required_m * 1e3
         );
+        for note in &f.notes {
+            out += &format!("    {note}\n");
+        }
     }
     for u in &evaluation.safety_unchecked {
         out += &format!("  {}: not checked ({})\n", u.sensor, u.reason);

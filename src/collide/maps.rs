@@ -246,16 +246,22 @@ pub struct Verdict {
 /// Rule [5] over the sensors, in order: with `early_exit`, scanning stops at
 /// the first sensor that reports no pseudo collision (the paper's worst
 /// case is then linear in the number of sensors); without it every sensor
-/// is scanned, so `flagged_by` lists all that flag.
+/// is scanned, so `flagged_by` lists all that flag. `sensor_flags` returns
+/// `None` for a sensor that may not clear (a scanner or a light curtain:
+/// `ObstacleMap::witness`), which then neither flags nor clears; with no
+/// sensor that clears, the configuration is not free.
 pub fn fuse(
     n_sensors: usize,
     early_exit: bool,
-    mut sensor_flags: impl FnMut(usize) -> bool,
+    mut sensor_flags: impl FnMut(usize) -> Option<bool>,
 ) -> Verdict {
     let mut flagged_by = Vec::new();
     let mut cleared_by = None;
     for s in 0..n_sensors {
-        if sensor_flags(s) {
+        let Some(flagged) = sensor_flags(s) else {
+            continue;
+        };
+        if flagged {
             flagged_by.push(s);
         } else {
             cleared_by.get_or_insert(s);
@@ -367,7 +373,9 @@ impl MapSet {
     /// maps (one per sensor, in the same order).
     pub fn check(&self, config: usize, obstacles: &[ObstacleMap], early_exit: bool) -> Verdict {
         fuse(self.n_sensors.min(obstacles.len()), early_exit, |s| {
-            flags(&obstacles[s], self.get(config, s))
+            obstacles[s]
+                .witness
+                .then(|| flags(&obstacles[s], self.get(config, s)))
         })
     }
 

@@ -412,7 +412,9 @@ impl Prepared {
     pub fn check_q(&self, q: &[f64], early_exit: bool) -> maps::Verdict {
         let compact = maps::compact_maps_at(&self.model, &self.views, q);
         maps::fuse(self.views.len(), early_exit, |s| {
-            maps::flags(&self.obstacles[s], compact[s].as_ref())
+            self.obstacles[s]
+                .witness
+                .then(|| maps::flags(&self.obstacles[s], compact[s].as_ref()))
         })
     }
 }

@@ -172,6 +172,12 @@ pub struct ObstacleMap {
     /// The box of the pixels whose code is not `NEVER` (empty if none): a
     /// manipulator map outside it cannot be flagged.
     pub active: PixelBox,
+    /// Whether the sensor may clear a configuration in fusion [5]: a
+    /// camera, which sees the robot whole when the placement keeps it in
+    /// view; not a scanner or a light curtain, which sees only the thin
+    /// sheet of it that crosses its planes and so could clear an arm that
+    /// swings above them.
+    pub witness: bool,
 }
 
 impl ObstacleMap {
@@ -415,6 +421,7 @@ pub fn obstacle_map_over(view: &SensorView, scene: &Scene, layer: &StaticLayer) 
         surface_m,
         codes,
         active,
+        witness: view.pose.projection.k().is_some(),
     }
 }
 

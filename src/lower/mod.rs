@@ -118,7 +118,8 @@ pub struct Incidence {
     pub pixel_ptr: Vec<u64>,
     /// Cell index of each entry (each cell at most once per pixel).
     pub cells: Vec<u32>,
-    /// Depth bin of each entry, `floor((depth - range_min) / slice_m)`;
+    /// Depth bin of each entry, `floor((depth - range_min) / slice_m)`
+    /// (slices that widen with depth: `RangeAndSlices::bin`);
     /// non-decreasing within a pixel.
     pub bins: Vec<u32>,
     /// Chord length of each entry, metres: the length of the pixel's ray

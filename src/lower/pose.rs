@@ -132,6 +132,9 @@ pub fn rotation_from_axis_and_up(axis: Vec3, up: Vec3) -> crate::ir::Mat3 {
     from_columns(right, down, axis)
 }
 
+/// The widest scan: a full turn, with the slack the checker allows.
+pub const FULL_TURN_RAD: f64 = 2.0 * PI + 1e-9;
+
 /// How the sensor's pixels make rays (`projection.rs`): K for a pinhole;
 /// a fan's first azimuth and angular step from its range and beam count;
 /// parallel beams' spacing from the emitter's length and beam count.
@@ -147,7 +150,7 @@ pub fn pixel_rays(sensor: &Sensor) -> Result<PixelRays, PoseError> {
         }),
         Projection::Fan { elevations_rad } => {
             let range = sensor.fov_h_rad;
-            if sensor.width_px == 0 || !(positive(range) && range <= 2.0 * PI + 1e-12) {
+            if sensor.width_px == 0 || !(positive(range) && range <= FULL_TURN_RAD) {
                 return Err(bad(
                     "the scan's beams and angular range (up to a full turn)",
                 ));

@@ -20,8 +20,9 @@
 //! - A horizontal scanner (approach parallel to its field), its scan plane
 //!   at height H: `S = 1600 mm/s T + C + Z_T`, `C = 1200 mm - 0.4 H` but at
 //!   least 850 mm, `Z_T = 100 mm` (the scanners' measurement tolerance in
-//!   their manuals; near reflective surfaces add their Z_R with
-//!   `tolerance`). H must be at least `15 (d - 50 mm)` and at most 1000 mm.
+//!   their manuals; the further Z_R they add near reflective surfaces is
+//!   not modelled), H above the work cell's floor. H must be at least
+//!   `15 (d - 50 mm)` and at most 1000 mm.
 //!   The check: a person's leg (an object as wide as the detection
 //!   capability) at any point of the floor plan, at the scan plane's
 //!   height, within S of the robot's reach and from which a person could
@@ -39,7 +40,9 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use crate::ir::{Projection, Scenario, Sensor, Vec3};
-use crate::lower::geom::{dot, norm, sub};
+use crate::lower::PixelRays;
+use crate::lower::geom::{dot, mat_t_vec, norm, sub};
+use crate::lower::projection::wrap_from;
 use crate::lower::raycast::Castable;
 use crate::lower::{Grid, Priors, SensorPose};
 use serde::Serialize;
@@ -51,6 +54,8 @@ pub const SAFETY_UNCHECKED: &str = "cell::eval::safety_unchecked";
 
 /// The scanners' measurement tolerance Z_T (SICK and Pilz manuals).
 pub const SCANNER_TOLERANCE_M: f64 = 0.1;
+/// How many of the nearest hazard columns a walk from a point may head for.
+const WALK_TARGETS: usize = 8;
 /// The detection capability a scanner is taken to have when the scenario
 /// does not say (legs).
 pub const DEFAULT_SCANNER_DETECTION_M: f64 = 0.07;
@@ -76,7 +81,8 @@ pub struct SafetyFinding {
     /// A scanner: the uncovered point nearest the robot's reach.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub uncovered_at_m: Option<Vec3>,
-    /// `max(0, S - reach)`.
+    /// `max(0, S - reach)`; for a scanner also how far its plane is below
+    /// or above the heights the standard allows, if that is more.
     pub shortfall_m: f64,
     /// What else the standard asks that the placement does not meet.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -109,18 +115,34 @@ pub fn perpendicular_distance_m(t_s: f64, d_m: f64) -> (f64, String) {
         );
     }
     let c = 8.0 * (d_mm - 14.0).max(0.0);
-    let fast = (2.0 * t_ms + c).max(100.0);
-    if fast <= 500.0 {
+    let c_text = if d_mm > 14.0 {
+        format!("8 x ({d_mm:.0} - 14) mm")
+    } else {
+        "0 mm".to_string()
+    };
+    let at_least = |value: f64, floor: f64| {
+        if value < floor {
+            format!(", at least {floor:.0} mm")
+        } else {
+            String::new()
+        }
+    };
+    let fast = 2.0 * t_ms + c;
+    if fast.max(100.0) <= 500.0 {
         return (
-            fast * 1e-3,
-            format!("S = 2000 mm/s x {t_ms:.0} ms + 8 x ({d_mm:.0} - 14) mm = {fast:.0} mm"),
+            fast.max(100.0) * 1e-3,
+            format!(
+                "S = 2000 mm/s x {t_ms:.0} ms + {c_text} = {fast:.0} mm{}",
+                at_least(fast, 100.0)
+            ),
         );
     }
-    let slow = (1.6 * t_ms + c).max(500.0);
+    let slow = 1.6 * t_ms + c;
     (
-        slow * 1e-3,
+        slow.max(500.0) * 1e-3,
         format!(
-            "S = 1600 mm/s x {t_ms:.0} ms + 8 x ({d_mm:.0} - 14) mm = {slow:.0} mm (2000 mm/s gives more than 500 mm)"
+            "S = 1600 mm/s x {t_ms:.0} ms + {c_text} = {slow:.0} mm{} (2000 mm/s gives more than 500 mm)",
+            at_least(slow, 500.0)
         ),
     )
 }
@@ -131,11 +153,14 @@ pub fn parallel_distance_m(t_s: f64, h_m: f64, z_m: f64) -> (f64, String) {
     let (t_ms, h_mm, z_mm) = (t_s * 1e3, h_m * 1e3, z_m * 1e3);
     let c = (1200.0 - 0.4 * h_mm).max(850.0);
     let s = 1.6 * t_ms + c + z_mm;
+    let c_text = if c > 1200.0 - 0.4 * h_mm {
+        format!("850 mm (1200 - 0.4 x {h_mm:.0} is less)")
+    } else {
+        format!("(1200 - 0.4 x {h_mm:.0}) mm")
+    };
     (
         s * 1e-3,
-        format!(
-            "S = 1600 mm/s x {t_ms:.0} ms + (1200 - 0.4 x {h_mm:.0}) mm + {z_mm:.0} mm = {s:.0} mm"
-        ),
+        format!("S = 1600 mm/s x {t_ms:.0} ms + {c_text} + {z_mm:.0} mm = {s:.0} mm"),
     )
 }
 
@@ -157,6 +182,8 @@ pub struct Safety {
     obstacles: Vec<Castable>,
     shapes: Vec<crate::ir::Shape>,
     stopping_s: Option<f64>,
+    /// The floor: the work cell's lowest z.
+    floor_m: f64,
 }
 
 impl Safety {
@@ -191,6 +218,7 @@ impl Safety {
             obstacles: shapes.iter().map(Castable::new).collect(),
             shapes,
             stopping_s,
+            floor_m: scenario.workcell.min_m[2],
         })
     }
 
@@ -307,12 +335,19 @@ impl Safety {
         poses: &[SensorPose],
         t_s: f64,
     ) -> SafetyFinding {
-        let h_m = pose.position_m[2];
+        // The scan plane's height above the floor (the work cell's lowest
+        // face), and the points checked at the plane.
+        let z_m = pose.position_m[2];
+        let h_m = z_m - self.floor_m;
         let (required_m, formula) = parallel_distance_m(t_s, h_m, SCANNER_TOLERANCE_M);
         let d_m = sensor.detection_m.unwrap_or(DEFAULT_SCANNER_DETECTION_M);
         let mut notes = Vec::new();
+        // How far the plane is from the heights the standard allows: part
+        // of the shortfall, so that the search can act on it.
+        let mut height_short_m = 0.0f64;
         let lowest_m = (15.0 * (d_m - 0.05)).max(0.0);
         if h_m < lowest_m - 1e-9 {
+            height_short_m = height_short_m.max(lowest_m - h_m);
             notes.push(format!(
                 "the scan plane is {:.0} mm high, below the {:.0} mm ISO 13855 asks for a detection capability of {:.0} mm (H >= 15 (d - 50 mm))",
                 h_m * 1e3,
@@ -321,6 +356,7 @@ impl Safety {
             ));
         }
         if h_m > 1.0 + 1e-9 {
+            height_short_m = height_short_m.max(h_m - 1.0);
             notes.push(format!(
                 "the scan plane is {:.0} mm high, above the 1000 mm ISO 13855 allows for a horizontal field",
                 h_m * 1e3
@@ -341,20 +377,29 @@ impl Safety {
                 continue;
             }
             let [x, y] = self.column_centre(c);
-            let Some((dist, nearest)) = hazard_columns
-                .iter()
-                .map(|h| (((h[0] - x).powi(2) + (h[1] - y).powi(2)).sqrt(), *h))
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-            else {
+            // The nearest hazard columns, nearest first.
+            let mut nearest = [(f64::INFINITY, [0.0; 2]); WALK_TARGETS];
+            for h in &hazard_columns {
+                let d = ((h[0] - x).powi(2) + (h[1] - y).powi(2)).sqrt();
+                if d < nearest[WALK_TARGETS - 1].0 {
+                    nearest[WALK_TARGETS - 1] = (d, *h);
+                    nearest.sort_by(|a, b| a.0.total_cmp(&b.0));
+                }
+            }
+            if !nearest[0].0.is_finite() {
                 break;
-            };
+            }
             // Distances from the reach, less the cells' half diagonals.
-            let dist = (dist - margin).max(0.0);
+            let dist = (nearest[0].0 - margin).max(0.0);
             if dist > required_m {
                 continue;
             }
-            let point = [x, y, h_m];
-            if !self.leg_fits(point, d_m) || self.blocked(point, [nearest[0], nearest[1], h_m]) {
+            let point = [x, y, z_m];
+            let walks = nearest
+                .iter()
+                .filter(|(d, _)| d.is_finite())
+                .any(|(_, h)| !self.walk_blocked(point, [h[0], h[1], z_m]));
+            if !self.leg_fits(point, d_m) || !walks {
                 continue;
             }
             band += 1;
@@ -386,7 +431,7 @@ impl Safety {
                 covered as f64 / band as f64
             }),
             uncovered_at_m: worst.map(|(_, p)| p),
-            shortfall_m: (required_m - reach_m).max(0.0),
+            shortfall_m: (required_m - reach_m).max(height_short_m).max(0.0),
             notes,
         }
     }
@@ -413,6 +458,25 @@ impl Safety {
                     .iter()
                     .any(|s| crate::lower::shape::contains(s, q))
             })
+    }
+
+    /// Whether a walk from `from` straight to the hazard at `to` meets a
+    /// static obstacle first: one that does not hold the hazard point
+    /// itself (a table under the robot's reach ends the walk at the
+    /// hazard, it does not block it).
+    fn walk_blocked(&self, from: Vec3, to: Vec3) -> bool {
+        let d = sub(to, from);
+        let length = norm(d);
+        if !(length > 0.0) {
+            return false;
+        }
+        let dir = d.map(|v| v / length);
+        self.obstacles.iter().zip(&self.shapes).any(|(o, shape)| {
+            o.interval(from, dir)
+                .and_then(|i| i.forward())
+                .is_some_and(|i| i.t_in < length)
+                && !crate::lower::shape::contains(shape, to)
+        })
     }
 
     /// Whether a static obstacle stands between two points.
@@ -448,18 +512,27 @@ impl Safety {
         })
     }
 
-    /// Whether a point is in a scanner's protective field: in its image,
-    /// within its range, in its line of sight.
+    /// Whether a point is in a scanner's protective field: the field as
+    /// the floor plan sees it (the fan's angles and range in its plane,
+    /// whatever the point's height above or below the planes), in its
+    /// line of sight.
     fn in_field(&self, sensor: &Sensor, pose: &SensorPose, p: Vec3) -> bool {
-        // `None` between the scan planes: the field is the planes.
-        let Some((u, _, depth)) = pose.locate(p) else {
+        let PixelRays::Fan {
+            first_rad,
+            step_rad,
+            ..
+        } = &pose.projection
+        else {
             return false;
         };
+        let l = mat_t_vec(&pose.rotation, sub(p, pose.position_m));
+        let across = (l[0] * l[0] + l[2] * l[2]).sqrt();
+        let azimuth = wrap_from(l[0].atan2(l[2]), *first_rad) - first_rad;
         let (near, far) = sensor.range_m.unwrap_or((0.0, f64::INFINITY));
-        (0.0..f64::from(sensor.width_px)).contains(&u)
-            && near <= depth
-            && depth < far
-            && !self.blocked(pose.position_m, p)
+        azimuth < step_rad * f64::from(sensor.width_px)
+            && near <= across
+            && across < far
+            && !self.blocked(pose.position_m, [p[0], p[1], pose.position_m[2]])
     }
 }
 
@@ -487,7 +560,7 @@ pub fn diagnostics(
                 f.reach_m * 1e3,
                 f.required_m * 1e3
             )
-        } else {
+        } else if f.reach_m < f.required_m {
             let at = f
                 .uncovered_at_m
                 .map(|p| format!(" (uncovered at ({:.2}, {:.2}) m)", p[0], p[1]))
@@ -499,9 +572,19 @@ pub fn diagnostics(
                 f.sensor,
                 f.reach_m * 1e3
             )
+        } else {
+            format!(
+                "scanner `{}` covers the floor within {:.0} mm of the robot's reach, but",
+                f.sensor,
+                f.required_m * 1e3
+            )
         };
-        for note in &f.notes {
-            message.push_str("; ");
+        for (i, note) in f.notes.iter().enumerate() {
+            message.push_str(if i == 0 && f.reach_m >= f.required_m {
+                " "
+            } else {
+                "; "
+            });
             message.push_str(note);
         }
         out.push(

@@ -56,6 +56,10 @@ pub struct SensorFile {
     /// (no upper limit).
     pub range_m: (f64, Option<f64>),
     pub slice_m: f64,
+    /// How the slices widen with depth (`resolution L + P %`: P / 100; the
+    /// slice starting at depth b is `slice_m + slice_growth b` wide).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub slice_growth: f64,
     /// k x k sub-rays per pixel.
     pub subrays: u32,
     /// The file names of this sensor's incidence and row labels.
@@ -170,6 +174,7 @@ impl SensorFile {
                 range.range_max_m.is_finite().then_some(range.range_max_m),
             ),
             slice_m: range.slice_m,
+            slice_growth: range.growth,
             subrays: range.subrays,
             incidence_file: format!("{stem}.incidence.mtx"),
             slices_file: format!("{stem}.slices.npy"),
@@ -469,4 +474,8 @@ pub fn read_pattern_mtx(path: &Path) -> io::Result<PatternMatrix> {
         n_cols,
         entries,
     })
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
