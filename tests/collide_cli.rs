@@ -87,7 +87,7 @@ fn explicit_and_neighbouring_configurations_are_reported_in_json() {
         scenario,
     )
     .unwrap();
-    assert!(text.contains("placement: unused=0.75"), "{text}");
+    assert!(text.contains("placement: unused = 0.75"), "{text}");
     assert!(text.contains("1 configurations"), "{text}");
 }
 

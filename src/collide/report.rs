@@ -57,14 +57,7 @@ impl Report<'_> {
             .params
             .iter()
             .zip(self.s)
-            .map(|(p, &v)| {
-                format!(
-                    "{}={}{}",
-                    p.name,
-                    crate::units::from_si(v, &p.display_unit),
-                    p.display_unit
-                )
-            })
+            .map(|(p, &v)| format!("{} = {}", p.name, crate::units::show(v, &p.display_unit)))
             .collect();
         out.push_str(&format!("placement: {}\n", placement.join(", ")));
         out.push_str(&format!("q_now: {}\n", self.q_text(&self.prepared.q_now)));
@@ -75,13 +68,18 @@ impl Report<'_> {
                 .filter(|&&c| c != crate::collide::NEVER)
                 .count();
             out.push_str(&format!(
-                "sensor {} ({:?}, {}x{}): {} obstacle pixels, {} omitted (robot at q_now)\n",
+                "sensor {} ({:?}, {}x{}): {} obstacle pixels, {} omitted (robot at q_now){}\n",
                 view.name,
                 view.kind,
                 view.width_px,
                 view.height_px,
                 set,
-                obstacle.n_omitted()
+                obstacle.n_omitted(),
+                if obstacle.witness {
+                    ""
+                } else {
+                    "; abstains: a scanner or curtain sees a thin sheet of the robot and clears nothing"
+                }
             ));
         }
         for c in self.checked {
@@ -157,6 +155,7 @@ impl Report<'_> {
                     "position_m": v.pose.position_m,
                     "obstacle_pixels": o.codes.iter().filter(|&&c| c != crate::collide::NEVER).count(),
                     "omitted_pixels": o.n_omitted(),
+                    "witness": o.witness,
                 })
             })
             .collect();
