@@ -22,7 +22,8 @@ sensor cam: depth {
 }
 "#;
 
-fn eval_j(path: &std::path::Path, at: &[&str]) -> f64 {
+/// `cellc eval PATH --json --at A...`'s result.
+fn eval_json(path: &std::path::Path, at: &[&str]) -> serde_json::Value {
     let mut command = Command::new(env!("CARGO_BIN_EXE_cellc"));
     command.arg("eval").arg(path).arg("--json");
     for a in at {
@@ -34,7 +35,11 @@ fn eval_j(path: &std::path::Path, at: &[&str]) -> f64 {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn eval_j(path: &std::path::Path, at: &[&str]) -> f64 {
+    let v = eval_json(path, at);
     v["J"].as_f64().unwrap_or_else(|| panic!("{v}"))
 }
 
@@ -151,18 +156,7 @@ sensor cam: depth {
     let path = dir.path().join("rail.cell");
     std::fs::write(&path, text).unwrap();
     let position = |at: &[&str]| {
-        let mut command = Command::new(env!("CARGO_BIN_EXE_cellc"));
-        command.arg("eval").arg(&path).arg("--json");
-        for a in at {
-            command.arg("--at").arg(a);
-        }
-        let out = command.output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = eval_json(&path, at);
         let p = &v["sensors"][0]["position_m"];
         [0, 1, 2].map(|i| p[i].as_f64().unwrap())
     };

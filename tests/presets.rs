@@ -29,12 +29,7 @@ fn every_preset_checks_and_sets_its_figures() {
             p.kind, p.name
         );
         let checked = check_source("preset.cell", &text);
-        let errors: Vec<String> = checked
-            .diagnostics
-            .iter()
-            .filter(|d| d.is_error())
-            .map(|d| d.message.clone())
-            .collect();
+        let errors = checked.error_lines();
         assert!(errors.is_empty(), "{}: {errors:?}", p.name);
         let s = &checked.scenario.unwrap().sensors[0];
         assert!(!p.source.is_empty() && !p.notes.is_empty(), "{}", p.name);

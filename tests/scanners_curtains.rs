@@ -9,15 +9,9 @@ use cellc::lower::Grid;
 use cellc::prob::Evaluator;
 
 fn scenario(text: &str) -> Scenario {
-    let checked = check_source("test.cell", text);
-    let errors: Vec<String> = checked
-        .diagnostics
-        .iter()
-        .filter(|d| d.is_error())
-        .map(|d| format!("{}: {}", d.code, d.message))
-        .collect();
-    assert!(errors.is_empty(), "{errors:?}");
-    checked.scenario.expect("checked")
+    check_source("test.cell", text)
+        .into_scenario()
+        .unwrap_or_else(|errors| panic!("{errors:#?}"))
 }
 
 const ROOM: &str = r#"

@@ -8,15 +8,9 @@ use cellc::lower::robot::{forward_kinematics, robot_prior, robot_prior_volume};
 use std::path::Path;
 
 fn scenario(label: &str, text: &str) -> Scenario {
-    let checked = check_source(label, text);
-    let errors: Vec<String> = checked
-        .diagnostics
-        .iter()
-        .filter(|d| d.is_error())
-        .map(|d| format!("{}: {}", d.code, d.message))
-        .collect();
-    assert!(errors.is_empty(), "{errors:#?}");
-    checked.scenario.expect("a scenario")
+    check_source(label, text)
+        .into_scenario()
+        .unwrap_or_else(|errors| panic!("{errors:#?}"))
 }
 
 /// Asserts that checking `text` gives a diagnostic of `code` whose message

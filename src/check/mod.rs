@@ -55,6 +55,25 @@ impl Checked {
     pub fn has_errors(&self) -> bool {
         self.diagnostics.iter().any(Diagnostic::is_error)
     }
+
+    /// The errors, `code: message` each (for tests and tools that only
+    /// need to know what went wrong).
+    pub fn error_lines(&self) -> Vec<String> {
+        self.diagnostics
+            .iter()
+            .filter(|d| d.is_error())
+            .map(|d| format!("{}: {}", d.code, d.message))
+            .collect()
+    }
+
+    /// The scenario, or the errors that kept it from being built.
+    pub fn into_scenario(self) -> Result<Scenario, Vec<String>> {
+        let errors = self.error_lines();
+        match self.scenario {
+            Some(scenario) if errors.is_empty() => Ok(scenario),
+            _ => Err(errors),
+        }
+    }
 }
 
 /// Files larger than this are refused: spans are 32-bit, and no scenario

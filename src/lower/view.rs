@@ -68,6 +68,33 @@ enum Region {
     },
 }
 
+/// A point in a fan's own terms.
+struct FanCoords {
+    /// The distance to the focal centre.
+    depth: f64,
+    /// The distance in the fan's plane (image x and the optical axis).
+    across: f64,
+    /// From the fan's first beam, in `[0, 2 pi)`.
+    azimuth: f64,
+    /// Above the optical axis's plane, towards image up.
+    elevation: f64,
+}
+
+impl FanCoords {
+    /// The coordinates of the world offset `d` from the focal centre, for
+    /// a fan of rotation `rotation` whose first beam is at `first_rad`.
+    fn of(rotation: &Mat3, first_rad: f64, d: Vec3) -> Self {
+        let l = mat_t_vec(rotation, d);
+        let depth = dot(l, l).sqrt();
+        FanCoords {
+            depth,
+            across: (l[0] * l[0] + l[2] * l[2]).sqrt(),
+            azimuth: wrap_from(l[0].atan2(l[2]), first_rad) - first_rad,
+            elevation: (-l[1] / depth).clamp(-1.0, 1.0).asin(),
+        }
+    }
+}
+
 impl ViewRegion {
     /// The region of a `width x height` image of pose `pose` and range
     /// `range`; `None` when the projection is degenerate.
@@ -150,13 +177,11 @@ impl ViewRegion {
                 elevations_rad,
                 beam_rad,
             } => {
-                let l = mat_t_vec(rotation, d);
-                let depth = dot(l, l).sqrt();
-                if !(depth > 0.0 && self.in_range(depth)) {
+                let f = FanCoords::of(rotation, *first_rad, d);
+                if !(f.depth > 0.0 && self.in_range(f.depth)) {
                     return false;
                 }
-                let azimuth = wrap_from(l[0].atan2(l[2]), *first_rad) - first_rad;
-                let elevation = (-l[1] / depth).clamp(-1.0, 1.0).asin();
+                let (azimuth, elevation) = (f.azimuth, f.elevation);
                 azimuth < *range_rad
                     && elevations_rad.iter().any(|e| {
                         let off = elevation - e;
@@ -215,9 +240,12 @@ impl ViewRegion {
                 elevations_rad,
                 beam_rad,
             } => {
-                let l = mat_t_vec(rotation, d);
-                let depth = dot(l, l).sqrt();
-                let across = (l[0] * l[0] + l[2] * l[2]).sqrt();
+                let FanCoords {
+                    depth,
+                    across,
+                    azimuth,
+                    elevation,
+                } = FanCoords::of(rotation, *first_rad, d);
                 // The angles a ball subtends: in elevation asin(r / depth),
                 // in azimuth asin(r / horizontal distance).
                 if depth <= radius || across <= radius {
@@ -225,8 +253,6 @@ impl ViewRegion {
                 }
                 let half_elevation = (radius / depth).asin();
                 let half_azimuth = (radius / across).asin();
-                let elevation = (-l[1] / depth).clamp(-1.0, 1.0).asin();
-                let azimuth = wrap_from(l[0].atan2(l[2]), *first_rad) - first_rad;
                 let full_turn = *range_rad >= 2.0 * std::f64::consts::PI;
                 // The angular distance outside [0, range) (0 inside).
                 let outside_by = if full_turn || azimuth < *range_rad {
