@@ -37,6 +37,8 @@ enum Command {
     Lsp(cellc::cli::lsp::Args),
     /// List the sensor presets, with where their figures were published.
     Presets(cellc::cli::presets::Args),
+    /// Report what a placement means: mounting sheet, quality, tolerances.
+    Report(cellc::cli::report::Args),
 }
 
 fn main() -> ExitCode {
@@ -60,5 +62,6 @@ fn main() -> ExitCode {
         Command::Fmt(args) => cellc::cli::fmt::run(args),
         Command::Lsp(args) => cellc::cli::lsp::run(args),
         Command::Presets(args) => cellc::cli::presets::run(args),
+        Command::Report(args) => cellc::cli::report::run(args),
     }
 }

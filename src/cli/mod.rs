@@ -10,5 +10,6 @@ pub mod fmt;
 pub mod lower;
 pub mod lsp;
 pub mod presets;
+pub mod report;
 pub mod solve;
 pub mod sweep;

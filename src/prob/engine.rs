@@ -351,6 +351,50 @@ impl Evaluator {
         self.run(s, false).map(|(evaluation, _)| evaluation)
     }
 
+    /// Each sensor's view fraction f_s(C) per cell at placement `s` (0 or
+    /// 1 under the paper's model; the cached vectors when the pose is
+    /// cached), in sensor order.
+    pub fn sensor_views(&self, s: &[f64]) -> Result<Vec<Vec<f32>>, EvalError> {
+        self.check_placement(s)?;
+        let sensors = &self.scenario.sensors;
+        let poses = (0..sensors.len())
+            .map(|i| {
+                self.lowering
+                    .sensor_pose(&self.scenario, i, s)
+                    .map_err(|message| EvalError::Pose {
+                        sensor: sensors[i].name.clone(),
+                        message,
+                    })
+            })
+            .collect::<Result<Vec<SensorPose>, EvalError>>()?;
+        let (entries, _) = self.sensor_vectors(s, &poses)?;
+        Ok(entries.iter().map(|e| e.cells.view.clone()).collect())
+    }
+
+    /// The weight each cell has in J's sums: w(C) (the robot's, or 1
+    /// without a robot) times the cell's quadrature weight; the coverage
+    /// figures are shares of their total.
+    pub fn cell_weights(&self) -> Vec<f64> {
+        let consistent = self.aggregation == Aggregation::ChordMean;
+        let weight_limit = 1.0 - self.scenario.objective.eps;
+        let robot_weight = uses_robot_weight(&self.priors, consistent)
+            .then_some(self.priors.robot_weight.as_slice());
+        (0..self.grid.n_cells())
+            .map(|cell| {
+                let p_r = self.priors.p_robot[cell];
+                let w = match robot_weight {
+                    Some(weight) => weight[cell],
+                    None if p_r <= weight_limit => p_r,
+                    None => 0.0,
+                };
+                match &self.quadrature {
+                    Quadrature::Cells => w,
+                    Quadrature::Volume(v) => w * v.weight(cell),
+                }
+            })
+            .collect()
+    }
+
     /// As `evaluate`, with the fused per-cell fields (for exports).
     pub fn evaluate_with_fields(&self, s: &[f64]) -> Result<(Evaluation, CellFields), EvalError> {
         self.run(s, true)

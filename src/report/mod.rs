@@ -3,4 +3,5 @@
 pub mod diagnostics;
 pub mod export;
 pub mod plot;
+pub mod sheet;
 pub mod vtk;

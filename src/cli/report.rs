@@ -1,0 +1,212 @@
+//! The `cellc report` command: what a placement means for the person who
+//! installs it (`report::sheet`): the mounting sheet, how good the
+//! placement is and what each sensor adds, how far each parameter may move,
+//! and the safety distances; as text, or as JSON (`--json`).
+
+use crate::check::AtRole;
+use crate::cli::common::ScenarioArgs;
+use crate::ir::Scenario;
+use crate::report::sheet::{ReportData, report_data};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Report what a placement means: mounting sheet, quality, tolerances.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Take the placement from a result of `cellc solve --json` (its
+    /// `s_star`); `--at` values still override it.
+    #[arg(long, value_name = "RESULT.json")]
+    pub result: Option<PathBuf>,
+    /// Print the report's data as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let overrides = args.scenario.overrides(AtRole::Placement);
+    let scenario = match crate::cli::common::load_scenario(&args.scenario.file, &overrides) {
+        Ok(scenario) => scenario,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    match run_inner(&args, &scenario) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
+    let mut s = scenario.start();
+    if let Some(path) = &args.result {
+        placement_from_result(scenario, path, &args.scenario.at, &mut s)?;
+    }
+    let evaluator = crate::cli::common::evaluator(scenario, true)?;
+    let data = report_data(scenario, &evaluator, &s)?;
+    crate::cli::common::show_diagnostics(
+        &args.scenario.file,
+        &crate::prob::advice::evaluation_warnings(scenario, &data.evaluation),
+    );
+    let text = if args.json {
+        serde_json::to_string_pretty(&data).map_err(|e| e.to_string())? + "\n"
+    } else {
+        report_text(&data)
+    };
+    // A closed pipe (`cellc report ... | head`) is not an error of ours.
+    let _ = std::io::Write::write_all(&mut std::io::stdout(), text.as_bytes());
+    Ok(())
+}
+
+/// Sets the parameters a `cellc solve --json` result gives (`s_star`, in
+/// each parameter's display unit), except those written with `--at`.
+fn placement_from_result(
+    scenario: &Scenario,
+    path: &std::path::Path,
+    at: &[String],
+    s: &mut [f64],
+) -> Result<(), String> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("reading {}: {e}", path.display()))?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
+    let Some(star) = value.get("s_star").and_then(|v| v.as_object()) else {
+        return Err(format!(
+            "{}: no `s_star` object: give the output of `cellc solve --json`",
+            path.display()
+        ));
+    };
+    let written: Vec<&str> = at
+        .iter()
+        .filter_map(|a| a.split_once('=').map(|(name, _)| name.trim()))
+        .collect();
+    for (name, v) in star {
+        let Some(i) = scenario.params.iter().position(|p| &p.name == name) else {
+            return Err(format!(
+                "{}: `s_star` names `{name}`, which the scenario does not declare",
+                path.display()
+            ));
+        };
+        let Some(x) = v.as_f64() else {
+            return Err(format!(
+                "{}: `s_star.{name}` is not a number",
+                path.display()
+            ));
+        };
+        if !written.contains(&name.as_str()) {
+            let unit = &scenario.params[i].display_unit;
+            s[i] = x * crate::units::unit(unit).map_or(1.0, |u| u.to_si);
+        }
+    }
+    Ok(())
+}
+
+/// The report for people.
+pub fn report_text(data: &ReportData) -> String {
+    let n = crate::check::format_number;
+    let mut out = format!("cellc report: {}\n\n", data.scenario);
+    let placement: Vec<String> = data
+        .placement
+        .iter()
+        .map(|p| format!("{} = {} {}", p.name, n(round4(p.value)), p.unit))
+        .collect();
+    out += &format!("placement: {}\n\n", placement.join(", "));
+    out += "mounting sheet (world frame, metres; yaw, pitch, roll as in docs/output.md)\n";
+    for m in &data.mounting {
+        // Rounded to the printed digits first, so that no -0.0000 shows.
+        let c = |x: f64| if x.abs() < 5e-5 { 0.0 } else { x };
+        let v = |x: [f64; 3]| format!("({:.4}, {:.4}, {:.4})", c(x[0]), c(x[1]), c(x[2]));
+        out += &format!(
+            "  {} ({} {}{})\n",
+            m.sensor,
+            m.kind,
+            m.projection,
+            m.preset
+                .as_ref()
+                .map(|p| format!(", preset {p}"))
+                .unwrap_or_default()
+        );
+        out += &format!("    position      {} m\n", v(m.position_m));
+        out += &format!("    optical axis  {}\n", v(m.optical_axis));
+        out += &format!("    image up      {}\n", v(m.image_up));
+        let [yaw, pitch, roll] = m.yaw_pitch_roll_deg;
+        out += &format!("    yaw {yaw:.1} deg, pitch {pitch:.1} deg, roll {roll:.1} deg\n");
+        if let Some(p) = m.look_at_m {
+            out += &format!("    looks at      {} m\n", v(p));
+        }
+        if !m.parameters.is_empty() {
+            let ps: Vec<String> = m
+                .parameters
+                .iter()
+                .map(|p| format!("{} = {} {}", p.name, n(round4(p.value)), p.unit))
+                .collect();
+            out += &format!("    parameters    {}\n", ps.join(", "));
+        }
+    }
+    let q = &data.quality;
+    let c = &data.evaluation.coverage;
+    out += &format!(
+        "\nquality\n  J = {:.6e}  (so {:.6e} + uo {:.6e} + penalty {:.6e})\n",
+        q.j, data.evaluation.so, data.evaluation.uo, data.evaluation.penalty
+    );
+    out += &format!(
+        "  robot-weighted volume: clear {:.1} %, shadowed {:.1} %, unobserved {:.1} %, in no view {:.1} %\n",
+        100.0 * c.clear,
+        100.0 * c.shadowed,
+        100.0 * c.unobserved,
+        100.0 * c.unviewed
+    );
+    out += &format!(
+        "  in view of at least one sensor {:.1} %, of at least two {:.1} %\n",
+        100.0 * q.seen_by_one,
+        100.0 * q.seen_by_two
+    );
+    for w in &q.without {
+        out += &format!(
+            "  without {}: J = {:.6e} ({})\n",
+            w.sensor,
+            w.j,
+            if w.adds.is_nan() {
+                "no sensor would be left".to_string()
+            } else if w.adds > 0.0 {
+                format!("it lowers J by {:.6e}", w.adds)
+            } else {
+                "it adds nothing to J".to_string()
+            }
+        );
+    }
+    out += "\ntolerances (how far each parameter may move before J rises by 5 %)\n";
+    for t in &data.robustness {
+        let way = |x: f64, limit: bool| {
+            format!(
+                "{} {}{}",
+                n(round4(x)),
+                t.unit,
+                if limit { " (to its limit)" } else { "" }
+            )
+        };
+        out += &format!(
+            "  {} = {} {}: down {}, up {}\n",
+            t.parameter,
+            n(round4(t.value)),
+            t.unit,
+            way(t.down, t.down_at_limit),
+            way(t.up, t.up_at_limit)
+        );
+    }
+    let safety = crate::cli::eval::safety_text(&data.evaluation);
+    if !safety.is_empty() {
+        out.push('\n');
+        out += &safety;
+    }
+    out
+}
+
+fn round4(x: f64) -> f64 {
+    (x * 1e4).round() / 1e4
+}
