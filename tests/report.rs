@@ -119,3 +119,66 @@ fn a_solve_result_gives_the_placement() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("s_star"));
 }
+
+/// The HTML report: one self-contained file (nothing fetched), its data the
+/// same as `--json`'s, the three views drawn with every sensor, and the
+/// same bytes for the same input.
+#[test]
+fn the_html_report_is_self_contained_and_stable() {
+    let dir = tempfile::tempdir().unwrap();
+    let page = dir.path().join("report.html");
+    let args = |out: &Path| {
+        vec![
+            "report".to_string(),
+            "scenarios/guarded-cell.cell".to_string(),
+            "--cell-size".to_string(),
+            "10cm".to_string(),
+            "--json".to_string(),
+            "--out".to_string(),
+            out.to_str().unwrap().to_string(),
+        ]
+    };
+    let run = |out: &Path| {
+        let output = Command::new(env!("CARGO_BIN_EXE_cellc"))
+            .args(args(out))
+            .output()
+            .unwrap();
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        output.stdout
+    };
+    let json = run(&page);
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    for fetch in ["src=", "href=", "@import", "url("] {
+        assert!(!html.contains(fetch), "the page fetches something: {fetch}");
+    }
+    let start = html.find("id=\"report-data\">").unwrap() + "id=\"report-data\">".len();
+    let end = start + html[start..].find("</script>").unwrap();
+    let embedded: serde_json::Value = serde_json::from_str(&html[start..end]).unwrap();
+    let printed: serde_json::Value = serde_json::from_slice(&json).unwrap();
+    assert_eq!(embedded, printed);
+    for view in ["view-top", "view-front", "view-side"] {
+        let at = html.find(view).unwrap_or_else(|| panic!("no {view}"));
+        let figure = &html[at..at + html[at..].find("</figure>").unwrap()];
+        for sensor in ["ceiling", "floor", "opening"] {
+            assert!(
+                figure.contains(&format!("data-name=\"{sensor}\"")),
+                "{view}: {sensor}"
+            );
+        }
+        assert!(figure.contains("class=\"reach\""));
+    }
+    for table in ["mounting", "quality", "tolerances", "safety"] {
+        assert!(html.contains(&format!("<table id=\"{table}\">")), "{table}");
+    }
+    let again = dir.path().join("again.html");
+    run(&again);
+    assert_eq!(
+        std::fs::read(&page).unwrap(),
+        std::fs::read(&again).unwrap()
+    );
+}

@@ -1,7 +1,8 @@
 //! The `cellc report` command: what a placement means for the person who
 //! installs it (`report::sheet`): the mounting sheet, how good the
 //! placement is and what each sensor adds, how far each parameter may move,
-//! and the safety distances; as text, or as JSON (`--json`).
+//! and the safety distances; as text, or as JSON (`--json`), and as one
+//! self-contained HTML file (`--out`, `report::html`).
 
 use crate::check::AtRole;
 use crate::cli::common::ScenarioArgs;
@@ -22,6 +23,10 @@ pub struct Args {
     /// Print the report's data as one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Also write the report as one self-contained HTML file (tables, the
+    /// top, front and side views as SVG, the data as JSON).
+    #[arg(long, value_name = "report.html")]
+    pub out: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> ExitCode {
@@ -49,6 +54,17 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
     }
     let evaluator = crate::cli::common::evaluator(scenario, true)?;
     let data = report_data(scenario, &evaluator, &s)?;
+    if let Some(path) = &args.out {
+        let html = crate::report::html::report_html(
+            scenario,
+            evaluator.grid(),
+            evaluator.priors(),
+            &s,
+            &data,
+        );
+        crate::collide::cache::write_atomically(path, html.as_bytes())
+            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    }
     crate::cli::common::show_diagnostics(
         &args.scenario.file,
         &crate::prob::advice::evaluation_warnings(scenario, &data.evaluation),
