@@ -3,6 +3,7 @@
 use crate::check::{AtRole, Checked, Overrides};
 use crate::ir::Scenario;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 /// The scenario file, the parameter values and the coarse-run overrides.
 /// Every value here goes through the checks of the value it replaces in the
@@ -88,6 +89,30 @@ impl From<LoadError> for String {
 /// command-line overrides applied, and renders the diagnostics (warnings
 /// too) on stderr as `cellc check` would. Every lowering command starts
 /// here.
+/// The shape of a command that loads its scenario with `--at` as the
+/// placement and then runs: load errors and run errors on stderr, with
+/// their exit codes.
+pub fn run_on_scenario(
+    args: &ScenarioArgs,
+    run: impl FnOnce(&Scenario) -> Result<ExitCode, String>,
+) -> ExitCode {
+    let overrides = args.overrides(AtRole::Placement);
+    let scenario = match load_scenario(&args.file, &overrides) {
+        Ok(scenario) => scenario,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    match run(&scenario) {
+        Ok(code) => code,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}
+
 pub fn load_scenario(file: &Path, overrides: &Overrides) -> Result<Scenario, LoadError> {
     let checked = crate::check::check_file_with(file, overrides);
     report(checked, &file.display().to_string())

@@ -3,7 +3,6 @@
 //! optimiser can drive cellc as a black box), with optional per-cell
 //! exports (`--out`).
 
-use crate::check::AtRole;
 use crate::cli::common::ScenarioArgs;
 use crate::ir::Scenario;
 use crate::prob::{CellFields, Evaluation, Evaluator};
@@ -35,21 +34,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let overrides = args.scenario.overrides(AtRole::Placement);
-    let scenario = match crate::cli::common::load_scenario(&args.scenario.file, &overrides) {
-        Ok(scenario) => scenario,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return e.exit_code();
-        }
-    };
-    match run_inner(&args, &scenario) {
-        Ok(code) => code,
-        Err(message) => {
-            eprintln!("error: {message}");
-            ExitCode::from(1)
-        }
-    }
+    crate::cli::common::run_on_scenario(&args.scenario, |scenario| run_inner(&args, scenario))
 }
 
 fn run_inner(args: &Args, scenario: &Scenario) -> Result<ExitCode, String> {

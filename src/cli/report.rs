@@ -4,7 +4,6 @@
 //! and the safety distances; as text, or as JSON (`--json`), and as one
 //! self-contained HTML file (`--out`, `report::html`).
 
-use crate::check::AtRole;
 use crate::cli::common::ScenarioArgs;
 use crate::ir::Scenario;
 use crate::report::sheet::{ReportData, report_data};
@@ -30,21 +29,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let overrides = args.scenario.overrides(AtRole::Placement);
-    let scenario = match crate::cli::common::load_scenario(&args.scenario.file, &overrides) {
-        Ok(scenario) => scenario,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return e.exit_code();
-        }
-    };
-    match run_inner(&args, &scenario) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("error: {message}");
-            ExitCode::from(1)
-        }
-    }
+    crate::cli::common::run_on_scenario(&args.scenario, |scenario| {
+        run_inner(&args, scenario).map(|()| ExitCode::SUCCESS)
+    })
 }
 
 fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {

@@ -356,17 +356,7 @@ impl Evaluator {
     /// cached), in sensor order.
     pub fn sensor_views(&self, s: &[f64]) -> Result<Vec<Vec<f32>>, EvalError> {
         self.check_placement(s)?;
-        let sensors = &self.scenario.sensors;
-        let poses = (0..sensors.len())
-            .map(|i| {
-                self.lowering
-                    .sensor_pose(&self.scenario, i, s)
-                    .map_err(|message| EvalError::Pose {
-                        sensor: sensors[i].name.clone(),
-                        message,
-                    })
-            })
-            .collect::<Result<Vec<SensorPose>, EvalError>>()?;
+        let poses = self.poses(s)?;
         let (entries, _) = self.sensor_vectors(s, &poses)?;
         Ok(entries.iter().map(|e| e.cells.view.clone()).collect())
     }
@@ -391,6 +381,21 @@ impl Evaluator {
                     Quadrature::Cells => w,
                     Quadrature::Volume(v) => w * v.weight(cell),
                 }
+            })
+            .collect()
+    }
+
+    /// Every sensor's pose at `s`.
+    fn poses(&self, s: &[f64]) -> Result<Vec<SensorPose>, EvalError> {
+        let sensors = &self.scenario.sensors;
+        (0..sensors.len())
+            .map(|i| {
+                self.lowering
+                    .sensor_pose(&self.scenario, i, s)
+                    .map_err(|message| EvalError::Pose {
+                        sensor: sensors[i].name.clone(),
+                        message,
+                    })
             })
             .collect()
     }
@@ -533,16 +538,7 @@ impl Evaluator {
         self.check_placement(s)?;
         self.evaluations.fetch_add(1, Ordering::Relaxed);
         let sensors = &self.scenario.sensors;
-        let poses = (0..sensors.len())
-            .map(|i| {
-                self.lowering
-                    .sensor_pose(&self.scenario, i, s)
-                    .map_err(|message| EvalError::Pose {
-                        sensor: sensors[i].name.clone(),
-                        message,
-                    })
-            })
-            .collect::<Result<Vec<SensorPose>, EvalError>>()?;
+        let poses = self.poses(s)?;
         let (entries, mut timings) = self.sensor_vectors(s, &poses)?;
         let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells).collect();
         let started = Instant::now();
