@@ -42,10 +42,22 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
     let evaluator = crate::cli::common::evaluator(scenario, true)?;
     let data = report_data(scenario, &evaluator, &s)?;
     if let Some(path) = &args.out {
+        let (_, cells) = evaluator
+            .evaluate_with_fields(&s)
+            .map_err(|e| e.to_string())?;
+        let views = evaluator.sensor_views(&s).map_err(|e| e.to_string())?;
+        let weights = evaluator.cell_weights();
+        let fields = crate::report::html::SceneFields {
+            p_so: &cells.p_so,
+            p_uo: &cells.p_uo,
+            views: &views,
+            weights: &weights,
+        };
         let html = crate::report::html::report_html(
             scenario,
             evaluator.grid(),
             evaluator.priors(),
+            &fields,
             &s,
             &data,
         );

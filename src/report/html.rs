@@ -47,11 +47,22 @@ const VIEWS: [View; 3] = [
     },
 ];
 
+/// The per-cell fields the viewer draws: P_SO and P_UO (fused, drawn
+/// where J weighs the cell), each sensor's view fraction, and each cell's
+/// weight in J.
+pub struct SceneFields<'a> {
+    pub p_so: &'a [f64],
+    pub p_uo: &'a [f64],
+    pub views: &'a [Vec<f32>],
+    pub weights: &'a [f64],
+}
+
 /// The report as HTML.
 pub fn report_html(
     scenario: &Scenario,
     grid: &Grid,
     priors: &Priors,
+    fields: &SceneFields<'_>,
     s: &[f64],
     data: &ReportData,
 ) -> String {
@@ -71,12 +82,20 @@ pub fn report_html(
         "<p class=\"placement\">Placement: {}</p>",
         placement.join(", ")
     );
-    out += &mounting_table(data);
-    out += &quality_tables(data);
-    out += "<h2>Views</h2>\n<div class=\"views\">\n";
     let poses: Vec<Option<SensorPose>> = (0..scenario.sensors.len())
         .map(|i| sensor_pose(scenario, i, s).ok())
         .collect();
+    out += VIEWER_CONTROLS;
+    let scene = scene_json(scenario, grid, priors, fields, &poses);
+    let _ = writeln!(
+        out,
+        "<script type=\"application/json\" id=\"report-scene\">{}</script>\n<script>{}</script>",
+        scene.replace("</", "<\\/"),
+        VIEWER_JS.replace("</", "<\\/")
+    );
+    out += &mounting_table(data);
+    out += &quality_tables(data);
+    out += "<h2>Views</h2>\n<div class=\"views\">\n";
     for view in VIEWS {
         out += &svg_view(scenario, grid, priors, &poses, view);
     }
@@ -91,13 +110,143 @@ pub fn report_html(
     out
 }
 
+/// The viewer (docs/report.md): WebGL2, an orbit camera, instanced cubes.
+const VIEWER_JS: &str = include_str!("viewer.js");
+
+const VIEWER_CONTROLS: &str = "<h2>The cell</h2>\n<div class=\"viewer\"><canvas id=\"viewer\"></canvas>\n\
+<div class=\"controls\">View: <button id=\"view-button-home\">3-D</button> <button id=\"view-button-top\">top</button> <button id=\"view-button-front\">front</button> <button id=\"view-button-side\">side</button><br>\n\
+<label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-reach\" checked> robot's reach (P_R &gt; 0)</label><br>\n\
+<label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-p_so\" checked> shadowed (P_SO)</label><br>\n\
+<label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-p_uo\"> unobserved (P_UO)</label><br>\n\
+<label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-unviewed\"> in no view</label><br>\n\
+<label>threshold <input type=\"range\" id=\"threshold\" min=\"0\" max=\"1\" step=\"0.01\" value=\"0.1\"></label><br>\n\
+Drag to orbit, shift-drag to pan, wheel to zoom. Red lines: the sensors' fields.</div></div>\n";
+
+/// Voxels per layer at most; more are merged into larger cubes (the
+/// maximum of their values), so that the file stays small and the page
+/// interactive.
+const MAX_VOXELS: usize = 60_000;
+
+/// The viewer's scene: bounds, voxel layers, obstacle boxes, sensors.
+fn scene_json(
+    scenario: &Scenario,
+    grid: &Grid,
+    priors: &Priors,
+    fields: &SceneFields<'_>,
+    poses: &[Option<SensorPose>],
+) -> String {
+    let unviewed: Vec<f64> = (0..grid.n_cells())
+        .map(|c| {
+            if fields.weights[c] > 0.0 {
+                fields.views.iter().map(|v| 1.0 - f64::from(v[c])).product()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    // P_SO and P_UO where they count: in the cells J weighs.
+    let weighed = |field: &[f64]| -> Vec<f64> {
+        field
+            .iter()
+            .zip(fields.weights)
+            .map(|(&p, &w)| if w > 0.0 { p } else { 0.0 })
+            .collect()
+    };
+    let (p_so, p_uo) = (weighed(fields.p_so), weighed(fields.p_uo));
+    let layers = [
+        (
+            "reach",
+            &priors.p_robot[..],
+            [0.23, 0.48, 0.84, 0.35],
+            false,
+        ),
+        ("p_so", &p_so[..], [0.91, 0.57, 0.18, 0.55], true),
+        ("p_uo", &p_uo[..], [0.56, 0.27, 0.68, 0.55], true),
+        ("unviewed", &unviewed[..], [0.4, 0.4, 0.4, 0.35], true),
+    ];
+    let mut side_m = grid.cell_m;
+    let layers: Vec<serde_json::Value> = layers
+        .iter()
+        .map(|(name, values, colour, thresholded)| {
+            let (cells, side) = voxels(grid, values);
+            side_m = side_m.max(side);
+            serde_json::json!({
+                "name": name,
+                "colour": colour,
+                "thresholded": thresholded,
+                "cells": cells,
+            })
+        })
+        .collect();
+    let boxes: Vec<[Vec3; 2]> = scenario
+        .obstacles
+        .iter()
+        .map(|o| {
+            let (lo, hi) = crate::lower::shape::bounding_box(&o.shape);
+            [lo, hi]
+        })
+        .collect();
+    let sensors: Vec<serde_json::Value> = scenario
+        .sensors
+        .iter()
+        .zip(poses)
+        .filter_map(|(sensor, pose)| {
+            let pose = pose.as_ref()?;
+            let reach = sensor
+                .range_m
+                .map_or(FIELD_REACH_M, |(_, far)| far.min(FIELD_REACH_M));
+            let edges: Vec<[Vec3; 2]> = field_edges(sensor, pose)
+                .into_iter()
+                .map(|(o, d)| [o, std::array::from_fn(|k| o[k] + reach * d[k])])
+                .collect();
+            Some(serde_json::json!({"name": sensor.name, "position_m": pose.position_m, "edges": edges}))
+        })
+        .collect();
+    serde_json::json!({
+        "bounds": [scenario.workcell.min_m, scenario.workcell.max_m],
+        "side_m": side_m,
+        "layers": layers,
+        "boxes": boxes,
+        "sensors": sensors,
+    })
+    .to_string()
+}
+
+/// The cells of a field with a value above 1e-6, as `x, y, z, value`
+/// (floats rounded to 4 decimals), merged into cubes of m x m x m cells
+/// (the maximum value) when there are more than `MAX_VOXELS`; and the
+/// cubes' side.
+fn voxels(grid: &Grid, values: &[f64]) -> (Vec<f64>, f64) {
+    let kept: Vec<usize> = (0..grid.n_cells()).filter(|&c| values[c] > 1e-6).collect();
+    let merge = ((kept.len() as f64 / MAX_VOXELS as f64).cbrt().ceil() as usize).max(1);
+    let mut blocks: std::collections::BTreeMap<[usize; 3], f64> = Default::default();
+    for &c in &kept {
+        let k = grid.coords(c).map(|x| x / merge);
+        let v = blocks.entry(k).or_insert(0.0);
+        *v = v.max(values[c]);
+    }
+    let round = |x: f64| (x * 1e4).round() / 1e4;
+    let offset = (merge as f64 - 1.0) / 2.0;
+    let mut out = Vec::with_capacity(4 * blocks.len());
+    for (k, v) in blocks {
+        for a in 0..3 {
+            out.push(round(
+                grid.origin_m[a] + (k[a] as f64 * merge as f64 + offset) * grid.cell_m,
+            ));
+        }
+        out.push(round(v));
+    }
+    (out, merge as f64 * grid.cell_m)
+}
+
 const STYLE: &str = "body{font-family:sans-serif;margin:2em;color:#222}\
+.viewer{display:flex;gap:1em;align-items:flex-start}#viewer{width:720px;height:480px;border:1px solid #bbb}\
 table{border-collapse:collapse;margin:0.5em 0 1.5em}\
 td,th{border:1px solid #bbb;padding:0.25em 0.6em;text-align:left;font-variant-numeric:tabular-nums}\
 th{background:#eee}.views{display:flex;flex-wrap:wrap;gap:1em}\
 figure{margin:0}svg{border:1px solid #bbb;background:#fff}\
 .placement{font-size:1.1em}\
-@media print{body{margin:0.5cm}.views{display:block}figure{page-break-inside:avoid}}";
+@media print{body{margin:0.5cm}.viewer{display:none}.views{display:block}figure{page-break-inside:avoid}}";
 
 fn mounting_table(data: &ReportData) -> String {
     let mut out = String::from(
