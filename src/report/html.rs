@@ -229,9 +229,9 @@ fn voxels(grid: &Grid, values: &[f64]) -> (Vec<f64>, f64) {
     let offset = (merge as f64 - 1.0) / 2.0;
     let mut out = Vec::with_capacity(4 * blocks.len());
     for (k, v) in blocks {
-        for a in 0..3 {
+        for (origin, block) in grid.origin_m.iter().zip(k) {
             out.push(round(
-                grid.origin_m[a] + (k[a] as f64 * merge as f64 + offset) * grid.cell_m,
+                origin + (block as f64 * merge as f64 + offset) * grid.cell_m,
             ));
         }
         out.push(round(v));
