@@ -3,15 +3,13 @@
 //! collision mesh: point containment and ray casts per second, and how
 //! often the two agree on containment. The measurement behind cellc's
 //! choice of its own voxel solid for P_R, where the lattice asks hundreds
-//! of millions of points (docs/model.md, "Meshes"). Needs `../shared/robots`.
+//! of millions of points (docs/model.md, "Meshes"). Needs ROS-Industrial's `ur_description` (`CELLC_UR_DESCRIPTION`).
 //! Run with `cargo bench --bench mesh_peers`.
 
 use parry3d_f64::math::Vector;
 use parry3d_f64::query::{PointQuery, Ray, RayCast};
 use parry3d_f64::shape::{TriMesh, TriMeshFlags};
 use std::time::Instant;
-
-const MESH: &str = "../shared/robots/ur_description/meshes/ur10/collision/UpperArm.stl";
 
 /// How often cellc's solid and parry's mesh agree on containment, on a
 /// closed mesh (where both must be right to a voxel).
@@ -102,15 +100,22 @@ fn surface_distance(mesh: &cellc::mesh::TriangleMesh, p: [f64; 3]) -> f64 {
 fn main() {
     agreement_on("scenarios/fixtures/loading-jig.stl", 0.001);
     agreement_on("scenarios/robots/cellc_arm/meshes/gripper.stl", 0.001);
-    let Ok(mesh) = cellc::mesh::read(std::path::Path::new(MESH)) else {
+    let Some(path) = cellc::lower::testing::ur_description()
+        .map(|d| d.join("meshes/ur10/collision/UpperArm.stl"))
+    else {
         println!(
-            "skipped: {MESH} is absent (the shared robot descriptions are not on this machine)"
+            "skipped: ROS-Industrial's ur_description is absent (set CELLC_UR_DESCRIPTION to it)"
         );
+        return;
+    };
+    let Ok(mesh) = cellc::mesh::read(&path) else {
+        println!("skipped: {} is unreadable", path.display());
         return;
     };
     let topology = mesh.topology();
     println!(
-        "{MESH}: {} triangles, {} boundary edges",
+        "{}: {} triangles, {} boundary edges",
+        path.display(),
         mesh.triangles.len(),
         topology.boundary_edges
     );

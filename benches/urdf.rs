@@ -3,19 +3,19 @@
 //! triangles) read and voxelised, then its P_R (the consistent model's
 //! volume share on the 27-point lattice) over 5,000 Halton configurations
 //! on 3 cm cells of a 3 x 3 x 2.5 m cell, then the same P_R read back from
-//! the disk cache. Prints the times. Needs `../shared/robots` (the shared
+//! the disk cache. Prints the times. Needs ROS-Industrial's `ur_description` (`CELLC_UR_DESCRIPTION`, or `../shared/robots`; the shared
 //! robot descriptions); says so and stops where it is absent.
 //! Run with `cargo bench --bench urdf`.
 
 use cellc::lower::Grid;
 use std::time::Instant;
 
-const UR10: &str = "../shared/robots/ur_description/urdf/ur10_robot.urdf";
-
 fn main() {
-    let Ok(absolute) = std::fs::canonicalize(UR10) else {
+    let Some(absolute) = cellc::lower::testing::ur_description()
+        .and_then(|d| std::fs::canonicalize(d.join("urdf/ur10_robot.urdf")).ok())
+    else {
         println!(
-            "skipped: {UR10} is absent (the shared robot descriptions are not on this machine)"
+            "skipped: ROS-Industrial's ur_description is absent (set CELLC_UR_DESCRIPTION to it)"
         );
         return;
     };

@@ -358,7 +358,10 @@ fn a_task_weighs_each_configuration_by_its_share_of_the_cycle() {
     assert_eq!(bom.robots[0].task.as_ref().unwrap().configs.len(), 2);
 }
 
-const UR10: &str = "../shared/robots/ur_description/urdf/ur10_robot.urdf";
+/// The UR10's URDF (`cellc::lower::testing::ur_description`).
+fn ur10() -> Option<std::path::PathBuf> {
+    cellc::lower::testing::ur_description().map(|d| d.join("urdf/ur10_robot.urdf"))
+}
 
 /// The UR10 of ROS-Industrial's description: its meshes read and close,
 /// and its kinematics agree with the arm's published DH parameters
@@ -367,13 +370,13 @@ const UR10: &str = "../shared/robots/ur_description/urdf/ur10_robot.urdf";
 /// lengths differ by.
 #[test]
 fn the_ur10_from_its_urdf() {
-    if !Path::new(UR10).exists() {
+    let Some(ur10) = ur10() else {
         eprintln!(
-            "skipped: {UR10} is absent (the shared robot descriptions are not on this machine)"
+            "skipped: ROS-Industrial's ur_description is absent (set CELLC_UR_DESCRIPTION to it)"
         );
         return;
-    }
-    let absolute = std::fs::canonicalize(UR10).unwrap();
+    };
+    let absolute = std::fs::canonicalize(&ur10).unwrap();
     let text = format!(
         "workcell {{ extent x -1.5 m .. 1.5 m, y -1.5 m .. 1.5 m, z 0 m .. 2.5 m\n cell 10 cm }}\nrobot ur10 from urdf \"{}\" {{ sample halton 20 }}\n",
         absolute.display()
@@ -641,14 +644,14 @@ fn a_mimic_joint_moves_its_own_way() {
 /// copied away from its package finds its meshes only with it.
 #[test]
 fn package_paths_from_the_command_line() {
-    if !Path::new(UR10).exists() {
+    let Some(ur10) = ur10() else {
         eprintln!(
-            "skipped: {UR10} is absent (the shared robot descriptions are not on this machine)"
+            "skipped: ROS-Industrial's ur_description is absent (set CELLC_UR_DESCRIPTION to it)"
         );
         return;
-    }
+    };
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(UR10, dir.path().join("ur10.urdf")).unwrap();
+    std::fs::copy(&ur10, dir.path().join("ur10.urdf")).unwrap();
     let main = dir.path().join("main.cell");
     std::fs::write(
         &main,
@@ -671,7 +674,8 @@ fn package_paths_from_the_command_line() {
         text.contains("cell::check::urdf_unreadable") && text.contains("ur_description"),
         "{text}"
     );
-    let shared = std::fs::canonicalize("../shared/robots").unwrap();
+    let shared =
+        std::fs::canonicalize(cellc::lower::testing::ur_description().unwrap().join("..")).unwrap();
     let with = run(&["--package-path", shared.to_str().unwrap()]);
     let text =
         String::from_utf8_lossy(&with.stdout).to_string() + &String::from_utf8_lossy(&with.stderr);

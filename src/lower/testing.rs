@@ -202,3 +202,15 @@ pub fn paper_example_a() -> Scenario {
     scenario.robots = vec![arm_3r([0.0, 0.0, 0.0], 0.8, 0.6, 0.5, 0.08, [24, 10, 18])];
     scenario
 }
+
+/// Where the tests and benchmarks that use a real robot look for
+/// ROS-Industrial's `ur_description` package (github.com/ros-industrial/
+/// universal_robot): `$CELLC_UR_DESCRIPTION`, else `ur_description` in
+/// `../shared/robots` beside the repository. `None` when it is absent (the
+/// callers then say they skipped).
+pub fn ur_description() -> Option<std::path::PathBuf> {
+    let dir = std::env::var_os("CELLC_UR_DESCRIPTION")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| "../shared/robots/ur_description".into());
+    dir.join("urdf/ur10_robot.urdf").exists().then_some(dir)
+}
