@@ -40,11 +40,17 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
         placement_from_result(scenario, path, &args.scenario.at, &mut s)?;
     }
     let evaluator = crate::cli::common::evaluator(scenario, true)?;
-    let data = report_data(scenario, &evaluator, &s)?;
-    if let Some(path) = &args.out {
-        let (_, cells) = evaluator
+    // One evaluation serves the data and, for the page, the fields.
+    let (evaluation, cells) = if args.out.is_some() {
+        let (e, f) = evaluator
             .evaluate_with_fields(&s)
             .map_err(|e| e.to_string())?;
+        (e, Some(f))
+    } else {
+        (evaluator.evaluate(&s).map_err(|e| e.to_string())?, None)
+    };
+    let data = report_data(scenario, &evaluator, &s, evaluation)?;
+    if let (Some(path), Some(cells)) = (&args.out, &cells) {
         let views = evaluator.sensor_views(&s).map_err(|e| e.to_string())?;
         let weights = evaluator.cell_weights();
         let fields = crate::report::html::SceneFields {

@@ -14,7 +14,7 @@
 // `!(x > 0.0)` is deliberate: a NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use super::geom::{add, mat_t_vec, mat_vec, normalize, sub};
+use super::geom::{add, dot, mat_t_vec, mat_vec, normalize, sub};
 use crate::ir::{Mat3, Vec3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -150,27 +150,52 @@ pub fn locate(
             elevations_rad,
             beam_rad,
         } => {
-            let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-            if !(r > 0.0) {
+            let f = FanCoords::of(rotation, *first_rad, d);
+            if !(f.depth > 0.0) {
                 return None;
             }
-            let elevation = (-p[1] / r).clamp(-1.0, 1.0).asin();
-            let azimuth = wrap_from(p[0].atan2(p[2]), *first_rad);
             let (plane, offset) = elevations_rad
                 .iter()
                 .enumerate()
-                .map(|(i, e)| (i, elevation - e))
+                .map(|(i, e)| (i, f.elevation - e))
                 .find(|(_, off)| -0.5 * beam_rad <= *off && *off < 0.5 * beam_rad)?;
             Some((
-                (azimuth - first_rad) / step_rad,
+                f.azimuth / step_rad,
                 plane as f64 + 0.5 + offset / beam_rad,
-                r,
+                f.depth,
             ))
         }
         PixelRays::Parallel {
             spacing_m,
             thickness_m,
         } => Some((-p[1] / spacing_m, p[0] / thickness_m + 0.5, p[2])),
+    }
+}
+
+/// A point in a fan's own terms.
+pub(crate) struct FanCoords {
+    /// The distance to the focal centre.
+    pub depth: f64,
+    /// The distance in the fan's plane (image x and the optical axis).
+    pub across: f64,
+    /// From the fan's first beam, in `[0, 2 pi)`.
+    pub azimuth: f64,
+    /// Above the optical axis's plane, towards image up.
+    pub elevation: f64,
+}
+
+impl FanCoords {
+    /// The coordinates of the world offset `d` from the focal centre, for
+    /// a fan of rotation `rotation` whose first beam is at `first_rad`.
+    pub fn of(rotation: &Mat3, first_rad: f64, d: Vec3) -> Self {
+        let l = mat_t_vec(rotation, d);
+        let depth = dot(l, l).sqrt();
+        FanCoords {
+            depth,
+            across: (l[0] * l[0] + l[2] * l[2]).sqrt(),
+            azimuth: wrap_from(l[0].atan2(l[2]), first_rad) - first_rad,
+            elevation: (-l[1] / depth).clamp(-1.0, 1.0).asin(),
+        }
     }
 }
 

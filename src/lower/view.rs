@@ -22,7 +22,7 @@
 
 use super::geom::{dot, mat_t_vec, mat_vec, normalize, sub};
 use super::incidence::RangeAndSlices;
-use super::projection::{PixelRays, wrap_from};
+use super::projection::{FanCoords, PixelRays};
 use super::{Grid, SensorPose};
 use crate::ir::{Mat3, Vec3};
 use rayon::prelude::*;
@@ -66,33 +66,6 @@ enum Region {
         length_m: f64,
         thickness_m: f64,
     },
-}
-
-/// A point in a fan's own terms.
-struct FanCoords {
-    /// The distance to the focal centre.
-    depth: f64,
-    /// The distance in the fan's plane (image x and the optical axis).
-    across: f64,
-    /// From the fan's first beam, in `[0, 2 pi)`.
-    azimuth: f64,
-    /// Above the optical axis's plane, towards image up.
-    elevation: f64,
-}
-
-impl FanCoords {
-    /// The coordinates of the world offset `d` from the focal centre, for
-    /// a fan of rotation `rotation` whose first beam is at `first_rad`.
-    fn of(rotation: &Mat3, first_rad: f64, d: Vec3) -> Self {
-        let l = mat_t_vec(rotation, d);
-        let depth = dot(l, l).sqrt();
-        FanCoords {
-            depth,
-            across: (l[0] * l[0] + l[2] * l[2]).sqrt(),
-            azimuth: wrap_from(l[0].atan2(l[2]), first_rad) - first_rad,
-            elevation: (-l[1] / depth).clamp(-1.0, 1.0).asin(),
-        }
-    }
 }
 
 impl ViewRegion {

@@ -41,8 +41,8 @@
 
 use crate::ir::{Projection, Scenario, Sensor, Vec3};
 use crate::lower::PixelRays;
-use crate::lower::geom::{dot, mat_t_vec, norm, sub};
-use crate::lower::projection::wrap_from;
+use crate::lower::geom::{dot, norm, sub};
+use crate::lower::projection::FanCoords;
 use crate::lower::raycast::Castable;
 use crate::lower::{Grid, Priors, SensorPose};
 use serde::Serialize;
@@ -465,6 +465,16 @@ impl Safety {
     /// itself (a table under the robot's reach ends the walk at the
     /// hazard, it does not block it).
     fn walk_blocked(&self, from: Vec3, to: Vec3) -> bool {
+        self.blocked_by(from, to, |shape| !crate::lower::shape::contains(shape, to))
+    }
+
+    /// Whether a static obstacle stands between two points.
+    fn blocked(&self, from: Vec3, to: Vec3) -> bool {
+        self.blocked_by(from, to, |_| true)
+    }
+
+    /// Whether an obstacle that `counts` stands between two points.
+    fn blocked_by(&self, from: Vec3, to: Vec3, counts: impl Fn(&crate::ir::Shape) -> bool) -> bool {
         let d = sub(to, from);
         let length = norm(d);
         if !(length > 0.0) {
@@ -475,22 +485,7 @@ impl Safety {
             o.interval(from, dir)
                 .and_then(|i| i.forward())
                 .is_some_and(|i| i.t_in < length)
-                && !crate::lower::shape::contains(shape, to)
-        })
-    }
-
-    /// Whether a static obstacle stands between two points.
-    fn blocked(&self, from: Vec3, to: Vec3) -> bool {
-        let d = sub(to, from);
-        let length = norm(d);
-        if !(length > 0.0) {
-            return false;
-        }
-        let dir = d.map(|v| v / length);
-        self.obstacles.iter().any(|o| {
-            o.interval(from, dir)
-                .and_then(|i| i.forward())
-                .is_some_and(|i| i.t_in < length)
+                && counts(shape)
         })
     }
 
@@ -525,13 +520,11 @@ impl Safety {
         else {
             return false;
         };
-        let l = mat_t_vec(&pose.rotation, sub(p, pose.position_m));
-        let across = (l[0] * l[0] + l[2] * l[2]).sqrt();
-        let azimuth = wrap_from(l[0].atan2(l[2]), *first_rad) - first_rad;
+        let f = FanCoords::of(&pose.rotation, *first_rad, sub(p, pose.position_m));
         let (near, far) = sensor.range_m.unwrap_or((0.0, f64::INFINITY));
-        azimuth < step_rad * f64::from(sensor.width_px)
-            && near <= across
-            && across < far
+        f.azimuth < step_rad * f64::from(sensor.width_px)
+            && near <= f.across
+            && f.across < far
             && !self.blocked(pose.position_m, [p[0], p[1], pose.position_m[2]])
     }
 }

@@ -107,13 +107,14 @@ pub struct Tolerance {
     pub up_at_limit: bool,
 }
 
-/// The report's data at placement `s` (SI, declaration order).
+/// The report's data at placement `s` (SI, declaration order), whose
+/// evaluation by `evaluator` is `evaluation`.
 pub fn report_data(
     scenario: &Scenario,
     evaluator: &Evaluator,
     s: &[f64],
+    evaluation: Evaluation,
 ) -> Result<ReportData, String> {
-    let evaluation = evaluator.evaluate(s).map_err(|e| e.to_string())?;
     let placement = values(scenario, s, 0..scenario.params.len());
     let mounting = scenario
         .sensors
