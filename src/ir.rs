@@ -827,6 +827,13 @@ impl Scenario {
 // Overrides for quick coarse runs
 // ---------------------------------------------------------------------------
 
+/// Coarse images divide each side by this (example C at full resolution:
+/// 320 x 240 coarse images took 590 evaluations of 75 ms, 160 x 120 ones
+/// 845 of 25 ms, for the same J).
+pub const COARSE_IMAGE_DIVISOR: u32 = 4;
+/// Coarse images keep at least this many pixels a side.
+pub const COARSE_IMAGE_MIN_PX: u32 = 8;
+
 impl Scenario {
     /// The same scenario with another cell side (`--cell-size`). Under the
     /// paper's model, presence sensors whose slice width defaulted to the
@@ -842,6 +849,25 @@ impl Scenario {
             }
         }
         self
+    }
+
+    /// The same scenario at a coarser resolution (the first level of
+    /// `cellc solve`'s coarse-to-fine, and `cellc report`'s searches):
+    /// cells of `cell_m`, and every sensor's image `image`, or by default
+    /// each side divided by `COARSE_IMAGE_DIVISOR` (at least
+    /// `COARSE_IMAGE_MIN_PX` pixels, or the side itself when smaller).
+    pub fn coarsened(self, cell_m: f64, image: Option<(u32, u32)>) -> Self {
+        let mut coarse = self.with_cell_size(cell_m);
+        for sensor in &mut coarse.sensors {
+            (sensor.width_px, sensor.height_px) = image.unwrap_or_else(|| {
+                let side = |px: u32| {
+                    px.div_ceil(COARSE_IMAGE_DIVISOR)
+                        .max(COARSE_IMAGE_MIN_PX.min(px))
+                };
+                (side(sensor.width_px), side(sensor.height_px))
+            });
+        }
+        coarse
     }
 
     /// The same scenario under another model (`--model`): presence sensors

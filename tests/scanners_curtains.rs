@@ -251,3 +251,39 @@ fn bad_scanners_and_curtains_are_diagnostics() {
         );
     }
 }
+
+/// `evaluate_without` (what `cellc report` says each sensor adds) equals a
+/// fresh evaluator of the scenario without that sensor, bit for bit: the
+/// cost, the parts, and the safety findings of the guards that are left
+/// (a scanner's floor coverage counts the other scanners' fields).
+#[test]
+fn leaving_a_sensor_out_equals_a_scenario_without_it() {
+    let text = std::fs::read_to_string("scenarios/guarded-cell.cell").unwrap();
+    let s = scenario(&text).with_cell_size(0.1);
+    let evaluator = Evaluator::new(&s, false).unwrap();
+    let mut at = s.start();
+    at[0] += 0.05;
+    let all = evaluator.evaluate(&at).unwrap();
+    for i in 0..s.sensors.len() {
+        let without = evaluator.evaluate_without(&at, i).unwrap();
+        let mut reduced = s.clone();
+        let name = reduced.sensors.remove(i).name;
+        let fresh = Evaluator::new(&reduced, false)
+            .unwrap()
+            .evaluate(&at)
+            .unwrap();
+        assert_eq!(without.j.to_bits(), fresh.j.to_bits(), "without {name}");
+        assert_eq!(without.so.to_bits(), fresh.so.to_bits());
+        assert_eq!(without.uo.to_bits(), fresh.uo.to_bits());
+        assert_eq!(without.penalty.to_bits(), fresh.penalty.to_bits());
+        assert_eq!(without.safety, fresh.safety, "without {name}");
+        assert_eq!(without.sensors.len(), s.sensors.len() - 1);
+        assert!(without.sensors.iter().all(|p| p.name != name));
+        if !s.sensors[i].projection.is_pinhole() {
+            continue;
+        }
+        assert!(without.j > all.j, "the camera {name} lowers J");
+    }
+    // Leaving out a sensor that is not there, or the only one, is an error.
+    assert!(evaluator.evaluate_without(&at, 3).is_err());
+}

@@ -6,7 +6,8 @@
 
 use crate::cli::common::ScenarioArgs;
 use crate::ir::Scenario;
-use crate::report::sheet::{ReportData, report_data};
+use crate::report::robust::Levels;
+use crate::report::sheet::{ReportData, SearchHistory, report_data};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -26,6 +27,10 @@ pub struct Args {
     /// top, front and side views as SVG, the data as JSON).
     #[arg(long, value_name = "report.html")]
     pub out: Option<PathBuf>,
+    /// Search the tolerances and the landscape at the scenario's
+    /// resolution, not at the coarse one (slower on large grids).
+    #[arg(long)]
+    pub fine: bool,
 }
 
 pub fn run(args: Args) -> ExitCode {
@@ -36,26 +41,44 @@ pub fn run(args: Args) -> ExitCode {
 
 fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
     let mut s = scenario.start();
+    let mut search = None;
     if let Some(path) = &args.result {
-        placement_from_result(scenario, path, &args.scenario.at, &mut s)?;
+        let result = placement_from_result(scenario, path, &args.scenario.at, &mut s)?;
+        search = SearchHistory::from_result(&result);
     }
+    let started = std::time::Instant::now();
     let evaluator = crate::cli::common::evaluator(scenario, true)?;
-    // One evaluation serves the data and, for the page, the fields.
-    let (evaluation, cells) = if args.out.is_some() {
-        let (e, f) = evaluator
-            .evaluate_with_fields(&s)
-            .map_err(|e| e.to_string())?;
-        (e, Some(f))
-    } else {
-        (evaluator.evaluate(&s).map_err(|e| e.to_string())?, None)
+    // The tolerances and the landscape search at the coarse resolution of
+    // `cellc solve`'s coarse-to-fine on large grids (report::robust).
+    let coarse = match crate::report::robust::coarse_level(scenario) {
+        Some(coarse) if !args.fine => Some(crate::cli::common::evaluator(&coarse, true)?),
+        _ => None,
     };
-    let data = report_data(scenario, &evaluator, &s, evaluation)?;
-    if let (Some(path), Some(cells)) = (&args.out, &cells) {
+    let levels = Levels {
+        fine: &evaluator,
+        coarse: coarse.as_ref(),
+    };
+    // One evaluation serves the data and the page.
+    let (evaluation, cells) = evaluator
+        .evaluate_with_fields(&s)
+        .map_err(|e| e.to_string())?;
+    let data = report_data(scenario, &levels, &s, (evaluation, &cells), search)?;
+    let count = |e: &crate::prob::Evaluator| e.stats().evaluations;
+    eprintln!(
+        "{}: report ready in {:.1} s ({} evaluations at the scenario's resolution{})",
+        scenario.name,
+        started.elapsed().as_secs_f64(),
+        count(&evaluator),
+        coarse
+            .as_ref()
+            .map(|c| format!(", {} at the coarse one", count(c)))
+            .unwrap_or_default()
+    );
+    if let Some(path) = &args.out {
         let views = evaluator.sensor_views(&s).map_err(|e| e.to_string())?;
         let weights = evaluator.cell_weights();
         let fields = crate::report::html::SceneFields {
-            p_so: &cells.p_so,
-            p_uo: &cells.p_uo,
+            cells: &cells,
             views: &views,
             weights: &weights,
         };
@@ -85,13 +108,14 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
 }
 
 /// Sets the parameters a `cellc solve --json` result gives (`s_star`, in
-/// each parameter's display unit), except those written with `--at`.
+/// each parameter's display unit), except those written with `--at`, and
+/// returns the result.
 fn placement_from_result(
     scenario: &Scenario,
     path: &std::path::Path,
     at: &[String],
     s: &mut [f64],
-) -> Result<(), String> {
+) -> Result<serde_json::Value, String> {
     let text =
         std::fs::read_to_string(path).map_err(|e| format!("reading {}: {e}", path.display()))?;
     let value: serde_json::Value =
@@ -124,7 +148,7 @@ fn placement_from_result(
             s[i] = x * crate::units::unit(unit).map_or(1.0, |u| u.to_si);
         }
     }
-    Ok(())
+    Ok(value)
 }
 
 /// The report for people.
@@ -201,8 +225,25 @@ pub fn report_text(data: &ReportData) -> String {
             }
         );
     }
-    out += "\ntolerances (how far each parameter may move before J rises by 5 %)\n";
-    for t in &data.robustness {
+    if !data.coverage_maps.is_empty() {
+        out += "\ncoverage at the weight's quartiles of height (shares of each layer's weight)\n";
+        for m in &data.coverage_maps {
+            out += &format!(
+                "  z = {} m ({:.1} % of the weight): clear {:.1} %, shadowed {:.1} %, unobserved {:.1} %, in no view {:.1} %\n",
+                n(round4(m.z_m)),
+                100.0 * m.weight_share,
+                100.0 * m.clear,
+                100.0 * m.shadowed,
+                100.0 * m.unobserved,
+                100.0 * m.unviewed
+            );
+        }
+    }
+    out += &format!(
+        "\ntolerances (how far each parameter may move before J rises by 5 %; {})\n",
+        data.robustness.method
+    );
+    for t in &data.robustness.tolerances {
         let way = |x: f64, limit: bool| {
             format!(
                 "{} {}{}",

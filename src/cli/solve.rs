@@ -16,6 +16,7 @@ use crate::check::{AtRole, Overrides};
 use crate::cli::common::{ProgressLine, ScenarioArgs};
 use crate::ir::{ConstraintKind, Scenario};
 use crate::prob::{Evaluation, Evaluator};
+use crate::report::robust::resolution;
 use crate::solve::{
     Checkpoint, ContextEntry, Global, Objective, Observer, Options, Polling, Problem, Progress,
     Refine, SolveError, SolveResult, StopReason, digest,
@@ -31,12 +32,6 @@ pub enum Switch {
 
 /// Grids at least this large are solved coarse-to-fine by default.
 pub const COARSE_TO_FINE_CELLS: usize = 200_000;
-/// The coarse images divide each side by this (example C at full
-/// resolution: 320 x 240 coarse images took 590 evaluations of 75 ms, 160 x
-/// 120 ones 845 of 25 ms, for the same J).
-const COARSE_IMAGE_DIVISOR: u32 = 4;
-/// Coarse images keep at least this many pixels a side.
-const COARSE_IMAGE_MIN_PX: u32 = 8;
 
 /// Find the placement s* that minimises J(s) subject to the constraints.
 #[derive(Debug, clap::Args)]
@@ -624,38 +619,13 @@ fn coarse_scenario(args: &Args, scenario: &Scenario) -> Result<Scenario, String>
         })?),
         None => None,
     };
-    let mut coarse = scenario.clone().with_cell_size(cell_m);
-    for sensor in &mut coarse.sensors {
-        (sensor.width_px, sensor.height_px) = match image {
-            Some(size) => size,
-            None => {
-                let side = |px: u32| {
-                    px.div_ceil(COARSE_IMAGE_DIVISOR)
-                        .max(COARSE_IMAGE_MIN_PX.min(px))
-                };
-                (side(sensor.width_px), side(sensor.height_px))
-            }
-        };
-    }
-    Ok(coarse)
+    Ok(scenario.clone().coarsened(cell_m, image))
 }
 
 fn parse_image(text: &str) -> Option<(u32, u32)> {
     let (w, h) = text.trim().split_once(['x', 'X'])?;
     let (w, h): (u32, u32) = (w.trim().parse().ok()?, h.trim().parse().ok()?);
     ((1..=20_000).contains(&w) && (1..=20_000).contains(&h)).then_some((w, h))
-}
-
-/// `3 cm, depth_cam 640x480, ...`: a scenario's resolution, for people.
-fn resolution(scenario: &Scenario) -> String {
-    let mut parts = vec![crate::units::show(scenario.workcell.cell_m, "cm")];
-    parts.extend(
-        scenario
-            .sensors
-            .iter()
-            .map(|s| format!("{} {}x{}", s.name, s.width_px, s.height_px)),
-    );
-    parts.join(", ")
 }
 
 fn resolution_json(scenario: &Scenario) -> Value {

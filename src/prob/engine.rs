@@ -348,7 +348,22 @@ impl Evaluator {
 
     /// J(s) and its parts. `s` is in SI units, in declaration order.
     pub fn evaluate(&self, s: &[f64]) -> Result<Evaluation, EvalError> {
-        self.run(s, false).map(|(evaluation, _)| evaluation)
+        self.run(s, None, false).map(|(evaluation, _)| evaluation)
+    }
+
+    /// J(s) with sensor `skip` left out: what the placement is worth
+    /// without it (`cellc report`). The same as a fresh evaluator of the
+    /// scenario without that sensor, bit for bit, but the other sensors'
+    /// cached vectors serve it and the left-out sensor is not lowered.
+    pub fn evaluate_without(&self, s: &[f64], skip: usize) -> Result<Evaluation, EvalError> {
+        let n = self.scenario.sensors.len();
+        if skip >= n || n == 1 {
+            return Err(EvalError::Scenario {
+                message: format!("sensor {skip} cannot be left out of a scenario of {n} sensor(s)"),
+            });
+        }
+        self.run(s, Some(skip), false)
+            .map(|(evaluation, _)| evaluation)
     }
 
     /// Each sensor's view fraction f_s(C) per cell at placement `s` (0 or
@@ -357,7 +372,7 @@ impl Evaluator {
     pub fn sensor_views(&self, s: &[f64]) -> Result<Vec<Vec<f32>>, EvalError> {
         self.check_placement(s)?;
         let poses = self.poses(s)?;
-        let (entries, _) = self.sensor_vectors(s, &poses)?;
+        let (entries, _) = self.sensor_vectors(s, &poses, None)?;
         Ok(entries.iter().map(|e| e.cells.view.clone()).collect())
     }
 
@@ -402,7 +417,7 @@ impl Evaluator {
 
     /// As `evaluate`, with the fused per-cell fields (for exports).
     pub fn evaluate_with_fields(&self, s: &[f64]) -> Result<(Evaluation, CellFields), EvalError> {
-        self.run(s, true)
+        self.run(s, None, true)
             .map(|(evaluation, fields)| (evaluation, fields.unwrap_or_default()))
     }
 
@@ -463,12 +478,13 @@ impl Evaluator {
         }
     }
 
-    /// Every sensor's per-cell vectors at s: from the cache, or lowered and
-    /// passed (then cached). Also the time the misses took.
+    /// Every sensor's per-cell vectors at s but `skip`'s: from the cache,
+    /// or lowered and passed (then cached). Also the time the misses took.
     fn sensor_vectors(
         &self,
         s: &[f64],
         poses: &[SensorPose],
+        skip: Option<usize>,
     ) -> Result<(Vec<Arc<CachedSensor>>, Timings), EvalError> {
         let sensors = &self.scenario.sensors;
         let keys: Vec<Vec<u64>> = self
@@ -476,16 +492,25 @@ impl Evaluator {
             .iter()
             .map(|used| used.iter().map(|&i| s[i].to_bits()).collect())
             .collect();
+        let wanted = |i: usize| skip != Some(i);
         let mut cached: Vec<Option<Arc<CachedSensor>>> = keys
             .iter()
             .zip(&self.caches)
-            .map(|(key, cache)| lock(cache).get(key))
+            .enumerate()
+            .map(|(i, (key, cache))| {
+                if wanted(i) {
+                    lock(cache).get(key)
+                } else {
+                    None
+                }
+            })
             .collect();
         let missing: Vec<usize> = (0..sensors.len())
-            .filter(|&i| cached[i].is_none())
+            .filter(|&i| wanted(i) && cached[i].is_none())
             .collect();
+        let used = sensors.len() - usize::from(skip.is_some());
         self.cache_hits
-            .fetch_add(sensors.len() - missing.len(), Ordering::Relaxed);
+            .fetch_add(used - missing.len(), Ordering::Relaxed);
         self.lowerings.fetch_add(missing.len(), Ordering::Relaxed);
         // One sensor at a time: the fused pass is parallel inside (chunks of
         // image rows) and keeps both cores busy, so passing several sensors
@@ -530,16 +555,30 @@ impl Evaluator {
         Ok((cached.into_iter().flatten().collect(), timings))
     }
 
+    /// J(s), every sensor but `skip` taking part.
     fn run(
         &self,
         s: &[f64],
+        skip: Option<usize>,
         want_fields: bool,
     ) -> Result<(Evaluation, Option<CellFields>), EvalError> {
         self.check_placement(s)?;
         self.evaluations.fetch_add(1, Ordering::Relaxed);
-        let sensors = &self.scenario.sensors;
-        let poses = self.poses(s)?;
-        let (entries, mut timings) = self.sensor_vectors(s, &poses)?;
+        let mut poses = self.poses(s)?;
+        let (entries, mut timings) = self.sensor_vectors(s, &poses, skip)?;
+        // The scenario and poses of the sensors that take part.
+        let reduced;
+        let scenario = match skip {
+            None => &self.scenario,
+            Some(i) => {
+                poses.remove(i);
+                let mut r = self.scenario.clone();
+                r.sensors.remove(i);
+                reduced = r;
+                &reduced
+            }
+        };
+        let sensors = &scenario.sensors;
         let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells).collect();
         let started = Instant::now();
         let objective = &self.scenario.objective;
@@ -558,7 +597,7 @@ impl Evaluator {
         timings.fuse_s = started.elapsed().as_secs_f64();
         let positions: Vec<Vec3> = poses.iter().map(|p| p.position_m).collect();
         let (safety, safety_unchecked) = match &self.safety {
-            Some(safety) => safety.check(&self.scenario, &poses),
+            Some(safety) => safety.check(scenario, &poses),
             None => Default::default(),
         };
         let penalty = self.lowering.separation_penalty(&positions, objective)

@@ -51,8 +51,7 @@ const VIEWS: [View; 3] = [
 /// where J weighs the cell), each sensor's view fraction, and each cell's
 /// weight in J.
 pub struct SceneFields<'a> {
-    pub p_so: &'a [f64],
-    pub p_uo: &'a [f64],
+    pub cells: &'a crate::prob::CellFields,
     pub views: &'a [Vec<f32>],
     pub weights: &'a [f64],
 }
@@ -95,6 +94,16 @@ pub fn report_html(
     );
     out += &mounting_table(data);
     out += &quality_tables(data);
+    let inputs = super::maps::MapInputs {
+        grid,
+        fields: fields.cells,
+        views: fields.views,
+        weights: fields.weights,
+    };
+    out += &super::figures::coverage_maps(data, &inputs);
+    out += &robustness_section(data);
+    out += &safety_table(data);
+    out += &super::figures::search(data);
     out += "<h2>Views</h2>\n<div class=\"views\">\n";
     for view in VIEWS {
         out += &svg_view(scenario, grid, priors, &poses, view);
@@ -115,6 +124,7 @@ const VIEWER_JS: &str = include_str!("viewer.js");
 
 const VIEWER_CONTROLS: &str = "<h2>The cell</h2>\n<div class=\"viewer\"><canvas id=\"viewer\"></canvas>\n\
 <div class=\"controls\">View: <button id=\"view-button-home\">3-D</button> <button id=\"view-button-top\">top</button> <button id=\"view-button-front\">front</button> <button id=\"view-button-side\">side</button><br>\n\
+<label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-obstacles\" checked> static obstacles</label><br>\n\
 <label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-reach\" checked> robot's reach (P_R &gt; 0)</label><br>\n\
 <label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-p_so\" checked> shadowed (P_SO)</label><br>\n\
 <label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-p_uo\"> unobserved (P_UO)</label><br>\n\
@@ -152,8 +162,10 @@ fn scene_json(
             .map(|(&p, &w)| if w > 0.0 { p } else { 0.0 })
             .collect()
     };
-    let (p_so, p_uo) = (weighed(fields.p_so), weighed(fields.p_uo));
+    let (p_so, p_uo) = (weighed(&fields.cells.p_so), weighed(&fields.cells.p_uo));
+    let solid = obstacle_cells(scenario, grid);
     let layers = [
+        ("obstacles", &solid[..], [0.55, 0.55, 0.55, 0.5], false),
         (
             "reach",
             &priors.p_robot[..],
@@ -164,16 +176,15 @@ fn scene_json(
         ("p_uo", &p_uo[..], [0.56, 0.27, 0.68, 0.55], true),
         ("unviewed", &unviewed[..], [0.4, 0.4, 0.4, 0.35], true),
     ];
-    let mut side_m = grid.cell_m;
     let layers: Vec<serde_json::Value> = layers
         .iter()
         .map(|(name, values, colour, thresholded)| {
-            let (cells, side) = voxels(grid, values);
-            side_m = side_m.max(side);
+            let (cells, side_m) = voxels(grid, values);
             serde_json::json!({
                 "name": name,
                 "colour": colour,
                 "thresholded": thresholded,
+                "side_m": side_m,
                 "cells": cells,
             })
         })
@@ -204,12 +215,39 @@ fn scene_json(
         .collect();
     serde_json::json!({
         "bounds": [scenario.workcell.min_m, scenario.workcell.max_m],
-        "side_m": side_m,
         "layers": layers,
         "boxes": boxes,
         "sensors": sensors,
     })
     .to_string()
+}
+
+/// 1 for the cells whose centre lies in a static obstacle (as the model
+/// sees them: boxes, cylinders and meshes alike), else 0.
+fn obstacle_cells(scenario: &Scenario, grid: &Grid) -> Vec<f64> {
+    let mut solid = vec![0.0; grid.n_cells()];
+    for obstacle in &scenario.obstacles {
+        let (lo, hi) = crate::lower::shape::bounding_box(&obstacle.shape);
+        let range = |a: usize| {
+            let first = ((lo[a] - grid.origin_m[a]) / grid.cell_m).ceil().max(0.0) as usize;
+            let last = ((hi[a] - grid.origin_m[a]) / grid.cell_m).floor();
+            if last < 0.0 {
+                return first..first;
+            }
+            first..(last as usize + 1).min(grid.dims[a])
+        };
+        for iz in range(2) {
+            for iy in range(1) {
+                for ix in range(0) {
+                    let cell = grid.index(ix, iy, iz);
+                    if crate::lower::shape::contains(&obstacle.shape, grid.centre(cell)) {
+                        solid[cell] = 1.0;
+                    }
+                }
+            }
+        }
+    }
+    solid
 }
 
 /// The cells of a field with a value above 1e-6, as `x, y, z, value`
@@ -246,6 +284,9 @@ td,th{border:1px solid #bbb;padding:0.25em 0.6em;text-align:left;font-variant-nu
 th{background:#eee}.views{display:flex;flex-wrap:wrap;gap:1em}\
 figure{margin:0}svg{border:1px solid #bbb;background:#fff}\
 .placement{font-size:1.1em}\
+.maps,.charts{display:flex;flex-wrap:wrap;gap:1em}.maps figure{max-width:340px}\
+.coverage-map{border:1px solid #bbb;image-rendering:pixelated}\
+.key{display:inline-block;width:0.9em;height:0.9em;vertical-align:middle}\
 @media print{body{margin:0.5cm}.viewer{display:none}.views{display:block}figure{page-break-inside:avoid}}";
 
 fn mounting_table(data: &ReportData) -> String {
@@ -307,8 +348,15 @@ fn quality_tables(data: &ReportData) -> String {
             w.adds
         );
     }
-    out += "</table>\n<h2>How robust it is</h2>\n<p>How far each parameter may move from the placement before J rises by 5 %: what drilling and aiming errors must stay within.</p>\n<table id=\"tolerances\">\n<tr><th>parameter</th><th>value</th><th>down</th><th>up</th></tr>\n";
-    for t in &data.robustness {
+    out + "</table>\n"
+}
+
+fn robustness_section(data: &ReportData) -> String {
+    let mut out = format!(
+        "<h2>How robust it is</h2>\n<p>How far each parameter may move from the placement before J rises by 5 %: what drilling and aiming errors must stay within ({}).</p>\n<table id=\"tolerances\">\n<tr><th>parameter</th><th>value</th><th>down</th><th>up</th></tr>\n",
+        escape(&data.robustness.method)
+    );
+    for t in &data.robustness.tolerances {
         let way = |x: f64, limit: bool| {
             format!(
                 "{}{}",
@@ -326,6 +374,12 @@ fn quality_tables(data: &ReportData) -> String {
         );
     }
     out += "</table>\n";
+    out + &super::figures::landscape(data)
+}
+
+fn safety_table(data: &ReportData) -> String {
+    let e = &data.evaluation;
+    let mut out = String::new();
     if !e.safety.is_empty() || !e.safety_unchecked.is_empty() {
         out += "<h2>Safety distances (ISO 13855)</h2>\n<table id=\"safety\">\n<tr><th>guard</th><th>S</th><th>achieved</th><th>verdict</th><th>formula</th></tr>\n";
         for f in &e.safety {
@@ -531,7 +585,7 @@ fn show(value: f64, unit: &str) -> String {
 }
 
 /// Escapes text for HTML.
-fn escape(text: &str) -> String {
+pub(crate) fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

@@ -2,7 +2,10 @@
 
 pub mod diagnostics;
 pub mod export;
+pub mod figures;
 pub mod html;
+pub mod maps;
 pub mod plot;
+pub mod robust;
 pub mod sheet;
 pub mod vtk;

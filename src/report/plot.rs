@@ -250,13 +250,19 @@ fn draw_heat<DB: DrawingBackend>(
     let z_range = finite_range(grid.z.iter().copied()).ok_or("no feasible point to plot")?;
     let log = z_range.0 > 0.0 && z_range.1 / z_range.0 > 100.0;
     let (z_lo, z_hi) = (scaled(z_range.0, log), scaled(z_range.1, log));
+    // A cell reaches halfway to its neighbours (as far out at the ends),
+    // so that unevenly spaced values tile the plane too.
     let half = |v: &[f64], i: usize| {
-        let step = if v.len() > 1 {
-            (v[v.len() - 1] - v[0]) / (v.len() - 1) as f64
+        if v.len() < 2 {
+            return (v[i] - 0.5, v[i] + 0.5);
+        }
+        let below = if i > 0 { v[i] - v[i - 1] } else { v[1] - v[0] };
+        let above = if i + 1 < v.len() {
+            v[i + 1] - v[i]
         } else {
-            1.0
+            v[i] - v[i - 1]
         };
-        (v[i] - step / 2.0, v[i] + step / 2.0)
+        (v[i] - below / 2.0, v[i] + above / 2.0)
     };
     let (x_lo, _) = half(&grid.x, 0);
     let (_, x_hi) = half(&grid.x, nx - 1);
@@ -414,6 +420,41 @@ pub fn heat_map(
         |area| draw_heat(area, labels, grid, colour_label),
         |area| draw_heat(area, labels, grid, colour_label),
     )
+}
+
+/// A line chart of every series as SVG text of `size` (for `cellc
+/// report`'s page, which holds its charts inline).
+pub fn line_chart_svg(
+    labels: &Labels,
+    series: &[Series],
+    size: (u32, u32),
+) -> Result<String, String> {
+    register_font()?;
+    let mut svg = String::new();
+    draw_lines(
+        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
+        labels,
+        series,
+    )?;
+    Ok(svg)
+}
+
+/// A heat map of `grid` as SVG text of `size` (as `heat_map`).
+pub fn heat_map_svg(
+    labels: &Labels,
+    grid: &Grid2,
+    colour_label: &str,
+    size: (u32, u32),
+) -> Result<String, String> {
+    register_font()?;
+    let mut svg = String::new();
+    draw_heat(
+        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
+        labels,
+        grid,
+        colour_label,
+    )?;
+    Ok(svg)
 }
 
 #[cfg(test)]

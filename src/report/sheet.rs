@@ -1,23 +1,16 @@
 //! Output: what a placement means, for the person who installs it (the data
 //! of `cellc report`): a mounting sheet per sensor, how good the placement
 //! is (J and its parts, the robot-weighted volume seen by at least one and
-//! by at least two sensors, what each sensor adds), how robust it is (how
-//! far each parameter may move before J rises by 5 %), and ISO 13855's
-//! distances. Every figure comes from the evaluator; nothing here is
-//! computed twice.
+//! by at least two sensors, what each sensor adds, coverage maps at a
+//! few heights), how robust it is (`report::robust`), the search that
+//! found it, and ISO 13855's distances. Every figure comes from the
+//! evaluator; nothing here is computed twice.
 
+use super::maps::{CoverageLayer, MapInputs};
+use super::robust::{Levels, Robustness};
 use crate::ir::{Orientation, Scenario, Vec3};
-use crate::prob::{Evaluation, Evaluator};
-use rayon::prelude::*;
-use serde::Serialize;
-
-/// How much J may rise before a parameter is out of tolerance.
-pub const TOLERANCE_RISE: f64 = 0.05;
-/// Halvings of the bracket when the tolerance is searched (the tolerance
-/// is then known to 1/256 of the step that first exceeded it).
-const BISECTIONS: usize = 8;
-/// Doublings of the first step (1 % of the parameter's range) at most.
-const DOUBLINGS: usize = 7;
+use crate::prob::{CellFields, Evaluation, Evaluator};
+use serde::{Deserialize, Serialize};
 
 /// The whole report's data.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -27,9 +20,79 @@ pub struct ReportData {
     pub placement: Vec<ParamValue>,
     pub mounting: Vec<MountingSheet>,
     pub quality: Quality,
-    pub robustness: Vec<Tolerance>,
+    /// Coverage at a few heights (the weight's quartiles of height).
+    pub coverage_maps: Vec<CoverageLayer>,
+    pub robustness: Robustness,
+    /// The search that found the placement, when the report was given
+    /// `cellc solve --json`'s result.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchHistory>,
     /// The evaluation at the placement (J's parts, coverage, safety).
     pub evaluation: Evaluation,
+}
+
+/// The best J against the evaluations spent, from a solve's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SearchHistory {
+    pub evaluations: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop_reason: Option<String>,
+    /// Where the best J changed (and the last entry): the evaluations
+    /// spent, the level (0, or with coarse-to-fine 0 coarse and 1 fine),
+    /// and the best J so far on that level.
+    pub points: Vec<HistoryPoint>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HistoryPoint {
+    pub evaluations: usize,
+    pub level: usize,
+    #[serde(rename = "best_J")]
+    pub best_j: f64,
+}
+
+impl SearchHistory {
+    /// From `cellc solve --json`'s output (`None` when it holds no
+    /// history).
+    pub fn from_result(result: &serde_json::Value) -> Option<SearchHistory> {
+        let entries = result.get("history")?.as_array()?;
+        let mut points: Vec<HistoryPoint> = Vec::new();
+        for (k, entry) in entries.iter().enumerate() {
+            let (Some(evaluations), Some(best_j)) = (
+                entry.get("evaluations").and_then(|v| v.as_u64()),
+                entry.get("best_J").and_then(|v| v.as_f64()),
+            ) else {
+                continue;
+            };
+            let level = entry.get("level").and_then(|v| v.as_u64()).unwrap_or(0) as usize;
+            // Only where the best J changes, and the last entry.
+            let changed = points
+                .last()
+                .is_none_or(|p| p.level != level || p.best_j != best_j);
+            if changed || k + 1 == entries.len() {
+                points.push(HistoryPoint {
+                    evaluations: evaluations as usize,
+                    level,
+                    best_j,
+                });
+            }
+        }
+        let evaluations = result
+            .get("evaluations")
+            .and_then(|v| v.as_u64())
+            .map_or_else(
+                || points.last().map_or(0, |p| p.evaluations),
+                |n| n as usize,
+            );
+        (!points.is_empty()).then(|| SearchHistory {
+            evaluations,
+            stop_reason: result
+                .get("stop_reason")
+                .and_then(|v| v.as_str())
+                .map(str::to_string),
+            points,
+        })
+    }
 }
 
 /// A parameter's value in its display unit.
@@ -90,31 +153,17 @@ pub struct Without {
     pub adds: f64,
 }
 
-/// How far one parameter may move from the placement, each way, before J
-/// rises by `TOLERANCE_RISE`: what an installer's drilling or aiming error
-/// must stay within.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Tolerance {
-    pub parameter: String,
-    pub unit: String,
-    pub value: f64,
-    /// How far down and up (display units, both positive).
-    pub down: f64,
-    pub up: f64,
-    /// Whether each way ends at the feasible set (a bound or a constraint)
-    /// before J rises that much.
-    pub down_at_limit: bool,
-    pub up_at_limit: bool,
-}
-
 /// The report's data at placement `s` (SI, declaration order), whose
-/// evaluation by `evaluator` is `evaluation`.
+/// evaluation at the scenario's resolution is `evaluation` with the fused
+/// fields `fields`.
 pub fn report_data(
     scenario: &Scenario,
-    evaluator: &Evaluator,
+    levels: &Levels,
     s: &[f64],
-    evaluation: Evaluation,
+    (evaluation, fields): (Evaluation, &CellFields),
+    search: Option<SearchHistory>,
 ) -> Result<ReportData, String> {
+    let evaluator = levels.fine;
     let placement = values(scenario, s, 0..scenario.params.len());
     let mounting = scenario
         .sensors
@@ -138,14 +187,25 @@ pub fn report_data(
             parameters: values(scenario, s, sensor.params_used().into_iter()),
         })
         .collect();
-    let quality = quality(scenario, evaluator, s, &evaluation)?;
-    let robustness = robustness(scenario, evaluator, s, evaluation.j);
+    let views = evaluator.sensor_views(s).map_err(|e| e.to_string())?;
+    let weights = evaluator.cell_weights();
+    let quality = quality(scenario, evaluator, s, &evaluation, &views, &weights)?;
+    let coverage_maps = MapInputs {
+        grid: evaluator.grid(),
+        fields,
+        views: &views,
+        weights: &weights,
+    }
+    .layers();
+    let robustness = super::robust::robustness(scenario, levels, s, evaluation.j);
     Ok(ReportData {
         scenario: scenario.name.clone(),
         placement,
         mounting,
         quality,
+        coverage_maps,
         robustness,
+        search,
         evaluation,
     })
 }
@@ -188,14 +248,14 @@ fn quality(
     evaluator: &Evaluator,
     s: &[f64],
     evaluation: &Evaluation,
+    views: &[Vec<f32>],
+    weights: &[f64],
 ) -> Result<Quality, String> {
-    let views = evaluator.sensor_views(s).map_err(|e| e.to_string())?;
-    let weights = evaluator.cell_weights();
     let (mut one, mut two, mut total) = (0.0, 0.0, 0.0);
     for (cell, &w) in weights.iter().enumerate() {
         // P(none) and P(exactly one) with independent view fractions.
         let (mut none, mut exactly_one) = (1.0, 0.0);
-        for view in &views {
+        for view in views {
             let f = f64::from(view[cell]);
             exactly_one = exactly_one * (1.0 - f) + none * f;
             none *= 1.0 - f;
@@ -205,23 +265,19 @@ fn quality(
         total += w;
     }
     let share = |x: f64| if total > 0.0 { x / total } else { 0.0 };
-    // J with each sensor removed, one scenario each (in parallel: each
-    // builds its own priors; the robot's P_R comes from the disk cache).
+    // J with each sensor left out; the others' vectors are cached.
     let without = (0..scenario.sensors.len())
-        .into_par_iter()
         .map(|i| {
-            let mut reduced = scenario.clone();
-            let sensor = reduced.sensors.remove(i);
-            let j = if reduced.sensors.is_empty() {
+            let j = if scenario.sensors.len() == 1 {
                 Ok(f64::NAN)
             } else {
-                Evaluator::new(&reduced, false)
-                    .and_then(|e| e.evaluate(s))
+                evaluator
+                    .evaluate_without(s, i)
                     .map(|e| e.j)
                     .map_err(|e| e.to_string())
             }?;
             Ok(Without {
-                sensor: sensor.name,
+                sensor: scenario.sensors[i].name.clone(),
                 j,
                 adds: j - evaluation.j,
             })
@@ -233,105 +289,4 @@ fn quality(
         seen_by_two: share(two),
         without,
     })
-}
-
-/// Each parameter's tolerance, the parameters and the two directions in
-/// parallel (each search depends on its own evaluations only, so the
-/// result does not depend on the thread count).
-fn robustness(scenario: &Scenario, evaluator: &Evaluator, s: &[f64], j0: f64) -> Vec<Tolerance> {
-    let polytope = crate::polytope::Polytope::from_scenario(scenario);
-    let limit = j0 * (1.0 + TOLERANCE_RISE);
-    let searches: Vec<(usize, f64)> = (0..scenario.params.len())
-        .flat_map(|i| [(i, -1.0), (i, 1.0)])
-        .collect();
-    let found: Vec<(f64, bool)> = searches
-        .par_iter()
-        .map(|&(i, sign)| tolerance_one_way(evaluator, &polytope, scenario, s, i, sign, limit))
-        .collect();
-    scenario
-        .params
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let (down, down_at_limit) = found[2 * i];
-            let (up, up_at_limit) = found[2 * i + 1];
-            let show = |t: f64| crate::units::from_si(t, &p.display_unit);
-            Tolerance {
-                parameter: p.name.clone(),
-                unit: p.display_unit.clone(),
-                value: show(s[i]),
-                down: show(down),
-                up: show(up),
-                down_at_limit,
-                up_at_limit,
-            }
-        })
-        .collect()
-}
-
-/// How far parameter `i` may move in direction `sign` with J at most
-/// `limit`, and whether the feasible set ends the move first: steps from
-/// 1 % of the range, doubled until J exceeds the limit, then the bracket
-/// halved `BISECTIONS` times (the largest step known to stay within).
-fn tolerance_one_way(
-    evaluator: &Evaluator,
-    polytope: &crate::polytope::Polytope,
-    scenario: &Scenario,
-    s: &[f64],
-    i: usize,
-    sign: f64,
-    limit: f64,
-) -> (f64, bool) {
-    let p = &scenario.params[i];
-    let reach = feasible_reach(polytope, s, i, sign);
-    let at = |t: f64| {
-        let mut x = s.to_vec();
-        x[i] += sign * t;
-        x
-    };
-    let within = |t: f64| evaluator.evaluate(&at(t)).is_ok_and(|e| e.j <= limit);
-    let mut good = 0.0;
-    let mut step = 0.01 * (p.upper - p.lower);
-    let mut bad = None;
-    for _ in 0..=DOUBLINGS {
-        let t = step.min(reach);
-        if !within(t) {
-            bad = Some(t);
-            break;
-        }
-        good = t;
-        if t >= reach {
-            return (reach, true);
-        }
-        step *= 2.0;
-    }
-    let Some(mut bad) = bad else {
-        return (good, false);
-    };
-    for _ in 0..BISECTIONS {
-        let mid = 0.5 * (good + bad);
-        if within(mid) {
-            good = mid;
-        } else {
-            bad = mid;
-        }
-    }
-    (good, false)
-}
-
-/// How far s may move along parameter `i` in direction `sign` and stay in
-/// `A s <= b` (equalities pin it: 0).
-fn feasible_reach(polytope: &crate::polytope::Polytope, s: &[f64], i: usize, sign: f64) -> f64 {
-    if polytope.equalities.iter().any(|row| row.coeffs[i] != 0.0) {
-        return 0.0;
-    }
-    polytope
-        .inequalities
-        .iter()
-        .filter(|row| sign * row.coeffs[i] > 0.0)
-        .map(|row| {
-            let slack = row.rhs - row.coeffs.iter().zip(s).map(|(a, x)| a * x).sum::<f64>();
-            (slack / (sign * row.coeffs[i])).max(0.0)
-        })
-        .fold(f64::INFINITY, f64::min)
 }

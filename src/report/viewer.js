@@ -162,7 +162,6 @@
     }
     gl.useProgram(cubes);
     gl.uniformMatrix4fv(gl.getUniformLocation(cubes, "view"), false, m);
-    gl.uniform1f(gl.getUniformLocation(cubes, "side"), scene.side_m);
     gl.enable(gl.BLEND);
     gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
     gl.depthMask(false);
@@ -170,6 +169,7 @@
     for (const layer of layers) {
       if (!document.getElementById("layer-" + layer.name).checked) continue;
       gl.uniform4fv(gl.getUniformLocation(cubes, "colour"), layer.colour);
+      gl.uniform1f(gl.getUniformLocation(cubes, "side"), layer.side_m);
       gl.uniform1f(gl.getUniformLocation(cubes, "threshold"), layer.thresholded ? threshold : 0);
       gl.bindVertexArray(layer.vao);
       gl.drawArraysInstanced(gl.TRIANGLES, 0, 36, layer.count);
