@@ -404,6 +404,23 @@ fn coarse_searched_tolerances_hold_at_the_scenarios_resolution() {
         }
     }
     assert!(moved_some);
+    // What the installer sees at each end: x_cam carries the camera along
+    // x (it moves by the tolerance), pan_scan turns the scanner about the
+    // vertical (by the tolerance, without moving it).
+    let by_name = |n: &str| r.tolerances.iter().find(|t| t.parameter == n).unwrap();
+    let x_cam = by_name("x_cam");
+    assert!(
+        (x_cam.moves_m[0] - x_cam.down / 100.0).abs() < 1e-9,
+        "{x_cam:?}"
+    );
+    assert!(
+        (x_cam.moves_m[1] - x_cam.up / 100.0).abs() < 1e-9,
+        "{x_cam:?}"
+    );
+    let pan = by_name("pan_scan");
+    assert_eq!(pan.moves_m, [0.0, 0.0]);
+    assert!((pan.turns_deg[0] - pan.down).abs() < 1e-6, "{pan:?}");
+    assert!((pan.turns_deg[1] - pan.up).abs() < 1e-6, "{pan:?}");
     // The landscape passes through the placement: J / J(s) = 1 there, on
     // every profile and at the map's centre, and the values increase.
     let l = r.landscape.expect("a landscape");
@@ -486,13 +503,18 @@ fn the_report_data_snapshot() {
     insta::assert_snapshot!(String::from_utf8(out).unwrap());
 }
 
-/// The objects the viewer draws at first (docs/report.md): the lines of
-/// the cell, of each obstacle's box and of the sensors' fields, and the
-/// cubes of the layers shown by default (obstacles, reach, P_SO).
-fn expected_objects(html: &str) -> usize {
+/// The viewer's scene in a report page.
+fn scene_of(html: &str) -> serde_json::Value {
     let start = html.find("id=\"report-scene\">").unwrap() + "id=\"report-scene\">".len();
     let end = start + html[start..].find("</script>").unwrap();
-    let scene: serde_json::Value = serde_json::from_str(&html[start..end]).unwrap();
+    serde_json::from_str(&html[start..end]).unwrap()
+}
+
+/// The objects the viewer draws at first (docs/report.md): the lines of
+/// the cell, of each obstacle's box and of the sensors' fields, and the
+/// cubes of the layers shown by default (obstacles, operators, reach,
+/// P_SO).
+fn expected_objects(scene: &serde_json::Value) -> usize {
     let boxes = scene["boxes"].as_array().unwrap().len();
     let edges: usize = scene["sensors"]
         .as_array()
@@ -504,7 +526,9 @@ fn expected_objects(html: &str) -> usize {
         .as_array()
         .unwrap()
         .iter()
-        .filter(|l| ["obstacles", "reach", "p_so"].contains(&l["name"].as_str().unwrap()))
+        .filter(|l| {
+            ["obstacles", "operators", "reach", "p_so"].contains(&l["name"].as_str().unwrap())
+        })
         .map(|l| l["cells"].as_array().unwrap().len() / 4)
         .sum();
     12 + 12 * boxes + edges + cubes
@@ -552,6 +576,17 @@ fn every_shipped_scenario_reports_and_draws() {
             .unwrap();
         let objects: usize = attribute(&dom, "data-objects").unwrap().parse().unwrap();
         assert!(frames >= 1, "{name}");
-        assert_eq!(objects, expected_objects(&html), "{name}");
+        let scene = scene_of(&html);
+        assert_eq!(objects, expected_objects(&scene), "{name}");
+        // Every sensor's name is over the view (the default view shows
+        // them all).
+        let sensors = scene["sensors"].as_array().unwrap().len();
+        let labels: usize = attribute(&dom, "data-labels").unwrap().parse().unwrap();
+        assert_eq!(labels, sensors, "{name}");
+        assert_eq!(
+            dom.matches("class=\"sensor-label\"").count(),
+            sensors,
+            "{name}"
+        );
     }
 }

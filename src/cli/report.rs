@@ -158,7 +158,13 @@ pub fn report_text(data: &ReportData) -> String {
     let placement: Vec<String> = data
         .placement
         .iter()
-        .map(|p| format!("{} = {} {}", p.name, n(round4(p.value)), p.unit))
+        .map(|p| {
+            format!(
+                "{} = {}",
+                p.name,
+                crate::report::sheet::with_unit(p.value, &p.unit)
+            )
+        })
         .collect();
     out += &format!("placement: {}\n\n", placement.join(", "));
     out += "mounting sheet (world frame, metres; yaw, pitch, roll as in docs/output.md)\n";
@@ -188,7 +194,13 @@ pub fn report_text(data: &ReportData) -> String {
             let ps: Vec<String> = m
                 .parameters
                 .iter()
-                .map(|p| format!("{} = {} {}", p.name, n(round4(p.value)), p.unit))
+                .map(|p| {
+                    format!(
+                        "{} = {}",
+                        p.name,
+                        crate::report::sheet::with_unit(p.value, &p.unit)
+                    )
+                })
                 .collect();
             out += &format!("    parameters    {}\n", ps.join(", "));
         }
@@ -244,21 +256,12 @@ pub fn report_text(data: &ReportData) -> String {
         data.robustness.method
     );
     for t in &data.robustness.tolerances {
-        let way = |x: f64, limit: bool| {
-            format!(
-                "{} {}{}",
-                n(round4(x)),
-                t.unit,
-                if limit { " (to its limit)" } else { "" }
-            )
-        };
         out += &format!(
-            "  {} = {} {}: down {}, up {}\n",
+            "  {} = {}: down {}, up {}\n",
             t.parameter,
-            n(round4(t.value)),
-            t.unit,
-            way(t.down, t.down_at_limit),
-            way(t.up, t.up_at_limit)
+            crate::report::sheet::with_unit(t.value, &t.unit),
+            t.way(0),
+            t.way(1)
         );
     }
     let safety = crate::cli::eval::safety_text(&data.evaluation);

@@ -194,7 +194,7 @@ pub fn search(data: &ReportData) -> String {
         h.evaluations,
         h.stop_reason
             .as_ref()
-            .map(|r| format!(", stopped: {}", super::html::escape(r)))
+            .map(|r| format!(", stopped: {}", super::html::escape(&r.replace('_', " "))))
             .unwrap_or_default(),
         chart(line_chart_svg(&labels, &series, HISTORY_SIZE))
     )

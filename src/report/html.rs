@@ -122,9 +122,10 @@ pub fn report_html(
 /// The viewer (docs/report.md): WebGL2, an orbit camera, instanced cubes.
 const VIEWER_JS: &str = include_str!("viewer.js");
 
-const VIEWER_CONTROLS: &str = "<h2>The cell</h2>\n<div class=\"viewer\"><canvas id=\"viewer\"></canvas>\n\
+const VIEWER_CONTROLS: &str = "<h2>The cell</h2>\n<div class=\"viewer\"><div class=\"stage\"><canvas id=\"viewer\"></canvas></div>\n\
 <div class=\"controls\">View: <button id=\"view-button-home\">3-D</button> <button id=\"view-button-top\">top</button> <button id=\"view-button-front\">front</button> <button id=\"view-button-side\">side</button><br>\n\
 <label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-obstacles\" checked> static obstacles</label><br>\n\
+<label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-operators\" checked> operators' zones (occupancy)</label><br>\n\
 <label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-reach\" checked> robot's reach (P_R &gt; 0)</label><br>\n\
 <label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-p_so\" checked> shadowed (P_SO)</label><br>\n\
 <label><input type=\"checkbox\" class=\"layer-toggle\" id=\"layer-p_uo\"> unobserved (P_UO)</label><br>\n\
@@ -136,6 +137,9 @@ Drag to orbit, shift-drag to pan, wheel to zoom. Red lines: the sensors' fields.
 /// maximum of their values), so that the file stays small and the page
 /// interactive.
 const MAX_VOXELS: usize = 60_000;
+
+/// Occupancy above this marks an operator's zone (in the SVG views too).
+const OPERATOR_MIN_P: f64 = 0.01;
 
 /// The viewer's scene: bounds, voxel layers, obstacle boxes, sensors.
 fn scene_json(
@@ -164,15 +168,27 @@ fn scene_json(
     };
     let (p_so, p_uo) = (weighed(&fields.cells.p_so), weighed(&fields.cells.p_uo));
     let solid = obstacle_cells(scenario, grid);
+    // The operators' zones: occupancy where no static obstacle is.
+    let operators: Vec<f64> = (0..grid.n_cells())
+        .map(|c| {
+            let p = priors.p_obstacle[c];
+            if solid[c] > 0.0 || p <= OPERATOR_MIN_P {
+                0.0
+            } else {
+                p
+            }
+        })
+        .collect();
     let layers = [
         ("obstacles", &solid[..], [0.55, 0.55, 0.55, 0.5], false),
+        ("operators", &operators[..], [0.91, 0.57, 0.18, 0.12], false),
         (
             "reach",
             &priors.p_robot[..],
             [0.23, 0.48, 0.84, 0.35],
             false,
         ),
-        ("p_so", &p_so[..], [0.91, 0.57, 0.18, 0.55], true),
+        ("p_so", &p_so[..], [0.85, 0.2, 0.2, 0.55], true),
         ("p_uo", &p_uo[..], [0.56, 0.27, 0.68, 0.55], true),
         ("unviewed", &unviewed[..], [0.4, 0.4, 0.4, 0.35], true),
     ];
@@ -278,7 +294,9 @@ fn voxels(grid: &Grid, values: &[f64]) -> (Vec<f64>, f64) {
 }
 
 const STYLE: &str = "body{font-family:sans-serif;margin:2em;color:#222}\
-.viewer{display:flex;gap:1em;align-items:flex-start}#viewer{width:720px;height:480px;border:1px solid #bbb}\
+.viewer{display:flex;gap:1em;align-items:flex-start}.stage{position:relative}\
+.sensor-label{position:absolute;transform:translate(4px,-100%);font-size:12px;color:#a33;background:rgba(255,255,255,0.8);padding:0 3px;pointer-events:none;white-space:nowrap}\
+#viewer{width:720px;height:480px;border:1px solid #bbb}\
 table{border-collapse:collapse;margin:0.5em 0 1.5em}\
 td,th{border:1px solid #bbb;padding:0.25em 0.6em;text-align:left;font-variant-numeric:tabular-nums}\
 th{background:#eee}.views{display:flex;flex-wrap:wrap;gap:1em}\
@@ -357,20 +375,13 @@ fn robustness_section(data: &ReportData) -> String {
         escape(&data.robustness.method)
     );
     for t in &data.robustness.tolerances {
-        let way = |x: f64, limit: bool| {
-            format!(
-                "{}{}",
-                show(x, &t.unit),
-                if limit { " (to its limit)" } else { "" }
-            )
-        };
         let _ = writeln!(
             out,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             escape(&t.parameter),
             show(t.value, &t.unit),
-            way(t.down, t.down_at_limit),
-            way(t.up, t.up_at_limit)
+            escape(&t.way(0)),
+            escape(&t.way(1))
         );
     }
     out += "</table>\n";
@@ -478,7 +489,7 @@ fn svg_view(
             &(|i: usize| priors.p_robot[i] > 0.0) as &dyn Fn(usize) -> bool,
         ),
         ("operator", "#e8912d", &|i: usize| {
-            !static_cell(i) && priors.p_obstacle[i] > 0.01
+            !static_cell(i) && priors.p_obstacle[i] > OPERATOR_MIN_P
         }),
     ] {
         let mut columns = std::collections::BTreeSet::new();
@@ -576,12 +587,7 @@ fn triple(v: [f64; 3], digits: usize) -> String {
 }
 
 fn show(value: f64, unit: &str) -> String {
-    let text = crate::check::format_number((value * 1e4).round() / 1e4);
-    if unit.is_empty() {
-        text
-    } else {
-        format!("{text} {unit}")
-    }
+    escape(&super::sheet::with_unit(value, unit))
 }
 
 /// Escapes text for HTML.

@@ -98,6 +98,12 @@ pub struct Tolerance {
     /// before J rises that much.
     pub down_at_limit: bool,
     pub up_at_limit: bool,
+    /// What the installer sees at each end, down and up: how far the
+    /// sensors this parameter moves are displaced (metres) and turned
+    /// (degrees, the angle of the rotation between the two attitudes),
+    /// the largest over those sensors.
+    pub moves_m: [f64; 2],
+    pub turns_deg: [f64; 2],
 }
 
 /// J around the placement, relative to J at the placement on the same
@@ -195,6 +201,8 @@ pub fn robustness(scenario: &Scenario, levels: &Levels, s: &[f64], j0: f64) -> R
             let (down, down_at_limit) = found[2 * i];
             let (up, up_at_limit) = found[2 * i + 1];
             let show = |t: f64| crate::units::from_si(t, &p.display_unit);
+            let (move_down, turn_down) = displacement(scenario, s, i, -down);
+            let (move_up, turn_up) = displacement(scenario, s, i, up);
             Tolerance {
                 parameter: p.name.clone(),
                 unit: p.display_unit.clone(),
@@ -203,6 +211,8 @@ pub fn robustness(scenario: &Scenario, levels: &Levels, s: &[f64], j0: f64) -> R
                 up: show(up),
                 down_at_limit,
                 up_at_limit,
+                moves_m: [move_down, move_up],
+                turns_deg: [turn_down, turn_up],
             }
         })
         .collect();
@@ -222,6 +232,74 @@ pub fn robustness(scenario: &Scenario, levels: &Levels, s: &[f64], j0: f64) -> R
         method,
         tolerances,
         landscape,
+    }
+}
+
+/// How far the sensors that depend on parameter `i` move (metres) and turn
+/// (degrees) when it changes by `delta` from s: the largest over them (0
+/// where a pose cannot be computed).
+fn displacement(scenario: &Scenario, s: &[f64], i: usize, delta: f64) -> (f64, f64) {
+    let mut x = s.to_vec();
+    x[i] += delta;
+    let mut worst = (0.0f64, 0.0f64);
+    for (k, sensor) in scenario.sensors.iter().enumerate() {
+        if !sensor.params_used().contains(&i) {
+            continue;
+        }
+        let (Ok(a), Ok(b)) = (
+            crate::lower::sensor_pose(scenario, k, s),
+            crate::lower::sensor_pose(scenario, k, &x),
+        ) else {
+            continue;
+        };
+        let d = crate::lower::geom::norm(crate::lower::geom::sub(b.position_m, a.position_m));
+        // The angle of R_a^T R_b: acos((trace - 1) / 2).
+        let trace: f64 = (0..3)
+            .map(|c| {
+                (0..3)
+                    .map(|r| a.rotation[r][c] * b.rotation[r][c])
+                    .sum::<f64>()
+            })
+            .sum();
+        let angle = ((trace - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+        worst = (worst.0.max(d), worst.1.max(angle));
+    }
+    worst
+}
+
+impl Tolerance {
+    /// One way (0 down, 1 up) for people: `7.9 cm (to its limit, the
+    /// sensor moves 79 mm)`.
+    pub fn way(&self, k: usize) -> String {
+        let (value, limit) = if k == 0 {
+            (self.down, self.down_at_limit)
+        } else {
+            (self.up, self.up_at_limit)
+        };
+        let mut notes = Vec::new();
+        if limit {
+            notes.push("to its limit".to_string());
+        }
+        notes.extend(effect(self.moves_m[k], self.turns_deg[k]));
+        let shown = super::sheet::with_unit(value, &self.unit);
+        if notes.is_empty() {
+            shown
+        } else {
+            format!("{shown} ({})", notes.join(", "))
+        }
+    }
+}
+
+/// A tolerance's end for people: `the sensor moves 15 mm`, `turns 2.1 deg`
+/// (what is not zero).
+fn effect(moves_m: f64, turns_deg: f64) -> Option<String> {
+    let moves = (moves_m >= 5e-4).then(|| format!("moves {:.0} mm", moves_m * 1e3));
+    let turns = (turns_deg >= 0.05).then(|| format!("turns {turns_deg:.1} deg"));
+    match (moves, turns) {
+        (Some(m), Some(t)) => Some(format!("the sensor {m} and {t}")),
+        (Some(m), None) => Some(format!("the sensor {m}")),
+        (None, Some(t)) => Some(format!("the sensor {t}")),
+        (None, None) => None,
     }
 }
 

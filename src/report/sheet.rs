@@ -210,6 +210,16 @@ pub fn report_data(
     })
 }
 
+/// A value to four decimals with its unit (none for a pure number).
+pub fn with_unit(value: f64, unit: &str) -> String {
+    let text = crate::check::format_number((value * 1e4).round() / 1e4);
+    if unit.is_empty() {
+        text
+    } else {
+        format!("{text} {unit}")
+    }
+}
+
 fn values(scenario: &Scenario, s: &[f64], which: impl Iterator<Item = usize>) -> Vec<ParamValue> {
     which
         .map(|i| {

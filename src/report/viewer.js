@@ -1,8 +1,9 @@
 // cellc's report viewer: a small WebGL2 view of the cell (instanced cubes
 // for the voxel layers, lines for obstacles and sensors' fields), with an
-// orbit camera. It reads the scene from <script id="report-scene">, and
-// reports what it drew in <body data-frames data-objects> (and any error
-// in data-error), for tests in a headless browser.
+// orbit camera, and the sensors' names over it. It reads the scene from
+// <script id="report-scene">, and reports what it drew in <body
+// data-frames data-objects data-labels> (and any error in data-error), for
+// tests in a headless browser.
 (function () {
   "use strict";
   const body = document.body;
@@ -141,6 +142,30 @@
     }
     return m;
   }
+  // Each sensor's name, over the canvas at its position.
+  const stage = canvas.parentElement;
+  const labels = scene.sensors.map((s) => {
+    const el = document.createElement("div");
+    el.className = "sensor-label";
+    el.textContent = s.name;
+    stage.appendChild(el);
+    return { el, p: s.position_m };
+  });
+  function placeLabels(m) {
+    let shown = 0;
+    for (const { el, p } of labels) {
+      const x = m[0] * p[0] + m[4] * p[1] + m[8] * p[2] + m[12];
+      const y = m[1] * p[0] + m[5] * p[1] + m[9] * p[2] + m[13];
+      const w = m[3] * p[0] + m[7] * p[1] + m[11] * p[2] + m[15];
+      const inside = w > 0 && Math.abs(x / w) <= 1 && Math.abs(y / w) <= 1;
+      el.style.display = inside ? "" : "none";
+      if (!inside) continue;
+      el.style.left = ((x / w + 1) / 2 * canvas.clientWidth).toFixed(1) + "px";
+      el.style.top = ((1 - y / w) / 2 * canvas.clientHeight).toFixed(1) + "px";
+      shown += 1;
+    }
+    body.setAttribute("data-labels", String(shown));
+  }
   let frames = 0;
   function draw() {
     const dpr = window.devicePixelRatio || 1;
@@ -177,6 +202,7 @@
     }
     gl.depthMask(true);
     gl.disable(gl.BLEND);
+    placeLabels(m);
     frames += 1;
     body.setAttribute("data-frames", String(frames));
     body.setAttribute("data-objects", String(objects));
