@@ -127,6 +127,7 @@ fn chart(out: &Path, name: &str, model_name: &str, points: &[Vec<f64>], by_cell:
         x_unit: "cm".into(),
         y_unit: "%".into(),
         mark_least: false,
+        value: String::new(),
     };
     let stem = out.join(format!("convergence_{name}_{}", file_model(model_name)));
     line_chart(&stem, &labels, &series).expect("the chart is written");

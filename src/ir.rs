@@ -856,9 +856,16 @@ impl Scenario {
     /// cells of `cell_m`, and every sensor's image `image`, or by default
     /// each side divided by `COARSE_IMAGE_DIVISOR` (at least
     /// `COARSE_IMAGE_MIN_PX` pixels, or the side itself when smaller).
+    /// Only cameras: a scanner's or light curtain's beams are physical (its
+    /// step or spacing, hence its detection capability and its safety
+    /// distance, follow from them) and stay.
     pub fn coarsened(self, cell_m: f64, image: Option<(u32, u32)>) -> Self {
         let mut coarse = self.with_cell_size(cell_m);
-        for sensor in &mut coarse.sensors {
+        for sensor in coarse
+            .sensors
+            .iter_mut()
+            .filter(|s| s.projection.is_pinhole())
+        {
             (sensor.width_px, sensor.height_px) = image.unwrap_or_else(|| {
                 let side = |px: u32| {
                     px.div_ceil(COARSE_IMAGE_DIVISOR)

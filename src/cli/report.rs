@@ -51,7 +51,15 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
     // The tolerances and the landscape search at the coarse resolution of
     // `cellc solve`'s coarse-to-fine on large grids (report::robust).
     let coarse = match crate::report::robust::coarse_level(scenario) {
-        Some(coarse) if !args.fine => Some(crate::cli::common::evaluator(&coarse, true)?),
+        Some(coarse) if !args.fine => match crate::cli::common::evaluator(&coarse, true) {
+            Ok(evaluator) => Some(evaluator),
+            Err(e) => {
+                eprintln!(
+                    "note: the coarse level cannot be evaluated ({e}); the tolerances are searched at the scenario's resolution"
+                );
+                None
+            }
+        },
         _ => None,
     };
     let levels = Levels {
@@ -224,18 +232,7 @@ pub fn report_text(data: &ReportData) -> String {
         100.0 * q.seen_by_two
     );
     for w in &q.without {
-        out += &format!(
-            "  without {}: J = {:.6e} ({})\n",
-            w.sensor,
-            w.j,
-            if w.adds.is_nan() {
-                "no sensor would be left".to_string()
-            } else if w.adds > 0.0 {
-                format!("it lowers J by {:.6e}", w.adds)
-            } else {
-                "it adds nothing to J".to_string()
-            }
-        );
+        out += &format!("  without {}: J = {:.6e} ({})\n", w.sensor, w.j, w.effect());
     }
     if !data.coverage_maps.is_empty() {
         out += "\ncoverage at the weight's quartiles of height (shares of each layer's weight)\n";

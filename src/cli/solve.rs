@@ -81,8 +81,9 @@ pub struct Args {
     /// The coarse cell size (default twice the scenario's).
     #[arg(long, value_name = "LENGTH")]
     pub coarse_cell: Option<String>,
-    /// The coarse image size of every sensor (default each sensor's with
-    /// every side divided by 4, at least 8 pixels).
+    /// The coarse image size of every camera (default each camera's with
+    /// every side divided by 4, at least 8 pixels; scanners and light
+    /// curtains keep their beams).
     #[arg(long, value_name = "WxH")]
     pub coarse_image: Option<String>,
     /// The mesh size at which the screening local searches stop and the

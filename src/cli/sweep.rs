@@ -220,6 +220,7 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             x_unit: axes[0].display_unit.clone(),
             y_unit: String::new(),
             mark_least: true,
+            value: String::new(),
         };
         line_chart(stem_path, &labels, &series)
     } else {
@@ -250,6 +251,7 @@ fn plot(stem_path: &Path, scenario: &Scenario, runs: &[(String, Sweep)]) -> Resu
             x_unit: axes[0].display_unit.clone(),
             y_unit: axes[1].display_unit.clone(),
             mark_least: true,
+            value: String::new(),
         };
         heat_map(stem_path, &labels, &grid, "J")
     }

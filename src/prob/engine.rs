@@ -402,8 +402,14 @@ impl Evaluator {
 
     /// Every sensor's pose at `s`.
     fn poses(&self, s: &[f64]) -> Result<Vec<SensorPose>, EvalError> {
+        self.poses_but(s, None)
+    }
+
+    /// The pose at `s` of every sensor but `skip`, in sensor order.
+    fn poses_but(&self, s: &[f64], skip: Option<usize>) -> Result<Vec<SensorPose>, EvalError> {
         let sensors = &self.scenario.sensors;
         (0..sensors.len())
+            .filter(|&i| skip != Some(i))
             .map(|i| {
                 self.lowering
                     .sensor_pose(&self.scenario, i, s)
@@ -480,6 +486,7 @@ impl Evaluator {
 
     /// Every sensor's per-cell vectors at s but `skip`'s: from the cache,
     /// or lowered and passed (then cached). Also the time the misses took.
+    /// `poses` holds the poses of those sensors (`poses_but`).
     fn sensor_vectors(
         &self,
         s: &[f64],
@@ -525,7 +532,7 @@ impl Evaluator {
                     .sensor_cells(
                         &self.grid,
                         &sensors[i],
-                        &poses[i],
+                        &poses[i - usize::from(skip.is_some_and(|k| i > k))],
                         &self.values,
                         self.aggregation,
                     )
@@ -564,14 +571,13 @@ impl Evaluator {
     ) -> Result<(Evaluation, Option<CellFields>), EvalError> {
         self.check_placement(s)?;
         self.evaluations.fetch_add(1, Ordering::Relaxed);
-        let mut poses = self.poses(s)?;
+        // The poses, scenario and vectors of the sensors that take part.
+        let poses = self.poses_but(s, skip)?;
         let (entries, mut timings) = self.sensor_vectors(s, &poses, skip)?;
-        // The scenario and poses of the sensors that take part.
         let reduced;
         let scenario = match skip {
             None => &self.scenario,
             Some(i) => {
-                poses.remove(i);
                 let mut r = self.scenario.clone();
                 r.sensors.remove(i);
                 reduced = r;

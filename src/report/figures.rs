@@ -24,7 +24,7 @@ pub fn coverage_maps(data: &ReportData, inputs: &MapInputs) -> String {
         return String::new();
     }
     let mut out = String::from(
-        "<h2>Coverage at a few heights</h2>\n<p>Horizontal layers at the heights below which a quarter, a half and three quarters of J's weight lie, seen from above (x to the right, y up). Each cell mixes <span class=\"key\" style=\"background:#2ea043\"></span> clear, <span class=\"key\" style=\"background:#f08c14\"></span> shadowed, <span class=\"key\" style=\"background:#cd2323\"></span> unobserved and <span class=\"key\" style=\"background:#5a5a5a\"></span> in no view by its shares; paler cells weigh less, white ones not at all.</p>\n<div class=\"maps\">\n",
+        "<h2>Coverage at a few heights</h2>\n<p>Horizontal layers at the heights below which a quarter, a half and three quarters of J's weight lie, seen from above (x to the right, y up). Each cell mixes <span class=\"key\" style=\"background:#2ea043\"></span> clear, <span class=\"key\" style=\"background:#f08c14\"></span> shadowed, <span class=\"key\" style=\"background:#8e45ad\"></span> unobserved and <span class=\"key\" style=\"background:#5a5a5a\"></span> in no view by its shares; paler cells weigh less, white ones not at all.</p>\n<div class=\"maps\">\n",
     );
     for m in &data.coverage_maps {
         let png = inputs.png(m.layer);
@@ -82,7 +82,7 @@ fn relative(values: &[Option<f64>]) -> Vec<f64> {
 /// J around the placement.
 pub fn landscape(data: &ReportData) -> String {
     let Some(l) = &data.robustness.landscape else {
-        return String::new();
+        return "<h3>J around the placement</h3>\n<p>No parameter can move, or J could not be evaluated at the placement: there is no landscape to draw.</p>\n".into();
     };
     let mut out = format!(
         "<h3>J around the placement</h3>\n<p>J relative to its value at the placement, each parameter moved alone (the others at the placement), at {}. The flat line is the 5 % rise the tolerances allow; values above {PROFILE_CAP} are drawn at {PROFILE_CAP}.</p>\n<div class=\"charts\">\n",
@@ -97,9 +97,10 @@ pub fn landscape(data: &ReportData) -> String {
             Series {
                 label: "J / J(placement)".into(),
                 x: p.values.clone(),
+                // NaN (no value) stays NaN: `f64::min` would make it 3.
                 y: relative(&p.relative_j)
                     .into_iter()
-                    .map(|r| r.min(PROFILE_CAP))
+                    .map(|r| if r.is_nan() { r } else { r.min(PROFILE_CAP) })
                     .collect(),
             },
             Series {
@@ -115,6 +116,7 @@ pub fn landscape(data: &ReportData) -> String {
             x_unit: p.unit.clone(),
             y_unit: String::new(),
             mark_least: false,
+            value: String::new(),
         };
         let _ = writeln!(
             out,
@@ -139,6 +141,7 @@ pub fn landscape(data: &ReportData) -> String {
             x_unit: m.x.unit.clone(),
             y_unit: m.y.unit.clone(),
             mark_least: true,
+            value: "J / J(placement)".into(),
         };
         let _ = writeln!(
             out,
@@ -152,7 +155,7 @@ pub fn landscape(data: &ReportData) -> String {
 /// The search's best J against the evaluations it spent.
 pub fn search(data: &ReportData) -> String {
     let Some(h) = &data.search else {
-        return "<h2>The search</h2>\n<p>Give the report <code>--result</code> (the output of <code>cellc solve --json</code>) to show the search that found the placement.</p>\n".into();
+        return "<h2>The search</h2>\n<p>Give the report <code>--result</code> (the output of <code>cellc solve --json</code>, with its history) to show the search that found the placement.</p>\n".into();
     };
     let mut levels: Vec<usize> = h.points.iter().map(|p| p.level).collect();
     levels.sort_unstable();
@@ -188,6 +191,7 @@ pub fn search(data: &ReportData) -> String {
         x_unit: String::new(),
         y_unit: String::new(),
         mark_least: false,
+        value: String::new(),
     };
     format!(
         "<h2>The search</h2>\n<p>{} evaluations{}.</p>\n<figure class=\"history\">{}</figure>\n",

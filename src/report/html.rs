@@ -138,6 +138,13 @@ Drag to orbit, shift-drag to pan, wheel to zoom. Red lines: the sensors' fields.
 /// interactive.
 const MAX_VOXELS: usize = 60_000;
 
+/// Whether the model treats cell `i` as a static obstacle: P_O = 1, or
+/// (under the consistent model, for every cell an obstacle touches) an
+/// infinite attenuation.
+fn static_cell(priors: &Priors, i: usize) -> bool {
+    priors.p_obstacle[i] >= 1.0 || priors.mu_obstacle.get(i).is_some_and(|m| m.is_infinite())
+}
+
 /// Occupancy above this marks an operator's zone (in the SVG views too).
 const OPERATOR_MIN_P: f64 = 0.01;
 
@@ -167,12 +174,15 @@ fn scene_json(
             .collect()
     };
     let (p_so, p_uo) = (weighed(&fields.cells.p_so), weighed(&fields.cells.p_uo));
-    let solid = obstacle_cells(scenario, grid);
-    // The operators' zones: occupancy where no static obstacle is.
+    // The static obstacles as the model sees them, and the operators'
+    // zones: occupancy where no static obstacle is.
+    let solid: Vec<f64> = (0..grid.n_cells())
+        .map(|c| f64::from(u8::from(static_cell(priors, c))))
+        .collect();
     let operators: Vec<f64> = (0..grid.n_cells())
         .map(|c| {
             let p = priors.p_obstacle[c];
-            if solid[c] > 0.0 || p <= OPERATOR_MIN_P {
+            if static_cell(priors, c) || p <= OPERATOR_MIN_P {
                 0.0
             } else {
                 p
@@ -181,14 +191,14 @@ fn scene_json(
         .collect();
     let layers = [
         ("obstacles", &solid[..], [0.55, 0.55, 0.55, 0.5], false),
-        ("operators", &operators[..], [0.91, 0.57, 0.18, 0.12], false),
+        ("operators", &operators[..], [0.91, 0.76, 0.18, 0.12], false),
         (
             "reach",
             &priors.p_robot[..],
             [0.23, 0.48, 0.84, 0.35],
             false,
         ),
-        ("p_so", &p_so[..], [0.85, 0.2, 0.2, 0.55], true),
+        ("p_so", &p_so[..], [0.94, 0.55, 0.08, 0.55], true),
         ("p_uo", &p_uo[..], [0.56, 0.27, 0.68, 0.55], true),
         ("unviewed", &unviewed[..], [0.4, 0.4, 0.4, 0.35], true),
     ];
@@ -236,34 +246,6 @@ fn scene_json(
         "sensors": sensors,
     })
     .to_string()
-}
-
-/// 1 for the cells whose centre lies in a static obstacle (as the model
-/// sees them: boxes, cylinders and meshes alike), else 0.
-fn obstacle_cells(scenario: &Scenario, grid: &Grid) -> Vec<f64> {
-    let mut solid = vec![0.0; grid.n_cells()];
-    for obstacle in &scenario.obstacles {
-        let (lo, hi) = crate::lower::shape::bounding_box(&obstacle.shape);
-        let range = |a: usize| {
-            let first = ((lo[a] - grid.origin_m[a]) / grid.cell_m).ceil().max(0.0) as usize;
-            let last = ((hi[a] - grid.origin_m[a]) / grid.cell_m).floor();
-            if last < 0.0 {
-                return first..first;
-            }
-            first..(last as usize + 1).min(grid.dims[a])
-        };
-        for iz in range(2) {
-            for iy in range(1) {
-                for ix in range(0) {
-                    let cell = grid.index(ix, iy, iz);
-                    if crate::lower::shape::contains(&obstacle.shape, grid.centre(cell)) {
-                        solid[cell] = 1.0;
-                    }
-                }
-            }
-        }
-    }
-    solid
 }
 
 /// The cells of a field with a value above 1e-6, as `x, y, z, value`
@@ -356,14 +338,18 @@ fn quality_tables(data: &ReportData) -> String {
     ] {
         let _ = writeln!(out, "<tr><th>{name}</th><td>{value}</td></tr>");
     }
-    out += "</table>\n<p>Shares of the robot-weighted volume. What each sensor adds: J without it.</p>\n<table id=\"without\">\n<tr><th>sensor</th><th>J without it</th><th>it lowers J by</th></tr>\n";
+    out += "</table>\n<p>Shares of the robot-weighted volume. What each sensor adds: J without it.</p>\n<table id=\"without\">\n<tr><th>sensor</th><th>J without it</th><th>what it does</th></tr>\n";
     for w in &q.without {
+        let without = if w.j.is_nan() {
+            "&mdash;".to_string()
+        } else {
+            format!("{:.6e}", w.j)
+        };
         let _ = writeln!(
             out,
-            "<tr><td>{}</td><td>{:.6e}</td><td>{:.6e}</td></tr>",
+            "<tr><td>{}</td><td>{without}</td><td>{}</td></tr>",
             escape(&w.sensor),
-            w.j,
-            w.adds
+            escape(&w.effect())
         );
     }
     out + "</table>\n"
@@ -479,16 +465,14 @@ fn svg_view(
     // (P_R > 0) and the operators' zones (occupancy outside walls).
     // A cell a static obstacle touches (its attenuation is infinite under
     // the consistent model) is the obstacle's, not an operator's.
-    let static_cell = |i: usize| {
-        priors.p_obstacle[i] >= 1.0 || priors.mu_obstacle.get(i).is_some_and(|m| m.is_infinite())
-    };
+    let static_cell = |i: usize| static_cell(priors, i);
     for (class, colour, keep) in [
         (
             "reach",
             "#3a7bd5",
             &(|i: usize| priors.p_robot[i] > 0.0) as &dyn Fn(usize) -> bool,
         ),
-        ("operator", "#e8912d", &|i: usize| {
+        ("operator", "#e8c22d", &|i: usize| {
             !static_cell(i) && priors.p_obstacle[i] > OPERATOR_MIN_P
         }),
     ] {

@@ -114,7 +114,7 @@ impl MapInputs<'_> {
     }
 
     /// Layer `z` as a PNG, seen from above (x to the right, y up): each
-    /// cell's colour mixes green (clear), orange (shadowed), red
+    /// cell's colour mixes green (clear), orange (shadowed), purple
     /// (unobserved) and grey (in no view) by its shares, paler where it
     /// weighs less; white where J does not weigh it.
     pub fn png(&self, z: usize) -> Vec<u8> {
@@ -129,7 +129,7 @@ impl MapInputs<'_> {
         let colours = [
             [46.0, 160.0, 67.0],
             [240.0, 140.0, 20.0],
-            [205.0, 35.0, 35.0],
+            [142.0, 69.0, 173.0],
             [90.0, 90.0, 90.0],
         ];
         let mut rgb = vec![255u8; w_px * h_px * 3];

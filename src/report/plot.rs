@@ -57,6 +57,18 @@ pub struct Labels {
     /// Mark each series' least value (a sweep's optimum); off for charts
     /// whose values are not a cost.
     pub mark_least: bool,
+    /// The name of the values in the legend ("" for J).
+    pub value: String,
+}
+
+impl Labels {
+    fn value_name(&self) -> &str {
+        if self.value.is_empty() {
+            "J"
+        } else {
+            &self.value
+        }
+    }
 }
 
 /// `v` in `unit` for a legend (`50 cm`, `0.25`): `v` is already in it.
@@ -213,8 +225,9 @@ fn draw_lines<DB: DrawingBackend>(
                 .draw_series([TriangleMarker::new((x, y), 9, colour.filled())])
                 .map_err(err)?
                 .label(format!(
-                    "{}: least J = {:.4e} at {}",
+                    "{}: least {} = {:.4e} at {}",
                     s.label,
+                    labels.value_name(),
                     y,
                     with_unit(x, &labels.x_unit)
                 ))
@@ -311,7 +324,8 @@ fn draw_heat<DB: DrawingBackend>(
             .draw_series([Cross::new(p, 8, RED.stroke_width(3))])
             .map_err(err)?
             .label(format!(
-                "least J = {:.4e} at ({}, {})",
+                "least {} = {:.4e} at ({}, {})",
+                labels.value_name(),
                 grid.z[k],
                 with_unit(p.0, &labels.x_unit),
                 with_unit(p.1, &labels.y_unit)
@@ -540,6 +554,7 @@ mod tests {
             x_unit: "cm".into(),
             y_unit: String::new(),
             mark_least: true,
+            value: String::new(),
         };
         // J ~ 1e-4 (`scale 1/N`), less than two decades: a linear bar whose
         // labels used to read 0.00 on every tick.

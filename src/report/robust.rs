@@ -31,8 +31,9 @@ const VERIFY_TRIES: usize = 4;
 /// Grids at least this large are searched with cells twice as large (the
 /// coarse grid then has at least an eighth as many cells).
 pub const COARSE_SEARCH_CELLS: usize = 50_000;
-/// Scenarios with at least this many pixels over all sensors are searched
-/// with images a quarter as wide and high.
+/// Scenarios with at least this many pixels over all cameras are searched
+/// with images a quarter as wide and high (a scanner's or curtain's beams
+/// stay as they are).
 pub const COARSE_SEARCH_PIXELS: u64 = 100_000;
 /// Points of each profile on each side of the placement.
 const PROFILE_SIDE: usize = 7;
@@ -50,13 +51,6 @@ pub struct Levels<'a> {
     pub coarse: Option<&'a Evaluator>,
 }
 
-impl Levels<'_> {
-    /// The evaluator the searches and landscapes use.
-    fn search(&self) -> &Evaluator {
-        self.coarse.unwrap_or(self.fine)
-    }
-}
-
 /// The coarse level `scenario`'s report searches at, when an evaluation
 /// is costly (many cells or many pixels) and the model is the consistent
 /// one, whose J does not depend on the resolution: cells twice as large
@@ -68,6 +62,7 @@ pub fn coarse_level(scenario: &Scenario) -> Option<Scenario> {
     let pixels: u64 = scenario
         .sensors
         .iter()
+        .filter(|s| s.projection.is_pinhole())
         .map(|s| u64::from(s.width_px) * u64::from(s.height_px))
         .sum();
     let costly = cells >= COARSE_SEARCH_CELLS || pixels >= COARSE_SEARCH_PIXELS;
@@ -189,8 +184,11 @@ pub fn robustness(scenario: &Scenario, levels: &Levels, s: &[f64], j0: f64) -> R
                 t *= VERIFY_SHRINK;
             }
             // The coarse level misleads here: search below t at the
-            // scenario's resolution.
-            one_way(levels.fine, scenario, s, i, sign, t, fine_limit)
+            // scenario's resolution (t is no bound of the feasible set).
+            (
+                one_way(levels.fine, scenario, s, i, sign, t, fine_limit).0,
+                false,
+            )
         })
         .collect();
     let tolerances: Vec<Tolerance> = scenario
@@ -227,7 +225,9 @@ pub fn robustness(scenario: &Scenario, levels: &Levels, s: &[f64], j0: f64) -> R
             resolution(scenario)
         ),
     };
-    let landscape = landscape(scenario, levels, &polytope, s, &found);
+    // The landscape at the level the tolerances were searched at.
+    let search = coarse.map_or(levels.fine, |(c, _)| c);
+    let landscape = landscape(scenario, search, &polytope, s, &found);
     Robustness {
         method,
         tolerances,
@@ -389,12 +389,11 @@ pub fn feasible_reach(polytope: &Polytope, s: &[f64], i: usize, sign: f64) -> f6
 /// (down, up) tolerances (SI) as `robustness` found them.
 fn landscape(
     scenario: &Scenario,
-    levels: &Levels,
+    evaluator: &Evaluator,
     polytope: &Polytope,
     s: &[f64],
     found: &[(f64, bool)],
 ) -> Option<Landscape> {
-    let evaluator = levels.search();
     let j = evaluator.evaluate(s).ok()?.j;
     if !(j.is_finite() && j > 0.0) {
         return None;
@@ -402,9 +401,16 @@ fn landscape(
     // Per parameter, the offsets (SI) from s, increasing, 0 among them.
     let offsets = |i: usize, side: usize| -> Vec<f64> {
         let p = &scenario.params[i];
+        let range = p.upper - p.lower;
         let span = |sign: f64, tolerance: f64| {
-            let wanted = (PROFILE_TOLERANCES * tolerance).max(0.05 * (p.upper - p.lower));
-            wanted.min(feasible_reach(polytope, s, i, sign))
+            let wanted = (PROFILE_TOLERANCES * tolerance).max(0.05 * range);
+            let reach = feasible_reach(polytope, s, i, sign);
+            // A reach of rounding noise is none.
+            if reach > 1e-9 * range {
+                wanted.min(reach)
+            } else {
+                0.0
+            }
         };
         let (down, up) = (span(-1.0, found[2 * i].0), span(1.0, found[2 * i + 1].0));
         let mut out: Vec<f64> = (1..=side)
@@ -468,12 +474,19 @@ fn landscape(
             profile
         })
         .collect();
-    // The map: the two movable parameters of least relative tolerance.
+    // The map: the two movable parameters of least relative tolerance. An
+    // end at a bound or constraint says nothing of J: the other end
+    // counts (both, when both are at a limit).
     let mut ranked: Vec<(f64, usize)> = movable
         .iter()
         .map(|&i| {
             let p = &scenario.params[i];
-            let tolerance = found[2 * i].0.min(found[2 * i + 1].0);
+            let ((down, down_limit), (up, up_limit)) = (found[2 * i], found[2 * i + 1]);
+            let tolerance = match (down_limit, up_limit) {
+                (true, false) => up,
+                (false, true) => down,
+                _ => down.min(up),
+            };
             (tolerance / (p.upper - p.lower).max(f64::MIN_POSITIVE), i)
         })
         .collect();
@@ -505,6 +518,9 @@ fn landscape(
             relative_j,
         }
     });
+    if profiles.is_empty() {
+        return None;
+    }
     Some(Landscape {
         resolution: resolution(evaluator.scenario()),
         j,

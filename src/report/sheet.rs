@@ -144,6 +144,7 @@ pub struct Quality {
     pub without: Vec<Without>,
 }
 
+/// J without one sensor (NaN, null in JSON, when it is the only one).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Without {
     pub sensor: String,
@@ -208,6 +209,24 @@ pub fn report_data(
         search,
         evaluation,
     })
+}
+
+impl Without {
+    /// What the sensor does to J, for people.
+    pub fn effect(&self) -> String {
+        if self.adds.is_nan() {
+            "it is the only sensor".to_string()
+        } else if self.adds > 0.0 {
+            format!("it lowers J by {:.6e}", self.adds)
+        } else if self.adds < 0.0 {
+            format!(
+                "it raises J by {:.6e} (through a penalty): removing it lowers J",
+                -self.adds
+            )
+        } else {
+            "it changes nothing in J".to_string()
+        }
+    }
 }
 
 /// A value to four decimals with its unit (none for a pure number).
