@@ -12,6 +12,7 @@ use cellc::lower::view::view_fractions;
 use cellc::lower::{Grid, lower_sensor, priors, sensor_pose};
 use cellc::prob::cells::{
     Aggregation, SensorCells, attenuations, complements, sensor_cells, sensor_cells_lowered,
+    sensor_cells_lowered_multi,
 };
 
 #[test]
@@ -139,4 +140,93 @@ fn assert_same_bits(a: &SensorCells, b: &SensorCells, what: &str) {
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert!(bits(&a.p_ga) == bits(&b.p_ga), "{what}: P_GA differs");
     assert!(bits(&a.p_vda) == bits(&b.p_vda), "{what}: P_VDA differs");
+}
+
+/// Several sets of cell values in one walk (the operating conditions):
+/// each set's result is the single pass's with that set alone, bit for
+/// bit, for both kinds and every aggregation; and an operator moved in one
+/// set changes that set's result only.
+#[test]
+fn one_walk_serves_several_conditions_bit_for_bit() {
+    let scenario = paper_example_a()
+        .with_cell_size(0.09)
+        .with_image_size(80, 60);
+    let grid = Grid::from_workcell(&scenario.workcell);
+    let priors = priors(&scenario, &grid, false);
+    // A second condition: a crowd everywhere, over the first one's priors
+    // (an attenuation of 0.5 per metre more, P_O one tenth nearer 1).
+    let p_o2: Vec<f64> = priors
+        .p_obstacle
+        .iter()
+        .map(|p| 1.0 - 0.9 * (1.0 - p))
+        .collect();
+    let mu_o2: Vec<f64> = priors.mu_obstacle.iter().map(|m| m + 0.5).collect();
+    let sets_complements = [
+        complements(&priors.p_obstacle, &priors.p_robot),
+        complements(&p_o2, &priors.p_robot),
+    ];
+    let sets_attenuations = [
+        attenuations(&priors.mu_obstacle, &priors.mu_robot),
+        attenuations(&mu_o2, &priors.mu_robot),
+    ];
+    let pose = sensor_pose(&scenario, 0, &[0.27]).unwrap();
+    for kind in [SensorKind::Depth, SensorKind::Presence] {
+        let mut sensor = scenario.sensors[0].clone();
+        sensor.kind = kind;
+        if kind == SensorKind::Presence {
+            sensor.range_m = None;
+            sensor.slice_m = grid.cell_m;
+        }
+        let range = RangeAndSlices::of(&sensor, &grid);
+        let lowering = PixelLowering::new(&grid, sensor.width_px, sensor.height_px, &range, &pose);
+        let view = view_fractions(&grid, 80, 60, &range, &pose);
+        for aggregation in [
+            Aggregation::Union,
+            Aggregation::Mean,
+            Aggregation::ChordMean,
+        ] {
+            let (sets, view) = match aggregation {
+                Aggregation::ChordMean => (&sets_attenuations, Some(view.as_slice())),
+                _ => (&sets_complements, None),
+            };
+            let refs: Vec<&[[f64; 2]]> = vec![&sets[0], &sets[1], &sets[0]];
+            let multi =
+                sensor_cells_lowered_multi(&lowering, kind, &refs, aggregation, view).unwrap();
+            assert_eq!(multi.len(), 3);
+            for (k, set) in refs.iter().enumerate() {
+                let single = sensor_cells_lowered(&lowering, kind, set, aggregation, view).unwrap();
+                assert_same_bits(
+                    &single,
+                    &multi[k],
+                    &format!("{kind:?} {aggregation:?} set {k}"),
+                );
+            }
+            // The sets differ, and so do their results.
+            let differ = multi[0].p_ga != multi[1].p_ga || multi[0].p_vda != multi[1].p_vda;
+            assert!(
+                differ,
+                "{kind:?} {aggregation:?}: the second set changed nothing"
+            );
+        }
+    }
+    // No set: no result, and sets of different sizes are an error.
+    let range = RangeAndSlices::of(&scenario.sensors[0], &grid);
+    let lowering = PixelLowering::new(&grid, 80, 60, &range, &pose);
+    assert!(
+        sensor_cells_lowered_multi(&lowering, SensorKind::Depth, &[], Aggregation::Union, None)
+            .unwrap()
+            .is_empty()
+    );
+    let short = vec![[1.0, 1.0]; 5];
+    let refs: Vec<&[[f64; 2]]> = vec![&sets_complements[0], &short];
+    assert!(
+        sensor_cells_lowered_multi(
+            &lowering,
+            SensorKind::Depth,
+            &refs,
+            Aggregation::Union,
+            None
+        )
+        .is_err()
+    );
 }

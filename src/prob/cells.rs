@@ -271,14 +271,17 @@ pub fn sensor_cells_in_chunks(
             Ok(scatter_chunk(
                 &source,
                 kind,
-                values,
+                &[values],
                 aggregation,
                 w[0]..w[1],
                 first_cell,
                 span,
-            ))
+            )
+            .pop()
+            .unwrap_or_else(|| unreachable!("one accumulator per condition")))
         })
         .collect::<Result<_, String>>()?;
+    let chunks: Vec<&ChunkAccumulators> = chunks.iter().collect();
     Ok(merge(&chunks, incidence.n_cells, aggregation, view))
 }
 
@@ -295,7 +298,31 @@ pub fn sensor_cells_lowered(
     aggregation: Aggregation,
     view: Option<&[f32]>,
 ) -> Result<SensorCells, String> {
-    let n_cells = values.len();
+    sensor_cells_lowered_multi(lowering, kind, &[values], aggregation, view)?
+        .pop()
+        .ok_or_else(|| "no condition".to_string())
+}
+
+/// The fused pass for several sets of cell values at once (the operating
+/// conditions of a scenario, each with its own priors): each pixel is
+/// lowered once and its entries serve every set in turn while they are in
+/// cache, so K conditions cost far less than K passes. Per set, the same
+/// chunks, pixel order and operations as `sensor_cells_lowered` with that
+/// set alone, so the same bits (tested).
+pub fn sensor_cells_lowered_multi(
+    lowering: &PixelLowering,
+    kind: SensorKind,
+    values: &[&[[f64; 2]]],
+    aggregation: Aggregation,
+    view: Option<&[f32]>,
+) -> Result<Vec<SensorCells>, String> {
+    let Some(first) = values.first() else {
+        return Ok(Vec::new());
+    };
+    let n_cells = first.len();
+    if values.iter().any(|v| v.len() != n_cells) {
+        return Err("the conditions' cell values differ in length".into());
+    }
     if n_cells > u32::MAX as usize {
         return Err(format!(
             "{n_cells} cells cannot be indexed (at most 2^32 - 1)"
@@ -312,11 +339,17 @@ pub fn sensor_cells_lowered(
     let height = lowering.n_pixels().checked_div(width).unwrap_or(0);
     let bounds = chunk_bounds(width, height, CHUNKS);
     let source = Lowered(lowering);
-    let chunks: Vec<ChunkAccumulators> = bounds
+    // Per chunk, one accumulator per condition.
+    let chunks: Vec<Vec<ChunkAccumulators>> = bounds
         .par_windows(2)
         .map(|w| scatter_chunk(&source, kind, values, aggregation, w[0]..w[1], 0, n_cells))
         .collect();
-    Ok(merge(&chunks, n_cells, aggregation, view))
+    Ok((0..values.len())
+        .map(|k| {
+            let of_condition: Vec<&ChunkAccumulators> = chunks.iter().map(|c| &c[k]).collect();
+            merge(&of_condition, n_cells, aggregation, view)
+        })
+        .collect())
 }
 
 fn check_view(view: Option<&[f32]>, n_cells: usize) -> Result<(), String> {
@@ -454,12 +487,12 @@ fn index_range(cells: &[u32]) -> (usize, usize) {
 fn scatter_chunk<S: Source>(
     source: &S,
     kind: SensorKind,
-    values: &[[f64; 2]],
+    values: &[&[[f64; 2]]],
     aggregation: Aggregation,
     pixels: std::ops::Range<usize>,
     first_cell: usize,
     span: usize,
-) -> ChunkAccumulators {
+) -> Vec<ChunkAccumulators> {
     match aggregation {
         Aggregation::Union => {
             scatter_chunk_with::<S, UnionRule>(source, kind, values, pixels, first_cell, span)
@@ -473,30 +506,34 @@ fn scatter_chunk<S: Source>(
     }
 }
 
+/// The accumulators of one chunk, one per set of cell values (condition).
 fn scatter_chunk_with<S: Source, R: Rule>(
     source: &S,
     kind: SensorKind,
-    values: &[[f64; 2]],
+    values: &[&[[f64; 2]]],
     pixels: std::ops::Range<usize>,
     first_cell: usize,
     span: usize,
-) -> ChunkAccumulators {
-    let mut acc = ChunkAccumulators {
-        first_cell,
-        cells: vec![
-            Accumulator {
-                ga: R::NEUTRAL,
-                vda: R::NEUTRAL,
-                weight: 0.0,
-            };
-            span
-        ],
-    };
+) -> Vec<ChunkAccumulators> {
+    let mut accs: Vec<ChunkAccumulators> = values
+        .iter()
+        .map(|_| ChunkAccumulators {
+            first_cell,
+            cells: vec![
+                Accumulator {
+                    ga: R::NEUTRAL,
+                    vda: R::NEUTRAL,
+                    weight: 0.0,
+                };
+                span
+            ],
+        })
+        .collect();
     if span == 0 {
-        return acc;
+        return accs;
     }
     match kind {
-        SensorKind::Depth => depth_pixels::<S, R>(source, pixels, values, &mut acc),
+        SensorKind::Depth => depth_pixels::<S, R>(source, pixels, values, &mut accs),
         SensorKind::Presence => {
             let mut scratch = PresenceScratch::default();
             let mut buffers = source.buffers();
@@ -504,15 +541,17 @@ fn scatter_chunk_with<S: Source, R: Rule>(
             while p < pixels.end {
                 let n = source.group().min(pixels.end - p);
                 source.load(&mut buffers, p, n);
-                for l in 0..n {
-                    let pixel = source.get(&buffers, l);
-                    presence_pixel::<R>(pixel, values, &mut acc, &mut scratch);
+                for (values, acc) in values.iter().zip(accs.iter_mut()) {
+                    for l in 0..n {
+                        let pixel = source.get(&buffers, l);
+                        presence_pixel::<R>(pixel, values, acc, &mut scratch);
+                    }
                 }
                 p += n;
             }
         }
     }
-    acc
+    accs
 }
 
 #[inline(always)]
@@ -535,11 +574,14 @@ fn scatter_one<R: Rule>(acc: &mut ChunkAccumulators, cell: u32, p_ga: f64, p_vda
 /// two pixels far apart in the chunk (one from each half, whose cells
 /// rarely coincide) are stepped in lock-step: the processor overlaps the
 /// two chains.
+///
+/// With several sets of cell values (conditions), each loaded group of
+/// pixels serves every set in turn, so the walk is done once.
 fn depth_pixels<S: Source, R: Rule>(
     source: &S,
     pixels: std::ops::Range<usize>,
-    values: &[[f64; 2]],
-    acc: &mut ChunkAccumulators,
+    values: &[&[[f64; 2]]],
+    accs: &mut [ChunkAccumulators],
 ) {
     let half = pixels.len() / 2;
     let (mut first, mut second) = (source.buffers(), source.buffers());
@@ -548,28 +590,32 @@ fn depth_pixels<S: Source, R: Rule>(
         let n = source.group().min(half - k);
         source.load(&mut first, pixels.start + k, n);
         source.load(&mut second, pixels.start + half + k, n);
-        for l in 0..n {
-            let mut a = DepthCursor::new(source.get(&first, l));
-            let mut b = DepthCursor::new(source.get(&second, l));
-            let common = a.pixel.cells.len().min(b.pixel.cells.len());
-            for e in 0..common {
-                a.step::<R>(e, values, acc);
-                b.step::<R>(e, values, acc);
-            }
-            for e in common..a.pixel.cells.len() {
-                a.step::<R>(e, values, acc);
-            }
-            for e in common..b.pixel.cells.len() {
-                b.step::<R>(e, values, acc);
+        for (values, acc) in values.iter().zip(accs.iter_mut()) {
+            for l in 0..n {
+                let mut a = DepthCursor::new(source.get(&first, l));
+                let mut b = DepthCursor::new(source.get(&second, l));
+                let common = a.pixel.cells.len().min(b.pixel.cells.len());
+                for e in 0..common {
+                    a.step::<R>(e, values, acc);
+                    b.step::<R>(e, values, acc);
+                }
+                for e in common..a.pixel.cells.len() {
+                    a.step::<R>(e, values, acc);
+                }
+                for e in common..b.pixel.cells.len() {
+                    b.step::<R>(e, values, acc);
+                }
             }
         }
         k += n;
     }
     if pixels.len() % 2 == 1 {
         source.load(&mut first, pixels.end - 1, 1);
-        let mut last = DepthCursor::new(source.get(&first, 0));
-        for e in 0..last.pixel.cells.len() {
-            last.step::<R>(e, values, acc);
+        for (values, acc) in values.iter().zip(accs.iter_mut()) {
+            let mut last = DepthCursor::new(source.get(&first, 0));
+            for e in 0..last.pixel.cells.len() {
+                last.step::<R>(e, values, acc);
+            }
         }
     }
 }
@@ -692,7 +738,7 @@ fn presence_pixel<R: Rule>(
 /// Merges the chunk buffers per cell, in chunk order, into the sensor's
 /// per-cell probabilities.
 fn merge(
-    chunks: &[ChunkAccumulators],
+    chunks: &[&ChunkAccumulators],
     n_cells: usize,
     aggregation: Aggregation,
     view: Option<&[f32]>,
@@ -723,7 +769,7 @@ fn merge(
 /// cell no ray crosses, or one with no volume in view, keeps the neutral
 /// values and is not seen.
 fn merge_with<R: Rule>(
-    chunks: &[ChunkAccumulators],
+    chunks: &[&ChunkAccumulators],
     n_cells: usize,
     finish: impl Fn(&Accumulator, usize) -> (f64, f64, f32) + Sync,
 ) -> SensorCells {
