@@ -49,6 +49,47 @@ pub struct Scenario {
     pub constraints: Vec<Constraint>,
     pub objective: Objective,
     pub solver: SolverSettings,
+    /// The operating conditions the placement must serve (none: the
+    /// scenario as written is the only one). Each has its own operators
+    /// and robots; geometry, sensors, parameters and constraints are
+    /// shared (issue 18; `Objective::conditions` combines their J).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub conditions: Vec<Condition>,
+}
+
+/// One operating condition: a share of the time with its own occupancy
+/// sources and robots (their tasks or sampling), the rest of the scenario
+/// shared.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Condition {
+    pub name: String,
+    /// Its share of the time (positive; the shares need not sum to 1).
+    pub weight: f64,
+    pub occupancy: Vec<Occupancy>,
+    pub robots: Vec<Robot>,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+/// How the conditions' costs J_c make the J the search minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ConditionObjective {
+    /// The expected cost: the weighted mean of J_c.
+    #[default]
+    Mean,
+    /// The worst case: the largest J_c.
+    Worst,
+    /// The conditional value at risk at level `alpha` in (0, 1]: the
+    /// weighted mean of J_c over the worst conditions that hold `alpha` of
+    /// the weight (1: the mean; towards 0: the worst case).
+    Cvar(f64),
+}
+
+impl ConditionObjective {
+    pub fn is_mean(&self) -> bool {
+        *self == ConditionObjective::Mean
+    }
 }
 
 // ---------------------------------------------------------------------------
@@ -698,6 +739,9 @@ pub struct Objective {
     /// reports them.
     #[serde(skip_serializing_if = "is_zero_f64")]
     pub safety_weight: f64,
+    /// How the operating conditions' J combine (unused without conditions).
+    #[serde(skip_serializing_if = "ConditionObjective::is_mean")]
+    pub conditions: ConditionObjective,
     /// Where `model` was written; `None` for the default or an override.
     #[serde(skip)]
     pub model_span: Option<Span>,
@@ -752,6 +796,7 @@ impl Default for Objective {
             model: Model::Consistent,
             aggregate: Aggregate::Union,
             safety_weight: 0.0,
+            conditions: ConditionObjective::Mean,
             model_span: None,
             span: None,
         }
@@ -875,6 +920,17 @@ impl Scenario {
             });
         }
         coarse
+    }
+
+    /// Operating condition `c` as a scenario of its own: the shared parts,
+    /// with the condition's occupancy and robots, and no conditions.
+    pub fn condition(&self, c: usize) -> Option<Scenario> {
+        let condition = self.conditions.get(c)?;
+        let mut plain = self.clone();
+        plain.conditions = Vec::new();
+        plain.occupancy = condition.occupancy.clone();
+        plain.robots = condition.robots.clone();
+        Some(plain)
     }
 
     /// The same scenario under another model (`--model`): presence sensors

@@ -41,6 +41,7 @@ fn random_case(seed: u64) -> (cellc::ir::Scenario, Arc<FakeLowering>) {
             Aggregate::Mean
         },
         safety_weight: 0.0,
+        conditions: Default::default(),
         span: None,
     };
     let priors = random_priors(&mut rng, n_cells);

@@ -465,6 +465,7 @@ impl Checker {
             constraints,
             objective,
             solver,
+            conditions: Vec::new(),
         };
         // These checks also run when other parts have errors, so that every
         // problem shows at once: parts with errors are left out of the

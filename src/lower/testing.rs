@@ -26,6 +26,7 @@ pub fn scenario(min_m: Vec3, max_m: Vec3, cell_m: f64) -> Scenario {
         constraints: Vec::new(),
         objective: Objective::default(),
         solver: SolverSettings::default(),
+        conditions: Vec::new(),
     }
 }
 

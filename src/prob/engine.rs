@@ -9,12 +9,15 @@
 //! and sums the cost. A search that moves one
 //! sensor at a time thus pays for one sensor per step.
 
-use crate::ir::{ModelInfo, Objective, Scenario, Sensor, Vec3};
+use crate::ir::{ConditionObjective, ModelInfo, Objective, Scenario, Sensor, Vec3};
 use crate::lower::incidence::RangeAndSlices;
 use crate::lower::{Grid, Incidence, Priors, SensorPose, Weighting, attitude};
 use crate::polytope::{Polytope, RowOrigin};
 use crate::prob::cells::{Aggregation, SensorCells, attenuations, complements, sensor_cells};
-use crate::prob::cost::{CellFields, Coverage, Quadrature, VolumeWeights, fuse_and_cost};
+use crate::prob::cost::{
+    CellFields, CostTerms, Coverage, Quadrature, VolumeWeights, fuse_and_cost,
+};
+use crate::prob::standards::{SafetyFinding, Unchecked};
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -67,6 +70,21 @@ pub trait Lowering: Send + Sync {
             aggregation,
             view.as_deref(),
         )
+    }
+    /// `sensor_cells` for several sets of cell values (the operating
+    /// conditions), in their order; one result per set.
+    fn sensor_cells_multi(
+        &self,
+        grid: &Grid,
+        sensor: &Sensor,
+        pose: &SensorPose,
+        values: &[&[[f64; 2]]],
+        aggregation: Aggregation,
+    ) -> Result<Vec<SensorCells>, String> {
+        values
+            .iter()
+            .map(|v| self.sensor_cells(grid, sensor, pose, v, aggregation))
+            .collect()
     }
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64;
 }
@@ -180,8 +198,32 @@ pub struct Evaluation {
     /// The guards whose distance could not be checked, and why.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub safety_unchecked: Vec<crate::prob::standards::Unchecked>,
+    /// With operating conditions: each one's J and parts, and its share in
+    /// J (`Objective::conditions`). J's parts above are the same shares'
+    /// combination of theirs, and `safety` is the first condition's.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub conditions: Vec<ConditionValue>,
     #[serde(skip)]
     pub timings: Timings,
+}
+
+/// One operating condition's value at a placement.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConditionValue {
+    pub name: String,
+    /// Its weight as written, and its share in J: the normalised weight
+    /// for the mean, 1 for the condition that binds the worst case, the
+    /// tail's shares for the CVaR.
+    pub weight: f64,
+    pub share: f64,
+    #[serde(rename = "J")]
+    pub j: f64,
+    pub so: f64,
+    pub uo: f64,
+    pub penalty: f64,
+    pub coverage: Coverage,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub safety: Vec<crate::prob::standards::SafetyFinding>,
 }
 
 /// Counters over an evaluator's life.
@@ -196,7 +238,19 @@ pub struct EvalStats {
 /// One cached sensor placement.
 struct CachedSensor {
     key: Vec<u64>,
-    cells: SensorCells,
+    /// One per operating condition (one without conditions).
+    cells: Vec<SensorCells>,
+}
+
+/// What one operating condition (or the scenario itself, without
+/// conditions) brings to the evaluation: its priors, the values the pass
+/// gathers from them, and its safety check.
+struct ConditionState {
+    name: String,
+    weight: f64,
+    priors: Priors,
+    values: Vec<[f64; 2]>,
+    safety: Option<crate::prob::standards::Safety>,
 }
 
 /// A most-recently-used-first list of cached placements of one sensor.
@@ -231,10 +285,11 @@ impl SensorCache {
 pub struct Evaluator {
     scenario: Scenario,
     grid: Grid,
-    priors: Priors,
-    /// What the hot loop gathers per cell: `[1 - P_O(C), 1 - P_R(C)]`
-    /// under the paper's model, `[mu_O(C), mu_R(C)]` under the consistent one.
-    values: Vec<[f64; 2]>,
+    /// Per operating condition (the scenario itself without conditions):
+    /// its priors and what the hot loop gathers per cell from them,
+    /// `[1 - P_O(C), 1 - P_R(C)]` under the paper's model, `[mu_O(C),
+    /// mu_R(C)]` under the consistent one.
+    states: Vec<ConditionState>,
     aggregation: Aggregation,
     quadrature: Quadrature,
     polytope: Polytope,
@@ -242,9 +297,6 @@ pub struct Evaluator {
     /// Per sensor: the indices of the parameters its pose depends on.
     params_used: Vec<Vec<usize>>,
     caches: Vec<Mutex<SensorCache>>,
-    /// The robot's reach and the obstacles for ISO 13855's distances, when
-    /// the scenario has scanners or light curtains.
-    safety: Option<crate::prob::standards::Safety>,
     evaluations: AtomicUsize,
     lowerings: AtomicUsize,
     cache_hits: AtomicUsize,
@@ -279,31 +331,58 @@ impl Evaluator {
                 message: format!("{n_cells} cells is outside 1 to 2^32 - 1"),
             });
         }
-        let priors = lowering.priors(scenario, &grid, progress);
         let aggregation = Aggregation::of(&scenario.objective);
         let consistent = aggregation == Aggregation::ChordMean;
-        let covers = |v: &Vec<f64>| v.len() == n_cells;
-        let uniform = priors.weighting == Weighting::Uniform;
-        if !covers(&priors.p_obstacle)
-            || !covers(&priors.p_robot)
-            || ((consistent || uniform) && !covers(&priors.robot_weight))
-            || (consistent && !(covers(&priors.mu_obstacle) && covers(&priors.mu_robot)))
-        {
-            return Err(EvalError::Scenario {
-                message: "the priors do not cover the grid".into(),
-            });
-        }
         let quadrature = if consistent {
             Quadrature::Volume(VolumeWeights::of(&scenario.workcell))
         } else {
             Quadrature::Cells
         };
-        refuse_zero_weight(scenario, &priors, consistent, &quadrature)?;
-        let values = if consistent {
-            attenuations(&priors.mu_obstacle, &priors.mu_robot)
+        // The scenario itself, or each operating condition as a scenario.
+        let plain: Vec<(String, f64, Scenario)> = if scenario.conditions.is_empty() {
+            vec![(String::new(), 1.0, scenario.clone())]
         } else {
-            complements(&priors.p_obstacle, &priors.p_robot)
+            (0..scenario.conditions.len())
+                .filter_map(|c| {
+                    let condition = &scenario.conditions[c];
+                    let s = scenario.condition(c)?;
+                    Some((condition.name.clone(), condition.weight, s))
+                })
+                .collect()
         };
+        if plain.iter().any(|(_, w, _)| !(w.is_finite() && *w > 0.0)) {
+            return Err(EvalError::Scenario {
+                message: "every operating condition needs a positive, finite weight".into(),
+            });
+        }
+        let mut states = Vec::with_capacity(plain.len());
+        for (name, weight, plain) in plain {
+            let priors = lowering.priors(&plain, &grid, progress);
+            let covers = |v: &Vec<f64>| v.len() == n_cells;
+            let uniform = priors.weighting == Weighting::Uniform;
+            if !covers(&priors.p_obstacle)
+                || !covers(&priors.p_robot)
+                || ((consistent || uniform) && !covers(&priors.robot_weight))
+                || (consistent && !(covers(&priors.mu_obstacle) && covers(&priors.mu_robot)))
+            {
+                return Err(EvalError::Scenario {
+                    message: "the priors do not cover the grid".into(),
+                });
+            }
+            refuse_zero_weight(&plain, &priors, consistent, &quadrature)?;
+            let values = if consistent {
+                attenuations(&priors.mu_obstacle, &priors.mu_robot)
+            } else {
+                complements(&priors.p_obstacle, &priors.p_robot)
+            };
+            states.push(ConditionState {
+                name,
+                weight,
+                safety: crate::prob::standards::Safety::new(&plain, &grid, &priors),
+                priors,
+                values,
+            });
+        }
         Ok(Evaluator {
             polytope: Polytope::from_scenario(scenario),
             params_used: scenario.sensors.iter().map(Sensor::params_used).collect(),
@@ -312,11 +391,9 @@ impl Evaluator {
                 .iter()
                 .map(|_| Mutex::new(SensorCache::default()))
                 .collect(),
-            safety: crate::prob::standards::Safety::new(scenario, &grid, &priors),
             scenario: scenario.clone(),
             grid,
-            priors,
-            values,
+            states,
             aggregation,
             quadrature,
             lowering,
@@ -335,7 +412,7 @@ impl Evaluator {
     }
 
     pub fn priors(&self) -> &Priors {
-        &self.priors
+        &self.states[0].priors
     }
 
     pub fn stats(&self) -> EvalStats {
@@ -373,7 +450,8 @@ impl Evaluator {
         self.check_placement(s)?;
         let poses = self.poses(s)?;
         let (entries, _) = self.sensor_vectors(s, &poses, None)?;
-        Ok(entries.iter().map(|e| e.cells.view.clone()).collect())
+        // The view is the geometry's: the same in every condition.
+        Ok(entries.iter().map(|e| e.cells[0].view.clone()).collect())
     }
 
     /// The weight each cell has in J's sums: w(C) (the robot's, or 1
@@ -382,11 +460,12 @@ impl Evaluator {
     pub fn cell_weights(&self) -> Vec<f64> {
         let consistent = self.aggregation == Aggregation::ChordMean;
         let weight_limit = 1.0 - self.scenario.objective.eps;
-        let robot_weight = uses_robot_weight(&self.priors, consistent)
-            .then_some(self.priors.robot_weight.as_slice());
+        let priors = &self.states[0].priors;
+        let robot_weight =
+            uses_robot_weight(priors, consistent).then_some(priors.robot_weight.as_slice());
         (0..self.grid.n_cells())
             .map(|cell| {
-                let p_r = self.priors.p_robot[cell];
+                let p_r = priors.p_robot[cell];
                 let w = match robot_weight {
                     Some(weight) => weight[cell],
                     None if p_r <= weight_limit => p_r,
@@ -527,13 +606,15 @@ impl Evaluator {
             .iter()
             .map(|&i| {
                 let started = Instant::now();
+                let values: Vec<&[[f64; 2]]> =
+                    self.states.iter().map(|c| c.values.as_slice()).collect();
                 let cells = self
                     .lowering
-                    .sensor_cells(
+                    .sensor_cells_multi(
                         &self.grid,
                         &sensors[i],
                         &poses[i - usize::from(skip.is_some_and(|k| i > k))],
-                        &self.values,
+                        &values,
                         self.aggregation,
                     )
                     .map_err(|message| EvalError::Scenario {
@@ -585,33 +666,58 @@ impl Evaluator {
             }
         };
         let sensors = &scenario.sensors;
-        let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells).collect();
         let started = Instant::now();
         let objective = &self.scenario.objective;
         let consistent = self.aggregation == Aggregation::ChordMean;
-        let robot_weight = uses_robot_weight(&self.priors, consistent)
-            .then_some(self.priors.robot_weight.as_slice());
-        let (terms, fields) = fuse_and_cost(
-            &views,
-            &self.priors.p_obstacle,
-            &self.priors.p_robot,
-            robot_weight,
-            objective,
-            &self.quadrature,
-            want_fields,
-        );
-        timings.fuse_s = started.elapsed().as_secs_f64();
         let positions: Vec<Vec3> = poses.iter().map(|p| p.position_m).collect();
-        let (safety, safety_unchecked) = match &self.safety {
-            Some(safety) => safety.check(scenario, &poses),
-            None => Default::default(),
+        let separation = self.lowering.separation_penalty(&positions, objective);
+        // Each condition's cost; the fields are the first condition's.
+        let mut values = Vec::with_capacity(self.states.len());
+        let mut fields = None;
+        for (c, state) in self.states.iter().enumerate() {
+            let views: Vec<&SensorCells> = entries.iter().map(|e| &e.cells[c]).collect();
+            let priors = &state.priors;
+            let robot_weight =
+                uses_robot_weight(priors, consistent).then_some(priors.robot_weight.as_slice());
+            let (terms, f) = fuse_and_cost(
+                &views,
+                &priors.p_obstacle,
+                &priors.p_robot,
+                robot_weight,
+                objective,
+                &self.quadrature,
+                want_fields && c == 0,
+            );
+            if c == 0 {
+                fields = f;
+            }
+            let (safety, unchecked) = match &state.safety {
+                Some(safety) => safety.check(scenario, &poses),
+                None => Default::default(),
+            };
+            let penalty =
+                separation + crate::prob::standards::penalty(&safety, objective.safety_weight);
+            values.push((terms, penalty, safety, unchecked));
+        }
+        timings.fuse_s = started.elapsed().as_secs_f64();
+        let (j, so, uo, penalty, coverage, conditions) = if self.scenario.conditions.is_empty() {
+            let (terms, penalty, _, _) = &values[0];
+            (
+                terms.so + terms.uo + penalty,
+                terms.so,
+                terms.uo,
+                *penalty,
+                terms.coverage,
+                Vec::new(),
+            )
+        } else {
+            self.combine(&values)
         };
-        let penalty = self.lowering.separation_penalty(&positions, objective)
-            + crate::prob::standards::penalty(&safety, objective.safety_weight);
+        let (_, _, safety, safety_unchecked) = values.swap_remove(0);
         let placements = sensors
             .iter()
             .zip(&poses)
-            .zip(&views)
+            .zip(entries.iter().map(|e| &e.cells[0]))
             .map(|((sensor, pose), cells)| SensorPlacement {
                 name: sensor.name.clone(),
                 position_m: pose.position_m,
@@ -623,21 +729,126 @@ impl Evaluator {
             })
             .collect();
         let evaluation = Evaluation {
-            j: terms.so + terms.uo + penalty,
-            so: terms.so,
-            uo: terms.uo,
+            j,
+            so,
+            uo,
             penalty,
-            coverage: terms.coverage,
-            weighting: self.priors.weighting,
+            coverage,
+            weighting: self.states[0].priors.weighting,
             model: objective.model_info(),
             s: s.to_vec(),
             sensors: placements,
             safety,
             safety_unchecked,
+            conditions,
             timings,
         };
         Ok((evaluation, fields))
     }
+
+    /// The operating conditions' costs combined as `Objective::conditions`
+    /// asks: J, its parts and coverage (the same shares' combination), and
+    /// each condition's value with its share.
+    #[allow(clippy::type_complexity)]
+    fn combine(
+        &self,
+        values: &[(CostTerms, f64, Vec<SafetyFinding>, Vec<Unchecked>)],
+    ) -> (f64, f64, f64, f64, Coverage, Vec<ConditionValue>) {
+        let costs: Vec<f64> = values
+            .iter()
+            .map(|(t, penalty, _, _)| t.so + t.uo + penalty)
+            .collect();
+        let weights: Vec<f64> = self.states.iter().map(|s| s.weight).collect();
+        let shares = condition_shares(&costs, &weights, self.scenario.objective.conditions);
+        // J as the least cost plus the shares of the excesses: conditions
+        // with equal costs give that cost exactly, whatever the weights.
+        let least = costs.iter().copied().fold(f64::INFINITY, f64::min);
+        let j = least
+            + costs
+                .iter()
+                .zip(&shares)
+                .map(|(c, w)| w * (c - least))
+                .sum::<f64>();
+        let mix = |part: &dyn Fn(usize) -> f64| -> f64 {
+            (0..values.len()).map(|c| shares[c] * part(c)).sum()
+        };
+        let cov = |c: usize| values[c].0.coverage;
+        let coverage = Coverage {
+            clear: mix(&|c| cov(c).clear),
+            shadowed: mix(&|c| cov(c).shadowed),
+            unobserved: mix(&|c| cov(c).unobserved),
+            unviewed: mix(&|c| cov(c).unviewed),
+            saturated: mix(&|c| cov(c).saturated),
+            weight_cells: mix(&|c| cov(c).weight_cells),
+        };
+        let conditions = self
+            .states
+            .iter()
+            .zip(values)
+            .zip(&shares)
+            .zip(&costs)
+            .map(
+                |(((state, (terms, penalty, safety, _)), &share), &j)| ConditionValue {
+                    name: state.name.clone(),
+                    weight: state.weight,
+                    share,
+                    j,
+                    so: terms.so,
+                    uo: terms.uo,
+                    penalty: *penalty,
+                    coverage: terms.coverage,
+                    safety: safety.clone(),
+                },
+            )
+            .collect();
+        (
+            j,
+            mix(&|c| values[c].0.so),
+            mix(&|c| values[c].0.uo),
+            mix(&|c| values[c].1),
+            coverage,
+            conditions,
+        )
+    }
+}
+
+/// Each condition's share in J (summing to 1) for costs `costs` and
+/// weights `weights` (positive): the normalised weights for the mean; all
+/// of it on the first costliest condition for the worst case; for the
+/// CVaR at `alpha`, the normalised weights of the costliest conditions
+/// until they hold `alpha` of the weight (the last one in part), rescaled
+/// to 1.
+pub fn condition_shares(costs: &[f64], weights: &[f64], how: ConditionObjective) -> Vec<f64> {
+    let total: f64 = weights.iter().sum();
+    let mut shares = vec![0.0; costs.len()];
+    if costs.is_empty() || total.is_nan() || total <= 0.0 {
+        return shares;
+    }
+    // The costliest first; ties in declaration order.
+    let mut order: Vec<usize> = (0..costs.len()).collect();
+    order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+    match how {
+        ConditionObjective::Mean => {
+            for (s, w) in shares.iter_mut().zip(weights) {
+                *s = w / total;
+            }
+        }
+        ConditionObjective::Worst => shares[order[0]] = 1.0,
+        ConditionObjective::Cvar(alpha) => {
+            let alpha = alpha.clamp(f64::MIN_POSITIVE, 1.0);
+            let mut left = alpha;
+            for &c in &order {
+                let w = weights[c] / total;
+                let take = w.min(left);
+                shares[c] = take / alpha;
+                left -= take;
+                if left <= 0.0 {
+                    break;
+                }
+            }
+        }
+    }
+    shares
 }
 
 /// Whether the cost weighs the cells by `Priors::robot_weight` (the

@@ -22,4 +22,7 @@ pub const MODEL_VERSION: u32 = 2;
 
 pub use cells::SensorCells;
 pub use cost::{CellFields, Coverage};
-pub use engine::{EvalError, EvalStats, Evaluation, Evaluator, Lowering, SensorPlacement, Timings};
+pub use engine::{
+    ConditionValue, EvalError, EvalStats, Evaluation, Evaluator, Lowering, SensorPlacement,
+    Timings, condition_shares,
+};

@@ -5,7 +5,9 @@
 use crate::ir::{Objective, Scenario, Sensor, Vec3};
 use crate::lower::incidence::{PixelLowering, RangeAndSlices};
 use crate::lower::{Grid, Incidence, Priors, SensorPose};
-use crate::prob::cells::{Aggregation, SensorCells, sensor_cells_lowered};
+use crate::prob::cells::{
+    Aggregation, SensorCells, sensor_cells_lowered, sensor_cells_lowered_multi,
+};
 use crate::prob::engine::Lowering;
 
 /// The real stage 3.
@@ -43,6 +45,22 @@ impl Lowering for StageThree {
             .then(|| self.view_fractions(grid, sensor, pose));
         let lowering = PixelLowering::new(grid, sensor.width_px, sensor.height_px, &range, pose);
         sensor_cells_lowered(&lowering, sensor.kind, values, aggregation, view.as_deref())
+    }
+
+    fn sensor_cells_multi(
+        &self,
+        grid: &Grid,
+        sensor: &Sensor,
+        pose: &SensorPose,
+        values: &[&[[f64; 2]]],
+        aggregation: Aggregation,
+    ) -> Result<Vec<SensorCells>, String> {
+        // One walk of the rays for every condition (cells.rs).
+        let range = RangeAndSlices::of(sensor, grid);
+        let view = (aggregation == Aggregation::ChordMean)
+            .then(|| self.view_fractions(grid, sensor, pose));
+        let lowering = PixelLowering::new(grid, sensor.width_px, sensor.height_px, &range, pose);
+        sensor_cells_lowered_multi(&lowering, sensor.kind, values, aggregation, view.as_deref())
     }
 
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64 {

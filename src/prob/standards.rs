@@ -182,6 +182,8 @@ pub struct Safety {
     obstacles: Vec<Castable>,
     shapes: Vec<crate::ir::Shape>,
     stopping_s: Option<f64>,
+    /// The scenario (or operating condition) has no robot.
+    robotless: bool,
     /// The floor: the work cell's lowest z.
     floor_m: f64,
 }
@@ -218,6 +220,7 @@ impl Safety {
             obstacles: shapes.iter().map(Castable::new).collect(),
             shapes,
             stopping_s,
+            robotless: scenario.robots.is_empty(),
             floor_m: scenario.workcell.min_m[2],
         })
     }
@@ -235,11 +238,7 @@ impl Safety {
             if !is_guard(sensor) {
                 continue;
             }
-            let why = match (
-                scenario.robots.is_empty(),
-                self.stopping_s,
-                sensor.response_s,
-            ) {
+            let why = match (self.robotless, self.stopping_s, sensor.response_s) {
                 (true, _, _) => {
                     Some("the scenario has no robot, so there is no hazard".to_string())
                 }

@@ -88,6 +88,7 @@ pub fn scenario(
         constraints: Vec::new(),
         objective,
         solver: SolverSettings::default(),
+        conditions: Vec::new(),
     }
 }
 

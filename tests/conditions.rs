@@ -1,0 +1,164 @@
+//! Operating conditions (issue 18, the engine): several sets of operators
+//! and robots over one geometry, their costs combined as the objective
+//! asks. Conditions that are copies of the scenario give its J bit for
+//! bit, one condition is the plain scenario, and the combinations (mean,
+//! worst case, CVaR) weigh the conditions as documented.
+
+use cellc::check::check_source;
+use cellc::ir::{Condition, ConditionObjective, Scenario};
+use cellc::prob::{Evaluator, condition_shares};
+
+fn load(path: &str, cell_m: f64) -> Scenario {
+    let text = std::fs::read_to_string(path).unwrap();
+    check_source(path, &text)
+        .into_scenario()
+        .unwrap_or_else(|e| panic!("{e:#?}"))
+        .with_cell_size(cell_m)
+}
+
+/// The scenario's own operators and robots as a condition.
+fn copy(scenario: &Scenario, name: &str, weight: f64) -> Condition {
+    Condition {
+        name: name.into(),
+        weight,
+        occupancy: scenario.occupancy.clone(),
+        robots: scenario.robots.clone(),
+        span: None,
+    }
+}
+
+#[test]
+fn copies_of_the_scenario_give_its_cost_bit_for_bit() {
+    for path in [
+        "scenarios/guarded-cell.cell",
+        "scenarios/table-two-operators.cell",
+    ] {
+        let base = load(path, 0.1);
+        let s = base.start();
+        let plain = Evaluator::new(&base, false).unwrap().evaluate(&s).unwrap();
+        for how in [
+            ConditionObjective::Mean,
+            ConditionObjective::Worst,
+            ConditionObjective::Cvar(0.3),
+        ] {
+            let mut with = base.clone();
+            with.objective.conditions = how;
+            with.conditions = vec![
+                copy(&base, "a", 1.0),
+                copy(&base, "b", 2.0),
+                copy(&base, "c", 0.7),
+            ];
+            let e = Evaluator::new(&with, false).unwrap().evaluate(&s).unwrap();
+            assert_eq!(e.j.to_bits(), plain.j.to_bits(), "{path} {how:?}");
+            assert_eq!(e.conditions.len(), 3);
+            for c in &e.conditions {
+                assert_eq!(c.j.to_bits(), plain.j.to_bits(), "{path} {}", c.name);
+                assert_eq!(c.safety, plain.safety);
+            }
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
+            assert!(
+                close(e.so, plain.so) && close(e.uo, plain.uo),
+                "{path} {how:?}"
+            );
+            let total: f64 = e.conditions.iter().map(|c| c.share).sum();
+            assert!((total - 1.0).abs() < 1e-12);
+        }
+        // One condition of weight 1 is the plain scenario.
+        let mut one = base.clone();
+        one.conditions = vec![copy(&base, "only", 1.0)];
+        let e = Evaluator::new(&one, false).unwrap().evaluate(&s).unwrap();
+        assert_eq!(e.j.to_bits(), plain.j.to_bits());
+        assert_eq!(e.so.to_bits(), plain.so.to_bits());
+        assert_eq!(e.uo.to_bits(), plain.uo.to_bits());
+        assert_eq!(e.coverage, plain.coverage);
+    }
+}
+
+/// Two conditions that differ: the table's two operators, one at a time.
+/// The mean lies between them by their weights, the worst case is the
+/// costlier, and each condition is its own scenario.
+#[test]
+fn conditions_that_differ_combine_as_documented() {
+    let base = load("scenarios/table-two-operators.cell", 0.1);
+    assert_eq!(base.occupancy.len(), 2, "the table's two operators");
+    let s = base.start();
+    let mut with = base.clone();
+    with.conditions = (0..2)
+        .map(|k| Condition {
+            name: base.occupancy[k].name.clone(),
+            weight: [3.0, 1.0][k],
+            occupancy: vec![base.occupancy[k].clone()],
+            robots: base.robots.clone(),
+            span: None,
+        })
+        .collect();
+    let alone: Vec<f64> = (0..2)
+        .map(|c| {
+            let plain = with.condition(c).unwrap();
+            Evaluator::new(&plain, false)
+                .unwrap()
+                .evaluate(&s)
+                .unwrap()
+                .j
+        })
+        .collect();
+    assert_ne!(alone[0], alone[1]);
+    let evaluate = |how| {
+        let mut w = with.clone();
+        w.objective.conditions = how;
+        Evaluator::new(&w, false).unwrap().evaluate(&s).unwrap()
+    };
+    let mean = evaluate(ConditionObjective::Mean);
+    for (c, j) in mean.conditions.iter().zip(&alone) {
+        assert_eq!(
+            c.j.to_bits(),
+            j.to_bits(),
+            "{}: the condition is its own scenario",
+            c.name
+        );
+    }
+    let expected = 0.75 * alone[0] + 0.25 * alone[1];
+    assert!(
+        (mean.j - expected).abs() <= 1e-12 * expected,
+        "{} vs {expected}",
+        mean.j
+    );
+    let worst = evaluate(ConditionObjective::Worst);
+    assert_eq!(worst.j.to_bits(), alone[0].max(alone[1]).to_bits());
+    let binding = worst.conditions.iter().find(|c| c.share == 1.0).unwrap();
+    assert_eq!(binding.j, worst.j);
+    // CVaR at 1 is the mean; at a level below the costlier's weight share
+    // it is the worst case.
+    let all = evaluate(ConditionObjective::Cvar(1.0));
+    assert!((all.j - mean.j).abs() <= 1e-12 * mean.j);
+    let tail = evaluate(ConditionObjective::Cvar(0.2));
+    assert_eq!(tail.j.to_bits(), worst.j.to_bits());
+}
+
+#[test]
+fn shares_sum_to_one_and_follow_the_objective() {
+    let costs = [3.0, 5.0, 1.0, 5.0];
+    let weights = [1.0, 1.0, 2.0, 4.0];
+    let mean = condition_shares(&costs, &weights, ConditionObjective::Mean);
+    assert_eq!(mean, vec![0.125, 0.125, 0.25, 0.5]);
+    // The worst case: the first of the costliest.
+    let worst = condition_shares(&costs, &weights, ConditionObjective::Worst);
+    assert_eq!(worst, vec![0.0, 1.0, 0.0, 0.0]);
+    // CVaR at 0.5: the costliest half of the weight, 1/8 of condition 1
+    // and 3/8 of condition 3 (ties in order), rescaled.
+    let half = condition_shares(&costs, &weights, ConditionObjective::Cvar(0.5));
+    assert_eq!(half, vec![0.0, 0.25, 0.0, 0.75]);
+    for alpha in [1e-9, 0.1, 0.37, 0.625, 0.9, 1.0] {
+        let shares = condition_shares(&costs, &weights, ConditionObjective::Cvar(alpha));
+        let total: f64 = shares.iter().sum();
+        assert!((total - 1.0).abs() < 1e-12, "{alpha}: {total}");
+        assert!(shares.iter().all(|s| (0.0..=1.0).contains(s)));
+        // A CVaR lies between the mean and the worst case.
+        let value: f64 = shares.iter().zip(&costs).map(|(s, c)| s * c).sum();
+        // The mean is 3.75 here, the worst case 5.
+        assert!(
+            (3.75 - 1e-12..=5.0 + 1e-12).contains(&value),
+            "{alpha}: {value}"
+        );
+    }
+}
