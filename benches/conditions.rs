@@ -43,6 +43,48 @@ fn main() {
         grid.cell_m * 100.0,
         rayon::current_num_threads()
     );
+    // A whole evaluation (every sensor lowered) without conditions, and
+    // with 2 and 4 conditions (copies of the scenario's operators and
+    // robot: the cost is the same, the work is that of so many conditions).
+    let plain = cellc::prob::Evaluator::new(&scenario, false).unwrap();
+    let mut base_time = 0.0;
+    for k in [0usize, 2, 4] {
+        let mut with = scenario.clone();
+        with.conditions = (0..k)
+            .map(|c| cellc::ir::Condition {
+                name: format!("copy {c}"),
+                weight: 1.0,
+                occupancy: scenario.occupancy.clone(),
+                robots: scenario.robots.clone(),
+                span: None,
+            })
+            .collect();
+        let evaluator = if k == 0 {
+            None
+        } else {
+            Some(cellc::prob::Evaluator::new(&with, false).unwrap())
+        };
+        let evaluator = evaluator.as_ref().unwrap_or(&plain);
+        let t = median(
+            (0..3)
+                .map(|run| {
+                    // Every parameter moves, so every sensor is lowered.
+                    let at: Vec<f64> = s.iter().map(|x| x + 1e-4 * (run + 1) as f64).collect();
+                    let started = Instant::now();
+                    std::hint::black_box(evaluator.evaluate(&at).unwrap());
+                    started.elapsed().as_secs_f64()
+                })
+                .collect(),
+        );
+        if k == 0 {
+            base_time = t;
+        }
+        println!(
+            "evaluation, every sensor lowered, {k} condition(s): {:.0} ms, {:.2} x none",
+            t * 1e3,
+            t / base_time
+        );
+    }
     for (i, sensor) in scenario.sensors.iter().enumerate() {
         let pose = sensor_pose(&scenario, i, &s).unwrap();
         let range = RangeAndSlices::of(sensor, &grid);
