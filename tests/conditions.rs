@@ -162,3 +162,123 @@ fn shares_sum_to_one_and_follow_the_objective() {
         );
     }
 }
+
+const STATIONS: &str = "scenarios/two-stations.cell";
+
+/// The shipped example: each shift alone puts the camera at one end of its
+/// rail, which leaves the other shift's station shadowed; the worst case
+/// over both puts it in the middle, where both stations are covered.
+#[test]
+fn the_two_stations_need_one_placement_for_both() {
+    let scenario = load(STATIONS, 0.1);
+    assert_eq!(scenario.conditions.len(), 2);
+    assert_eq!(scenario.objective.conditions, ConditionObjective::Worst);
+    let (morning, afternoon) = (&scenario.conditions[0], &scenario.conditions[1]);
+    assert_eq!((morning.weight, afternoon.weight), (3.0, 1.0));
+    assert_eq!(morning.occupancy.len(), 1);
+    assert_eq!(morning.occupancy[0].name, "left");
+    assert_eq!(afternoon.occupancy[0].name, "right");
+    let evaluator = Evaluator::new(&scenario, false).unwrap();
+    let at = |x: f64| evaluator.evaluate(&[x]).unwrap();
+    let (left_end, middle, right_end) = (at(0.2), at(1.5), at(2.8));
+    let j = |e: &cellc::prob::Evaluation, c: usize| e.conditions[c].j;
+    // At either end one shift is served and the other is not.
+    assert!(j(&right_end, 0) < j(&right_end, 1) / 10.0);
+    assert!(j(&left_end, 1) < j(&left_end, 0) / 10.0);
+    // In the middle both are, far better than at the wrong end.
+    assert!(j(&middle, 0) < j(&left_end, 0) / 10.0);
+    assert!(j(&middle, 1) < j(&right_end, 1) / 10.0);
+    assert!(middle.j < left_end.j.min(right_end.j) / 10.0);
+    // The search finds the middle.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cellc"))
+        .args(["solve", STATIONS, "--cell-size", "10cm", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let result: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let x = result["s_star"]["x_cam"].as_f64().unwrap();
+    assert!((1.2..=1.8).contains(&x), "s* = {x} m");
+    let each = result["parts"]["conditions"]["each"].as_array().unwrap();
+    assert_eq!(each.len(), 2);
+    assert_eq!(result["parts"]["conditions"]["objective"], "worst");
+}
+
+/// The language: what a condition may say, and the diagnostics of what it
+/// may not.
+#[test]
+fn conditions_in_the_language_and_their_diagnostics() {
+    let base = std::fs::read_to_string(STATIONS).unwrap();
+    let start = base.find("condition morning").unwrap();
+    let head = &base[..start];
+    let check = |tail: &str| check_source("t.cell", &format!("{head}{tail}"));
+    // Without `operators` every source is present; the weight defaults to 1.
+    let s = check("condition all {\n}\nobjective {\n    conditions cvar 0.25\n}\n")
+        .into_scenario()
+        .unwrap();
+    assert_eq!(s.conditions[0].weight, 1.0);
+    assert_eq!(s.conditions[0].occupancy.len(), 2);
+    assert_eq!(s.objective.conditions, ConditionObjective::Cvar(0.25));
+    let s = check("condition empty {\n    operators none\n}\n")
+        .into_scenario()
+        .unwrap();
+    assert!(s.conditions[0].occupancy.is_empty());
+    assert_eq!(s.objective.conditions, ConditionObjective::Mean);
+    for (tail, code, says) in [
+        (
+            "condition a {\n    operators lefty\n}\n",
+            "cell::check::unknown_name",
+            "did you mean `left`?",
+        ),
+        (
+            "condition a {\n    weight -1\n}\n",
+            "cell::check::non_positive",
+            "",
+        ),
+        (
+            "condition a {\n    weight 1\n    weight 2\n}\n",
+            "cell::check::duplicate_field",
+            "",
+        ),
+        (
+            "condition a {\n}\ncondition a {\n}\n",
+            "cell::check::duplicate_name",
+            "",
+        ),
+        (
+            "objective {\n    conditions cvar\n}\n",
+            "cell::check::missing_field",
+            "conditions cvar 0.25",
+        ),
+        (
+            "objective {\n    conditions cvar 0\n}\n",
+            "cell::check::non_positive",
+            "",
+        ),
+        (
+            "objective {\n    conditions mean 0.5\n}\n",
+            "cell::check::not_applicable",
+            "",
+        ),
+        (
+            "condition a {\n    colour blue\n}\n",
+            "cell::syntax::unexpected",
+            "",
+        ),
+    ] {
+        let checked = check(tail);
+        let found = checked
+            .diagnostics
+            .iter()
+            .find(|d| d.code == code)
+            .unwrap_or_else(|| panic!("{tail}: no {code} in {:#?}", checked.diagnostics));
+        assert!(
+            found.help.as_deref().unwrap_or("").contains(says),
+            "{tail}: {:?}",
+            found.help
+        );
+    }
+}

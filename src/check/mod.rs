@@ -7,6 +7,7 @@
 //! Warnings do not block the IR.
 
 mod codes;
+mod conditions;
 mod convex;
 mod extent;
 mod load;
@@ -348,6 +349,7 @@ impl Checker {
         let mut sensors = Vec::new();
         let mut objectives = Vec::new();
         let mut solvers = Vec::new();
+        let mut condition_items = Vec::new();
         for item in items {
             match item {
                 ast::Item::Use(_) => {}
@@ -360,6 +362,7 @@ impl Checker {
                 ast::Item::Sensor(s) => sensors.push(s),
                 ast::Item::Objective(o) => objectives.push(o),
                 ast::Item::Solver(s) => solvers.push(s),
+                ast::Item::Condition(c) => condition_items.push(c),
             }
         }
         self.duplicates(param_items.iter().map(|p| &p.name), "parameter");
@@ -441,6 +444,7 @@ impl Checker {
             .filter_map(|c| self.constraint(c))
             .collect();
         let solver = self.solver(&solvers);
+        let conditions = self.conditions(&condition_items, &occupancies, &occupancy, &robots);
         self.report_unused_params();
 
         let workcell = workcell?;
@@ -465,7 +469,7 @@ impl Checker {
             constraints,
             objective,
             solver,
-            conditions: Vec::new(),
+            conditions,
         };
         // These checks also run when other parts have errors, so that every
         // problem shows at once: parts with errors are left out of the

@@ -24,7 +24,7 @@ impl Checker {
             return out;
         };
         out.span = Some(block.span);
-        let mut seen: [Option<((), Span)>; 7] = [None; 7];
+        let mut seen: [Option<((), Span)>; 8] = [None; 8];
         let mut aggregate_span = None;
         for stmt in &block.stmts {
             match stmt {
@@ -100,6 +100,53 @@ impl Checker {
                             out.safety_weight = v;
                         }
                     }
+                }
+                ast::ObjectiveStmt::Conditions { how, level, span } => {
+                    self.once(&mut seen[7], (), *span, "how the conditions combine");
+                    out.conditions = match (how.value.as_str(), level) {
+                        ("cvar", Some(q)) => match self.probability(q, "the CVaR level") {
+                            Some(alpha) if alpha > 0.0 => ir::ConditionObjective::Cvar(alpha),
+                            Some(_) => {
+                                self.push(
+                                    Diagnostic::error(
+                                        codes::NON_POSITIVE,
+                                        "the CVaR level must be above 0",
+                                        q.span,
+                                        "the share of the weight the worst conditions hold",
+                                    )
+                                    .with_help("`conditions cvar 0.25` weighs the worst quarter of the time; `conditions worst` is the limit towards 0"),
+                                );
+                                out.conditions
+                            }
+                            None => out.conditions,
+                        },
+                        ("cvar", None) => {
+                            self.push(
+                                Diagnostic::error(
+                                    codes::MISSING_FIELD,
+                                    "`conditions cvar` needs its level",
+                                    how.span,
+                                    "the share of the weight the worst conditions hold",
+                                )
+                                .with_help("write for example `conditions cvar 0.25`"),
+                            );
+                            out.conditions
+                        }
+                        (_, Some(q)) => {
+                            self.push(
+                                Diagnostic::error(
+                                    codes::NOT_APPLICABLE,
+                                    format!("`conditions {}` takes no level", how.value),
+                                    q.span,
+                                    "only `cvar` has a level",
+                                )
+                                .with_help("write `conditions cvar 0.25` for a level, or leave the number out"),
+                            );
+                            out.conditions
+                        }
+                        ("worst", None) => ir::ConditionObjective::Worst,
+                        _ => ir::ConditionObjective::Mean,
+                    };
                 }
                 ast::ObjectiveStmt::Model { paper, span } => {
                     self.once(&mut seen[5], (), *span, "the model");

@@ -376,7 +376,8 @@ fn n_cells_f64(w: &ir::Workcell, cell_m: f64) -> f64 {
 /// (one per thread: the solver polls in parallel) the pass's accumulators,
 /// the sensor's view fractions and its result (`EVAL_PASS_BYTES`), and the
 /// cached sensor results (`CACHED_SENSOR_BYTES` each,
-/// `CACHE_ENTRIES_PER_SENSOR` per sensor); times `ALLOCATOR_SLACK`, the
+/// `CACHE_ENTRIES_PER_SENSOR` per sensor), all of it once per operating
+/// condition; times `ALLOCATOR_SLACK`, the
 /// measured excess of the peak resident memory over those (freed blocks
 /// kept for reuse, fragmentation), plus `FIXED_BYTES`. A stored lowering
 /// holds the priors and one sensor's incidence: 16 bytes (cell, bin,
@@ -393,11 +394,15 @@ pub fn lowering_bytes(scenario: &Scenario, cell_m: f64) -> f64 {
         EVAL_PRIORS_BYTES[1]
     };
     let threads = rayon::current_num_threads().max(1) as f64;
+    // Each operating condition has its own priors, accumulators and
+    // results (the walk of the rays is shared).
+    let conditions = scenario.conditions.len().max(1) as f64;
     let cache = scenario.sensors.len() as f64
         * crate::limits::CACHE_ENTRIES_PER_SENSOR as f64
         * CACHED_SENSOR_BYTES;
     let evaluation =
-        ALLOCATOR_SLACK * n * (priors + threads * EVAL_PASS_BYTES + cache) + FIXED_BYTES;
+        ALLOCATOR_SLACK * n * conditions * (priors + threads * EVAL_PASS_BYTES + cache)
+            + FIXED_BYTES;
     let diagonal: f64 = (0..3)
         .map(|a| (w.max_m[a] - w.min_m[a]).powi(2))
         .sum::<f64>()
@@ -428,8 +433,10 @@ const EVAL_PASS_BYTES: f64 = (crate::limits::CHUNKS * crate::limits::ACCUMULATOR
 const CACHED_SENSOR_BYTES: f64 = crate::limits::SENSOR_CELLS_BYTES as f64;
 
 /// The measured peak over the allocations above (1.3 at most on the
-/// development machine, for `eval` and `solve` from 0.4 to 7 million cells).
-const ALLOCATOR_SLACK: f64 = 1.5;
+/// development machine, for `eval` and `solve` from 0.4 to 7 million cells;
+/// a `solve` of the quickstart at 1.2 cm once peaked 4 % above 1.5, when
+/// its parallel polls overlapped their passes).
+const ALLOCATOR_SLACK: f64 = 1.6;
 
 /// The process without its per-cell data: code, threads, buffers.
 const FIXED_BYTES: f64 = 64.0 * 1024.0 * 1024.0;

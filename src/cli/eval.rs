@@ -200,6 +200,44 @@ pub fn evaluation_json(scenario: &Scenario, evaluation: &Evaluation) -> Value {
             "unchecked": evaluation.safety_unchecked,
         });
     }
+    if !evaluation.conditions.is_empty() {
+        out["conditions"] = json!({
+            "objective": scenario.objective.conditions,
+            "each": evaluation.conditions,
+        });
+    }
+    out
+}
+
+/// One line per operating condition: its weight, J and share in J (""
+/// without conditions).
+pub fn conditions_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
+    if evaluation.conditions.is_empty() {
+        return String::new();
+    }
+    let how = match scenario.objective.conditions {
+        crate::ir::ConditionObjective::Mean => "the weighted mean".to_string(),
+        crate::ir::ConditionObjective::Worst => "the worst case".to_string(),
+        crate::ir::ConditionObjective::Cvar(a) => format!("the CVaR at {a}"),
+    };
+    let mut out = format!(
+        "operating conditions (J is {how} of theirs):
+"
+    );
+    for c in &evaluation.conditions {
+        out += &format!(
+            "  {}: weight {}, J = {:.6e}, share in J {:.1} %{}\n",
+            c.name,
+            crate::check::format_number(c.weight),
+            c.j,
+            100.0 * c.share,
+            if c.share == 1.0 && evaluation.conditions.len() > 1 {
+                " (binds)"
+            } else {
+                ""
+            }
+        );
+    }
     out
 }
 
@@ -280,6 +318,7 @@ pub fn evaluation_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
     );
     out += &format!("model: {}\n", e.model.label());
     out += &safety_text(e);
+    out += &conditions_text(scenario, e);
     out += &crate::cli::common::sensors_text(&e.sensors);
     out
 }

@@ -983,7 +983,9 @@ pub fn result_table(
             resolution(scenario),
         ));
     }
-    for line in crate::cli::eval::safety_text(evaluation).lines() {
+    let safety = crate::cli::eval::safety_text(evaluation);
+    let conditions = crate::cli::eval::conditions_text(scenario, evaluation);
+    for line in safety.lines().chain(conditions.lines()) {
         out.push_str("  ");
         out.push_str(line);
         out.push('\n');

@@ -83,6 +83,7 @@ const BLOCK_RULES: &[Rule] = &[
     Rule::sensor,
     Rule::objective,
     Rule::solver,
+    Rule::condition,
 ];
 
 /// Children of a block rule that come before its `{` (names, kinds).

@@ -201,6 +201,14 @@ pub(crate) fn symbols(document: &Document) -> Vec<lsp::DocumentSymbol> {
             ),
             ast::Item::Objective(o) => s("", "objective", K::FUNCTION, o.span, o.span, vec![]),
             ast::Item::Solver(o) => s("", "solver", K::PROPERTY, o.span, o.span, vec![]),
+            ast::Item::Condition(c) => s(
+                &c.name.value,
+                "condition",
+                K::ENUM_MEMBER,
+                c.span,
+                c.name.span,
+                vec![],
+            ),
         });
     }
     out

@@ -121,6 +121,22 @@ pub enum Item {
     Sensor(Sensor),
     Objective(Objective),
     Solver(Solver),
+    Condition(Condition),
+}
+
+/// `condition NAME { weight W; operators A, B }`: an operating condition.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Condition {
+    pub name: Spanned<String>,
+    pub stmts: Vec<ConditionStmt>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConditionStmt {
+    Weight(Quantity, Span),
+    /// The occupancy sources present (none for `operators none`).
+    Operators(Vec<Spanned<String>>, Span),
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -553,6 +569,12 @@ pub enum ObjectiveStmt {
     Safety {
         constrain: bool,
         weight: Option<Quantity>,
+        span: Span,
+    },
+    /// `conditions mean`, `conditions worst` or `conditions cvar A`.
+    Conditions {
+        how: Spanned<String>,
+        level: Option<Quantity>,
         span: Span,
     },
 }

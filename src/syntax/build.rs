@@ -145,6 +145,7 @@ impl Builder {
             Rule::sensor => Item::Sensor(self.sensor(inner)),
             Rule::objective => Item::Objective(self.objective(inner)),
             Rule::solver => Item::Solver(self.solver(inner)),
+            Rule::condition => Item::Condition(self.condition(inner)),
             _ => return None,
         })
     }
@@ -398,6 +399,31 @@ impl Builder {
             .map(|s| self.occupancy_stmt(s))
             .collect();
         Occupancy { name, stmts, span }
+    }
+
+    pub(super) fn condition(&self, pair: P) -> Condition {
+        let span = self.span(&pair);
+        let mut inner = pair.into_inner();
+        let name = self.text(&next(&mut inner));
+        let stmts = inner
+            .filter_map(|s| self.good(s, Rule::condition_stmt_entry, span))
+            .map(|s| {
+                let s_span = self.span(&s);
+                match s.as_rule() {
+                    Rule::cond_weight => {
+                        ConditionStmt::Weight(self.quantity(next(&mut s.into_inner())), s_span)
+                    }
+                    _ => ConditionStmt::Operators(
+                        s.into_inner()
+                            .filter(|p| p.as_rule() == Rule::ident)
+                            .map(|p| self.text(&p))
+                            .collect(),
+                        s_span,
+                    ),
+                }
+            })
+            .collect();
+        Condition { name, stmts, span }
     }
 
     pub(super) fn peak(&self, pair: P) -> Quantity {

@@ -511,6 +511,11 @@ impl Builder {
                         weight: parts.next().map(|w| self.quantity(w)),
                         span: s_span,
                     },
+                    Rule::obj_conditions => ObjectiveStmt::Conditions {
+                        how: self.text(&next(&mut parts)),
+                        level: parts.next().map(|q| self.quantity(q)),
+                        span: s_span,
+                    },
                     Rule::obj_model => ObjectiveStmt::Model {
                         paper: next(&mut parts).as_str() == "paper",
                         span: s_span,

@@ -32,6 +32,7 @@ pub const TOP_LEVEL_KEYWORDS: &[&str] = &[
     "sensor",
     "objective",
     "solver",
+    "condition",
 ];
 
 /// The stable code of every syntax error.
@@ -536,6 +537,7 @@ fn item_syntax(chunk: &str) -> String {
         }
         "objective" => "`objective { k 14; eps 0.01; scale 1/N }`",
         "solver" => "`solver { mesh tolerance 0.01; evaluations 2000 }`",
+        "condition" => "`condition NAME { weight 3; operators station_a }`",
         _ => return "docs/language.md gives the syntax of every item".to_string(),
     };
     format!("the item is written {form} (docs/language.md)")
