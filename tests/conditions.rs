@@ -205,6 +205,20 @@ fn the_two_stations_need_one_placement_for_both() {
     let each = result["parts"]["conditions"]["each"].as_array().unwrap();
     assert_eq!(each.len(), 2);
     assert_eq!(result["parts"]["conditions"]["objective"], "worst");
+    // `cellc check` summarises them.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cellc"))
+        .args(["check", STATIONS])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("2 operating conditions, J is the worst of them"),
+        "{text}"
+    );
+    assert!(
+        text.contains("`morning`: 75.0 % of the time, operators left"),
+        "{text}"
+    );
 }
 
 /// The language: what a condition may say, and the diagnostics of what it

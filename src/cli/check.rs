@@ -115,7 +115,39 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
     );
     text += &robot_text(s);
     text += &guards_text(s);
+    text += &conditions_text(s);
     text += &model_text(s);
+    text
+}
+
+/// The operating conditions, a line each: weight and operators.
+fn conditions_text(s: &crate::ir::Scenario) -> String {
+    if s.conditions.is_empty() {
+        return String::new();
+    }
+    let how = match s.objective.conditions {
+        crate::ir::ConditionObjective::Mean => "their weighted mean".to_string(),
+        crate::ir::ConditionObjective::Worst => "the worst of them".to_string(),
+        crate::ir::ConditionObjective::Cvar(a) => format!("their CVaR at {a}"),
+    };
+    let total: f64 = s.conditions.iter().map(|c| c.weight).sum();
+    let mut text = format!(
+        "  {}, J is {how}:\n",
+        plural(s.conditions.len(), "operating condition")
+    );
+    for c in &s.conditions {
+        let operators: Vec<&str> = c.occupancy.iter().map(|o| o.name.as_str()).collect();
+        text += &format!(
+            "    `{}`: {:.1} % of the time, operators {}\n",
+            c.name,
+            100.0 * c.weight / total,
+            if operators.is_empty() {
+                "none".to_string()
+            } else {
+                operators.join(", ")
+            }
+        );
+    }
     text
 }
 
