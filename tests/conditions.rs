@@ -241,6 +241,21 @@ fn conditions_in_the_language_and_their_diagnostics() {
         .unwrap();
     assert!(s.conditions[0].occupancy.is_empty());
     assert_eq!(s.objective.conditions, ConditionObjective::Mean);
+    // `conditions` without any condition is a warning, not silence.
+    let checked = check_source(
+        "t.cell",
+        &format!("{head}objective {{\n    conditions worst\n}}\n"),
+    );
+    assert!(
+        checked
+            .diagnostics
+            .iter()
+            .any(|d| d.code == "cell::check::not_applicable"
+                && d.message.contains("declares none")),
+        "{:#?}",
+        checked.diagnostics
+    );
+    assert!(checked.into_scenario().is_ok());
     for (tail, code, says) in [
         (
             "condition a {\n    operators lefty\n}\n",

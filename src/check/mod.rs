@@ -445,6 +445,21 @@ impl Checker {
             .collect();
         let solver = self.solver(&solvers);
         let conditions = self.conditions(&condition_items, &occupancies, &occupancy, &robots);
+        if conditions.is_empty()
+            && condition_items.is_empty()
+            && !objective.conditions.is_mean()
+            && let Some(span) = objective.span
+        {
+            self.push(
+                Diagnostic::warning(
+                    codes::NOT_APPLICABLE,
+                    "`conditions` combines operating conditions, and the scenario declares none",
+                    span,
+                    "this objective",
+                )
+                .with_help("declare them with `condition NAME { weight W; operators ... }` (docs/language.md, \"Operating conditions\"), or leave `conditions` out"),
+            );
+        }
         self.report_unused_params();
 
         let workcell = workcell?;
