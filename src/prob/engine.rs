@@ -602,12 +602,11 @@ impl Evaluator {
         // image rows) and keeps both cores busy, so passing several sensors
         // at once would only multiply the accumulators in memory (80 MB
         // per sensor on the paper's grid) without any gain in speed.
+        let values: Vec<&[[f64; 2]]> = self.states.iter().map(|c| c.values.as_slice()).collect();
         let fresh = missing
             .iter()
             .map(|&i| {
                 let started = Instant::now();
-                let values: Vec<&[[f64; 2]]> =
-                    self.states.iter().map(|c| c.values.as_slice()).collect();
                 let cells = self
                     .lowering
                     .sensor_cells_multi(

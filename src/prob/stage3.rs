@@ -5,9 +5,7 @@
 use crate::ir::{Objective, Scenario, Sensor, Vec3};
 use crate::lower::incidence::{PixelLowering, RangeAndSlices};
 use crate::lower::{Grid, Incidence, Priors, SensorPose};
-use crate::prob::cells::{
-    Aggregation, SensorCells, sensor_cells_lowered, sensor_cells_lowered_multi,
-};
+use crate::prob::cells::{Aggregation, SensorCells, sensor_cells_lowered_multi};
 use crate::prob::engine::Lowering;
 
 /// The real stage 3.
@@ -40,11 +38,9 @@ impl Lowering for StageThree {
         values: &[[f64; 2]],
         aggregation: Aggregation,
     ) -> Result<SensorCells, String> {
-        let range = RangeAndSlices::of(sensor, grid);
-        let view = (aggregation == Aggregation::ChordMean)
-            .then(|| self.view_fractions(grid, sensor, pose));
-        let lowering = PixelLowering::new(grid, sensor.width_px, sensor.height_px, &range, pose);
-        sensor_cells_lowered(&lowering, sensor.kind, values, aggregation, view.as_deref())
+        self.sensor_cells_multi(grid, sensor, pose, &[values], aggregation)?
+            .pop()
+            .ok_or_else(|| "no condition".to_string())
     }
 
     fn sensor_cells_multi(
