@@ -70,7 +70,15 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
     let (evaluation, cells) = evaluator
         .evaluate_with_fields(&s)
         .map_err(|e| e.to_string())?;
-    let data = report_data(scenario, &levels, &s, (evaluation, &cells), search)?;
+    let views = evaluator.sensor_views(&s).map_err(|e| e.to_string())?;
+    let weights = evaluator.cell_weights();
+    let fields = crate::report::maps::MapInputs {
+        grid: evaluator.grid(),
+        fields: &cells,
+        views: &views,
+        weights: &weights,
+    };
+    let data = report_data(scenario, &levels, &s, evaluation, &fields, search)?;
     let count = |e: &crate::prob::Evaluator| e.stats().evaluations;
     eprintln!(
         "{}: report ready in {:.1} s ({} evaluations at the scenario's resolution{})",
@@ -83,21 +91,8 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
             .unwrap_or_default()
     );
     if let Some(path) = &args.out {
-        let views = evaluator.sensor_views(&s).map_err(|e| e.to_string())?;
-        let weights = evaluator.cell_weights();
-        let fields = crate::report::html::SceneFields {
-            cells: &cells,
-            views: &views,
-            weights: &weights,
-        };
-        let html = crate::report::html::report_html(
-            scenario,
-            evaluator.grid(),
-            evaluator.priors(),
-            &fields,
-            &s,
-            &data,
-        );
+        let html =
+            crate::report::html::report_html(scenario, evaluator.priors(), &fields, &s, &data);
         crate::collide::cache::write_atomically(path, html.as_bytes())
             .map_err(|e| format!("writing {}: {e}", path.display()))?;
     }

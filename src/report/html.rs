@@ -6,6 +6,7 @@
 //! its field of view), and the report's data as JSON. The same input gives
 //! the same bytes: no timestamps, every float printed the same way.
 
+use super::maps::MapInputs;
 use super::sheet::ReportData;
 use crate::ir::{Projection, Scenario, Vec3};
 use crate::lower::{Grid, Priors, SensorPose, sensor_pose};
@@ -47,21 +48,13 @@ const VIEWS: [View; 3] = [
     },
 ];
 
-/// The per-cell fields the viewer draws: P_SO and P_UO (fused, drawn
-/// where J weighs the cell), each sensor's view fraction, and each cell's
-/// weight in J.
-pub struct SceneFields<'a> {
-    pub cells: &'a crate::prob::CellFields,
-    pub views: &'a [Vec<f32>],
-    pub weights: &'a [f64],
-}
-
-/// The report as HTML.
+/// The report as HTML. `fields` holds the per-cell fields the viewer and
+/// the coverage maps draw: the fused P_SO and P_UO (drawn where J weighs
+/// the cell), each sensor's view fraction and each cell's weight in J.
 pub fn report_html(
     scenario: &Scenario,
-    grid: &Grid,
     priors: &Priors,
-    fields: &SceneFields<'_>,
+    fields: &MapInputs<'_>,
     s: &[f64],
     data: &ReportData,
 ) -> String {
@@ -85,6 +78,7 @@ pub fn report_html(
         .map(|i| sensor_pose(scenario, i, s).ok())
         .collect();
     out += VIEWER_CONTROLS;
+    let grid = fields.grid;
     let scene = scene_json(scenario, grid, priors, fields, &poses);
     let _ = writeln!(
         out,
@@ -94,13 +88,7 @@ pub fn report_html(
     );
     out += &mounting_table(data);
     out += &quality_tables(data);
-    let inputs = super::maps::MapInputs {
-        grid,
-        fields: fields.cells,
-        views: fields.views,
-        weights: fields.weights,
-    };
-    out += &super::figures::coverage_maps(data, &inputs);
+    out += &super::figures::coverage_maps(data, fields);
     out += &robustness_section(data);
     out += &safety_table(data);
     out += &super::figures::search(data);
@@ -153,7 +141,7 @@ fn scene_json(
     scenario: &Scenario,
     grid: &Grid,
     priors: &Priors,
-    fields: &SceneFields<'_>,
+    fields: &MapInputs<'_>,
     poses: &[Option<SensorPose>],
 ) -> String {
     let unviewed: Vec<f64> = (0..grid.n_cells())
@@ -173,7 +161,7 @@ fn scene_json(
             .map(|(&p, &w)| if w > 0.0 { p } else { 0.0 })
             .collect()
     };
-    let (p_so, p_uo) = (weighed(&fields.cells.p_so), weighed(&fields.cells.p_uo));
+    let (p_so, p_uo) = (weighed(&fields.fields.p_so), weighed(&fields.fields.p_uo));
     // The static obstacles as the model sees them, and the operators'
     // zones: occupancy where no static obstacle is.
     let solid: Vec<f64> = (0..grid.n_cells())

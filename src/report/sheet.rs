@@ -9,7 +9,7 @@
 use super::maps::{CoverageLayer, MapInputs};
 use super::robust::{Levels, Robustness};
 use crate::ir::{Orientation, Scenario, Vec3};
-use crate::prob::{CellFields, Evaluation, Evaluator};
+use crate::prob::{Evaluation, Evaluator};
 use serde::{Deserialize, Serialize};
 
 /// The whole report's data.
@@ -155,13 +155,14 @@ pub struct Without {
 }
 
 /// The report's data at placement `s` (SI, declaration order), whose
-/// evaluation at the scenario's resolution is `evaluation` with the fused
-/// fields `fields`.
+/// evaluation at the scenario's resolution is `evaluation`, with its
+/// per-cell fields, views and weights `fields`.
 pub fn report_data(
     scenario: &Scenario,
     levels: &Levels,
     s: &[f64],
-    (evaluation, fields): (Evaluation, &CellFields),
+    evaluation: Evaluation,
+    fields: &MapInputs,
     search: Option<SearchHistory>,
 ) -> Result<ReportData, String> {
     let evaluator = levels.fine;
@@ -188,16 +189,15 @@ pub fn report_data(
             parameters: values(scenario, s, sensor.params_used().into_iter()),
         })
         .collect();
-    let views = evaluator.sensor_views(s).map_err(|e| e.to_string())?;
-    let weights = evaluator.cell_weights();
-    let quality = quality(scenario, evaluator, s, &evaluation, &views, &weights)?;
-    let coverage_maps = MapInputs {
-        grid: evaluator.grid(),
-        fields,
-        views: &views,
-        weights: &weights,
-    }
-    .layers();
+    let quality = quality(
+        scenario,
+        evaluator,
+        s,
+        &evaluation,
+        fields.views,
+        fields.weights,
+    )?;
+    let coverage_maps = fields.layers();
     let robustness = super::robust::robustness(scenario, levels, s, evaluation.j);
     Ok(ReportData {
         scenario: scenario.name.clone(),
