@@ -158,18 +158,10 @@ fn placement_from_result(
 pub fn report_text(data: &ReportData) -> String {
     let n = crate::check::format_number;
     let mut out = format!("cellc report: {}\n\n", data.scenario);
-    let placement: Vec<String> = data
-        .placement
-        .iter()
-        .map(|p| {
-            format!(
-                "{} = {}",
-                p.name,
-                crate::report::sheet::with_unit(p.value, &p.unit)
-            )
-        })
-        .collect();
-    out += &format!("placement: {}\n\n", placement.join(", "));
+    out += &format!(
+        "placement: {}\n\n",
+        crate::report::sheet::assignments(&data.placement)
+    );
     out += "mounting sheet (world frame, metres; yaw, pitch, roll as in docs/output.md)\n";
     for m in &data.mounting {
         // Rounded to the printed digits first, so that no -0.0000 shows.
@@ -194,18 +186,10 @@ pub fn report_text(data: &ReportData) -> String {
             out += &format!("    looks at      {} m\n", v(p));
         }
         if !m.parameters.is_empty() {
-            let ps: Vec<String> = m
-                .parameters
-                .iter()
-                .map(|p| {
-                    format!(
-                        "{} = {}",
-                        p.name,
-                        crate::report::sheet::with_unit(p.value, &p.unit)
-                    )
-                })
-                .collect();
-            out += &format!("    parameters    {}\n", ps.join(", "));
+            out += &format!(
+                "    parameters    {}\n",
+                crate::report::sheet::assignments(&m.parameters)
+            );
         }
     }
     let q = &data.quality;

@@ -64,15 +64,10 @@ pub fn report_html(
         out,
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{title}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>{title}</h1>\n"
     );
-    let placement: Vec<String> = data
-        .placement
-        .iter()
-        .map(|p| format!("{} = {}", escape(&p.name), show(p.value, &p.unit)))
-        .collect();
     let _ = writeln!(
         out,
         "<p class=\"placement\">Placement: {}</p>",
-        placement.join(", ")
+        escape(&super::sheet::assignments(&data.placement))
     );
     let poses: Vec<Option<SensorPose>> = (0..scenario.sensors.len())
         .map(|i| sensor_pose(scenario, i, s).ok())
@@ -283,11 +278,6 @@ fn mounting_table(data: &ReportData) -> String {
          <table id=\"mounting\">\n<tr><th>sensor</th><th>kind</th><th>preset</th><th>position (m)</th><th>optical axis</th><th>image up</th><th>yaw, pitch, roll (deg)</th><th>looks at (m)</th><th>parameters</th></tr>\n",
     );
     for m in &data.mounting {
-        let params: Vec<String> = m
-            .parameters
-            .iter()
-            .map(|p| format!("{} = {}", escape(&p.name), show(p.value, &p.unit)))
-            .collect();
         let _ = writeln!(
             out,
             "<tr><td>{}</td><td>{} {}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
@@ -300,7 +290,7 @@ fn mounting_table(data: &ReportData) -> String {
             triple(m.image_up, 4),
             triple(m.yaw_pitch_roll_deg, 1),
             m.look_at_m.map(|p| triple(p, 3)).unwrap_or_default(),
-            params.join(", ")
+            escape(&super::sheet::assignments(&m.parameters))
         );
     }
     out + "</table>\n"

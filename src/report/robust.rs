@@ -164,11 +164,7 @@ pub fn robustness(scenario: &Scenario, levels: &Levels, s: &[f64], j0: f64) -> R
         .par_iter()
         .map(|&(i, sign)| {
             let fine_limit = j0 * (1.0 + TOLERANCE_RISE);
-            let range = scenario.params[i].upper - scenario.params[i].lower;
-            // A reach of rounding noise is none (no evaluation a hair away).
-            let reach = Some(feasible_reach(&polytope, s, i, sign))
-                .filter(|&r| r > 1e-9 * range)
-                .unwrap_or(0.0);
+            let reach = feasible_reach(scenario, &polytope, s, i, sign);
             if reach == 0.0 {
                 return (0.0, true);
             }
@@ -368,12 +364,15 @@ fn one_way(
 }
 
 /// How far s may move along parameter `i` in direction `sign` and stay in
-/// `A s <= b` (equalities pin it: 0).
-pub fn feasible_reach(polytope: &Polytope, s: &[f64], i: usize, sign: f64) -> f64 {
+/// `A s <= b` (equalities pin it: 0). A reach of rounding noise (below
+/// 1e-9 of the parameter's range) is none, so that no search evaluates a
+/// hair away from s.
+fn feasible_reach(scenario: &Scenario, polytope: &Polytope, s: &[f64], i: usize, sign: f64) -> f64 {
     if polytope.equalities.iter().any(|row| row.coeffs[i] != 0.0) {
         return 0.0;
     }
-    polytope
+    let range = scenario.params[i].upper - scenario.params[i].lower;
+    let reach = polytope
         .inequalities
         .iter()
         .filter(|row| sign * row.coeffs[i] > 0.0)
@@ -381,7 +380,8 @@ pub fn feasible_reach(polytope: &Polytope, s: &[f64], i: usize, sign: f64) -> f6
             let slack = row.rhs - row.coeffs.iter().zip(s).map(|(a, x)| a * x).sum::<f64>();
             (slack / (sign * row.coeffs[i])).max(0.0)
         })
-        .fold(f64::INFINITY, f64::min)
+        .fold(f64::INFINITY, f64::min);
+    if reach > 1e-9 * range { reach } else { 0.0 }
 }
 
 /// The profiles of every parameter that may move, and the map of the two
@@ -404,13 +404,7 @@ fn landscape(
         let range = p.upper - p.lower;
         let span = |sign: f64, tolerance: f64| {
             let wanted = (PROFILE_TOLERANCES * tolerance).max(0.05 * range);
-            let reach = feasible_reach(polytope, s, i, sign);
-            // A reach of rounding noise is none.
-            if reach > 1e-9 * range {
-                wanted.min(reach)
-            } else {
-                0.0
-            }
+            wanted.min(feasible_reach(scenario, polytope, s, i, sign))
         };
         let (down, up) = (span(-1.0, found[2 * i].0), span(1.0, found[2 * i + 1].0));
         let mut out: Vec<f64> = (1..=side)

@@ -229,6 +229,15 @@ impl Without {
     }
 }
 
+/// `x1 = 15 cm, y1 = 35 cm`: parameter values for people.
+pub fn assignments(values: &[ParamValue]) -> String {
+    values
+        .iter()
+        .map(|p| format!("{} = {}", p.name, with_unit(p.value, &p.unit)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// A value to four decimals with its unit (none for a pure number).
 pub fn with_unit(value: f64, unit: &str) -> String {
     let text = crate::check::format_number((value * 1e4).round() / 1e4);
