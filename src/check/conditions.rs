@@ -42,11 +42,12 @@ impl Checker {
                                 None => {
                                     let known: Vec<&str> =
                                         sources.iter().map(|s| s.name.value.as_str()).collect();
-                                    let help = match super::closest(&name.value, known.iter().copied()) {
-                                        Some(c) => format!("did you mean `{c}`?"),
-                                        None if known.is_empty() => "the scenario declares no `occupancy` source; declare one, or write `operators none`".to_string(),
-                                        None => format!("the occupancy sources are: {}", known.join(", ")),
-                                    };
+                                    let help = super::did_you_mean(&name.value, known.iter().copied())
+                                        .unwrap_or_else(|| if known.is_empty() {
+                                            "the scenario declares no `occupancy` source; declare one, or write `operators none`".to_string()
+                                        } else {
+                                            format!("the occupancy sources are: {}", known.join(", "))
+                                        });
                                     self.push(
                                         Diagnostic::error(
                                             codes::UNKNOWN_NAME,

@@ -497,6 +497,16 @@ impl Checker {
     }
 }
 
+/// `did you mean `x1`?` when a candidate is close enough to `name` to be
+/// a likely typo (the help of an unknown name; the caller says what else
+/// to write when none is).
+pub fn did_you_mean<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<String> {
+    closest(name, candidates).map(|c| format!("did you mean `{c}`?"))
+}
+
 /// The candidate closest to `name` by edit distance, if close enough to be
 /// a likely typo.
 pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {

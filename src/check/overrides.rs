@@ -322,11 +322,14 @@ impl Checker {
         let name = sub(text, span, 0, eq);
         let Some(index) = scenario.param_index(&name.value) else {
             let names: Vec<&str> = scenario.params.iter().map(|p| p.name.as_str()).collect();
-            let help = match super::closest(&name.value, names.iter().copied()) {
-                Some(c) => format!("did you mean `{c}`?"),
-                None if names.is_empty() => "the scenario declares no parameter".to_string(),
-                None => format!("the scenario declares {}", names.join(", ")),
-            };
+            let help =
+                super::did_you_mean(&name.value, names.iter().copied()).unwrap_or_else(|| {
+                    if names.is_empty() {
+                        "the scenario declares no parameter".to_string()
+                    } else {
+                        format!("the scenario declares {}", names.join(", "))
+                    }
+                });
             self.push(
                 Diagnostic::error(
                     codes::UNKNOWN_PARAM,

@@ -147,13 +147,12 @@ impl Checker {
             return None;
         }
         let names: Vec<&str> = self.params.iter().map(|p| p.name.as_str()).collect();
-        let help = match super::closest(&name.value, names.iter().copied()) {
-            Some(c) => format!("did you mean `{c}`?"),
-            None => format!(
+        let help = super::did_you_mean(&name.value, names.iter().copied()).unwrap_or_else(|| {
+            format!(
                 "declare it: `param {} in LOW .. HIGH start VALUE`",
                 name.value
-            ),
-        };
+            )
+        });
         self.push(
             Diagnostic::error(
                 codes::UNKNOWN_PARAM,

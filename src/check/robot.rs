@@ -270,10 +270,10 @@ impl Checker {
                         "no such joint",
                     )
                     .with_help(
-                        match super::closest(&d.name.value, names.iter().map(String::as_str)) {
-                            Some(c) => format!("did you mean `{c}`?"),
-                            None => format!("the file's moving joints are: {}", names.join(", ")),
-                        },
+                        super::did_you_mean(&d.name.value, names.iter().map(String::as_str))
+                            .unwrap_or_else(|| {
+                                format!("the file's moving joints are: {}", names.join(", "))
+                            }),
                     ),
                 );
                 ok = false;
@@ -468,12 +468,11 @@ impl Checker {
                         name.span,
                         "not in `joints`",
                     )
-                    .with_help(match super::closest(&name.value, names) {
-                        Some(c) => format!("did you mean `{c}`?"),
-                        None => {
+                    .with_help(
+                        super::did_you_mean(&name.value, names).unwrap_or_else(|| {
                             format!("add `{} in LOW .. HIGH` to the `joints` block", name.value)
-                        }
-                    }),
+                        }),
+                    ),
                 );
                 return None;
             };

@@ -226,10 +226,8 @@ impl Checker {
                 }
                 None => {
                     let names: Vec<&str> = PRESETS.iter().map(|p| p.name).collect();
-                    let help = match super::closest(&name.value, names.iter().copied()) {
-                        Some(c) => format!("did you mean `{c}`?"),
-                        None => format!("the presets are {}", names.join(", ")),
-                    };
+                    let help = super::did_you_mean(&name.value, names.iter().copied())
+                        .unwrap_or_else(|| format!("the presets are {}", names.join(", ")));
                     self.push(
                         Diagnostic::error(
                             codes::UNKNOWN_NAME,
