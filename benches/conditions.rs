@@ -9,7 +9,7 @@
 use cellc::lower::incidence::{PixelLowering, RangeAndSlices};
 use cellc::lower::view::view_fractions;
 use cellc::lower::{Grid, priors, sensor_pose};
-use cellc::prob::cells::{Aggregation, attenuations, sensor_cells_lowered_multi};
+use cellc::prob::cells::{Aggregation, CellValues, attenuations, sensor_cells_lowered_multi};
 use std::time::Instant;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -44,46 +44,46 @@ fn main() {
         rayon::current_num_threads()
     );
     // A whole evaluation (every sensor lowered) without conditions, and
-    // with 2 and 4 conditions (copies of the scenario's operators and
-    // robot: the cost is the same, the work is that of so many conditions).
-    let plain = cellc::prob::Evaluator::new(&scenario, false).unwrap();
-    let mut base_time = 0.0;
-    for k in [0usize, 2, 4] {
-        let mut with = scenario.clone();
-        with.conditions = (0..k)
-            .map(|c| cellc::ir::Condition {
-                name: format!("copy {c}"),
-                weight: 1.0,
-                occupancy: scenario.occupancy.clone(),
-                robots: scenario.robots.clone(),
-                span: None,
-            })
-            .collect();
-        let evaluator = if k == 0 {
-            None
-        } else {
-            Some(cellc::prob::Evaluator::new(&with, false).unwrap())
-        };
-        let evaluator = evaluator.as_ref().unwrap_or(&plain);
-        let t = median(
-            (0..3)
-                .map(|run| {
-                    // Every parameter moves, so every sensor is lowered.
-                    let at: Vec<f64> = s.iter().map(|x| x + 1e-4 * (run + 1) as f64).collect();
-                    let started = Instant::now();
-                    std::hint::black_box(evaluator.evaluate(&at).unwrap());
-                    started.elapsed().as_secs_f64()
+    // with 2 and 4 conditions: copies of the scenario (the work of so many
+    // conditions that agree everywhere), and shifts in which the operator
+    // is there a different share of the time (the operator's peak scaled
+    // by 1, 3/4, 1/2, 1/4: the conditions differ wherever the operator
+    // can be, 60 % of the cells).
+    let base_time = time_evaluation(&scenario);
+    println!(
+        "evaluation, every sensor lowered, no conditions: {:.0} ms",
+        base_time * 1e3
+    );
+    for (case, scale) in [("copies", false), ("shifts", true)] {
+        for k in [2usize, 4] {
+            let mut with = scenario.clone();
+            with.conditions = (0..k)
+                .map(|c| {
+                    let mut occupancy = scenario.occupancy.clone();
+                    if scale {
+                        for o in &mut occupancy {
+                            o.peak *= 1.0 - 0.25 * c as f64;
+                        }
+                    }
+                    cellc::ir::Condition {
+                        name: format!("{case} {c}"),
+                        weight: 1.0,
+                        occupancy,
+                        robots: scenario.robots.clone(),
+                        span: None,
+                    }
                 })
-                .collect(),
-        );
-        if k == 0 {
-            base_time = t;
+                .collect();
+            let t = time_evaluation(&with);
+            println!(
+                "evaluation, every sensor lowered, {k} conditions ({case}): {:.0} ms, {:.2} x none",
+                t * 1e3,
+                t / base_time
+            );
         }
-        println!(
-            "evaluation, every sensor lowered, {k} condition(s): {:.0} ms, {:.2} x none",
-            t * 1e3,
-            t / base_time
-        );
+    }
+    if std::env::var("CONDITIONS_ONLY").is_ok_and(|v| v == "evaluation") {
+        return;
     }
     for (i, sensor) in scenario.sensors.iter().enumerate() {
         let pose = sensor_pose(&scenario, i, &s).unwrap();
@@ -92,6 +92,7 @@ fn main() {
         let mut one = 0.0;
         for k in [1, 2, 4] {
             let refs: Vec<&[[f64; 2]]> = sets[..k].iter().map(|v| v.as_slice()).collect();
+            let refs = CellValues::interleave(&refs).unwrap();
             let t = median(
                 (0..5)
                     .map(|_| {
@@ -131,4 +132,21 @@ fn main() {
             );
         }
     }
+}
+
+/// The median time of three evaluations of a fresh evaluator, each at a
+/// placement where every parameter moved (so every sensor is lowered).
+fn time_evaluation(scenario: &cellc::ir::Scenario) -> f64 {
+    let evaluator = cellc::prob::Evaluator::new(scenario, false).unwrap();
+    let s = scenario.start();
+    median(
+        (0..3)
+            .map(|run| {
+                let at: Vec<f64> = s.iter().map(|x| x + 1e-4 * (run + 1) as f64).collect();
+                let started = Instant::now();
+                std::hint::black_box(evaluator.evaluate(&at).unwrap());
+                started.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
 }

@@ -14,7 +14,9 @@ use cellc::ir::{Affine, Aggregate, Model, Mount, Orientation, Scenario, SensorKi
 use cellc::lower::incidence::RangeAndSlices;
 use cellc::lower::testing::{paper_example_a, param, sensor};
 use cellc::lower::view::view_fractions;
-use cellc::prob::cells::{Aggregation, attenuations, complements, sensor_cells_in_chunks};
+use cellc::prob::cells::{
+    Aggregation, CellValues, attenuations, complements, sensor_cells_in_chunks,
+};
 use cellc::prob::{Evaluation, Evaluator};
 use std::time::Instant;
 
@@ -250,7 +252,7 @@ fn bench_model(model: Model, only_pass: bool) {
                     sensor_cells_in_chunks(
                         &incidence,
                         kind,
-                        &values,
+                        &CellValues::single(&values),
                         aggregation,
                         view.as_deref(),
                         n_chunks,

@@ -11,8 +11,8 @@ use cellc::lower::testing::paper_example_a;
 use cellc::lower::view::view_fractions;
 use cellc::lower::{Grid, lower_sensor, priors, sensor_pose};
 use cellc::prob::cells::{
-    Aggregation, SensorCells, attenuations, complements, sensor_cells, sensor_cells_lowered,
-    sensor_cells_lowered_multi,
+    Aggregation, CellValues, SensorCells, attenuations, complements, sensor_cells,
+    sensor_cells_lowered, sensor_cells_lowered_multi,
 };
 
 #[test]
@@ -189,41 +189,61 @@ fn one_walk_serves_several_conditions_bit_for_bit() {
                 Aggregation::ChordMean => (&sets_attenuations, Some(view.as_slice())),
                 _ => (&sets_complements, None),
             };
-            let refs: Vec<&[[f64; 2]]> = vec![&sets[0], &sets[1], &sets[0]];
-            let multi =
-                sensor_cells_lowered_multi(&lowering, kind, &refs, aggregation, view).unwrap();
-            assert_eq!(multi.len(), 3);
-            for (k, set) in refs.iter().enumerate() {
-                let single = sensor_cells_lowered(&lowering, kind, set, aggregation, view).unwrap();
-                assert_same_bits(
-                    &single,
-                    &multi[k],
-                    &format!("{kind:?} {aggregation:?} set {k}"),
+            // Three sets (one group) and six (a group of four and one of
+            // two, side by side per cell).
+            for n_sets in [3, 6] {
+                let refs: Vec<&[[f64; 2]]> = (0..n_sets)
+                    .map(|k| sets[[0, 1, 0, 1, 1, 0][k]].as_slice())
+                    .collect();
+                let values = CellValues::interleave(&refs).unwrap();
+                let multi = sensor_cells_lowered_multi(&lowering, kind, &values, aggregation, view)
+                    .unwrap();
+                assert_eq!(multi.len(), n_sets);
+                for (k, set) in refs.iter().enumerate() {
+                    let single =
+                        sensor_cells_lowered(&lowering, kind, set, aggregation, view).unwrap();
+                    assert_same_bits(
+                        &single,
+                        &multi[k],
+                        &format!("{kind:?} {aggregation:?} set {k} of {n_sets}"),
+                    );
+                    assert_eq!(values.set(k).unwrap().as_ref(), *set);
+                }
+                // The sets differ, and so do their results.
+                let differ = multi[0].p_ga != multi[1].p_ga || multi[0].p_vda != multi[1].p_vda;
+                assert!(
+                    differ,
+                    "{kind:?} {aggregation:?}: the second set changed nothing"
                 );
             }
-            // The sets differ, and so do their results.
-            let differ = multi[0].p_ga != multi[1].p_ga || multi[0].p_vda != multi[1].p_vda;
-            assert!(
-                differ,
-                "{kind:?} {aggregation:?}: the second set changed nothing"
-            );
         }
     }
     // No set: no result, and sets of different sizes are an error.
     let range = RangeAndSlices::of(&scenario.sensors[0], &grid);
     let lowering = PixelLowering::new(&grid, 80, 60, &range, &pose);
-    assert!(
-        sensor_cells_lowered_multi(&lowering, SensorKind::Depth, &[], Aggregation::Union, None)
-            .unwrap()
-            .is_empty()
-    );
-    let short = vec![[1.0, 1.0]; 5];
-    let refs: Vec<&[[f64; 2]]> = vec![&sets_complements[0], &short];
+    let none = CellValues::interleave(&[]).unwrap();
     assert!(
         sensor_cells_lowered_multi(
             &lowering,
             SensorKind::Depth,
-            &refs,
+            &none,
+            Aggregation::Union,
+            None
+        )
+        .unwrap()
+        .is_empty()
+    );
+    let short = vec![[1.0, 1.0]; 5];
+    let refs: Vec<&[[f64; 2]]> = vec![&sets_complements[0], &short];
+    assert!(CellValues::interleave(&refs).is_err());
+    // A set of the wrong size for the grid is an error, not a panic.
+    let refs: Vec<&[[f64; 2]]> = vec![&short, &short];
+    let values = CellValues::interleave(&refs).unwrap();
+    assert!(
+        sensor_cells_lowered_multi(
+            &lowering,
+            SensorKind::Depth,
+            &values,
             Aggregation::Union,
             None
         )

@@ -112,22 +112,134 @@ pub fn attenuations(mu_obstacle: &[f64], mu_robot: &[f64]) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// One cell's running aggregate within one chunk: products of `1 - P` for
-/// the union, sums of `P` for the mean, sums of `chord * P` for the chord
-/// mean; and the weight of the slices that hold the cell (their number,
-/// or the sum of their chords).
-#[derive(Debug, Clone, Copy)]
-struct Accumulator {
-    ga: f64,
-    vda: f64,
-    weight: f64,
+/// The widest group of conditions one pass carries side by side: a cell's
+/// values of four conditions fill one 64-byte cache line.
+pub const MAX_LANES: usize = 4;
+
+/// What the pass gathers per cell, for one set of cell values or for
+/// several (the operating conditions of a scenario, each with its own
+/// priors), side by side: sets are cut into groups of at most
+/// `MAX_LANES`, and within a group the values of a cell are adjacent (set
+/// `k` of cell `c` at `c * width + k`). One load of a cell's values and
+/// one or two cache lines of its accumulators then serve every set of the
+/// group.
+#[derive(Debug, Clone)]
+pub struct CellValues<'a> {
+    n_cells: usize,
+    n_sets: usize,
+    groups: Vec<Group<'a>>,
 }
 
-// The memory estimate of the front end counts accumulators of this size.
-const _: () = assert!(std::mem::size_of::<Accumulator>() == crate::limits::ACCUMULATOR_BYTES);
+/// One group of sets (see `CellValues`).
+#[derive(Debug, Clone)]
+struct Group<'a> {
+    width: usize,
+    values: std::borrow::Cow<'a, [[f64; 2]]>,
+}
+
+impl Group<'_> {
+    /// Every set's values of `cell` (`L` is the group's width).
+    #[inline(always)]
+    fn values<const L: usize>(&self, cell: u32) -> &[[f64; 2]] {
+        let i = cell as usize * L;
+        &self.values[i..i + L]
+    }
+}
+
+/// Whether a cell's values are the same, bit for bit, in every set.
+#[inline(always)]
+fn uniform(cell_values: &[[f64; 2]]) -> bool {
+    let [o, r] = cell_values[0];
+    cell_values[1..]
+        .iter()
+        .all(|v| v[0].to_bits() == o.to_bits() && v[1].to_bits() == r.to_bits())
+}
+
+impl<'a> CellValues<'a> {
+    /// One set, borrowed (no copy).
+    pub fn single(values: &'a [[f64; 2]]) -> Self {
+        CellValues {
+            n_cells: values.len(),
+            n_sets: 1,
+            groups: vec![Group {
+                width: 1,
+                values: std::borrow::Cow::Borrowed(values),
+            }],
+        }
+    }
+
+    /// Several sets of the same length, side by side per cell (one copy,
+    /// made once per evaluator).
+    pub fn interleave(sets: &[&[[f64; 2]]]) -> Result<CellValues<'static>, String> {
+        let n_cells = sets.first().map_or(0, |s| s.len());
+        if sets.iter().any(|s| s.len() != n_cells) {
+            return Err("the conditions' cell values differ in length".into());
+        }
+        let groups = sets
+            .chunks(MAX_LANES)
+            .map(|group| {
+                let mut values = Vec::with_capacity(n_cells * group.len());
+                for c in 0..n_cells {
+                    values.extend(group.iter().map(|set| set[c]));
+                }
+                Group {
+                    width: group.len(),
+                    values: std::borrow::Cow::Owned(values),
+                }
+            })
+            .collect();
+        Ok(CellValues {
+            n_cells,
+            n_sets: sets.len(),
+            groups,
+        })
+    }
+
+    pub fn n_cells(&self) -> usize {
+        self.n_cells
+    }
+
+    pub fn n_sets(&self) -> usize {
+        self.n_sets
+    }
+
+    /// Set `k`'s values, in cell order (a copy unless it is alone in its
+    /// group).
+    pub fn set(&self, k: usize) -> Option<std::borrow::Cow<'_, [[f64; 2]]>> {
+        let group = self.groups.get(k / MAX_LANES)?;
+        let lane = k % MAX_LANES;
+        match (lane, group.width) {
+            (lane, width) if lane >= width => None,
+            (_, 1) => Some(std::borrow::Cow::Borrowed(group.values.as_ref())),
+            (lane, width) => Some(std::borrow::Cow::Owned(
+                group
+                    .values
+                    .iter()
+                    .skip(lane)
+                    .step_by(width)
+                    .copied()
+                    .collect(),
+            )),
+        }
+    }
+}
+
+/// Bytes per cell of one chunk's accumulators for `n_sets` sets (the
+/// front end's memory estimate uses this): per group a weight, and per
+/// set two sums or products, f64 each.
+pub const fn accumulator_bytes(n_sets: usize) -> usize {
+    8 * (n_sets.div_ceil(MAX_LANES) + 2 * n_sets)
+}
+
+// The memory estimate of the front end counts accumulators of this size
+// for one set.
+const _: () = assert!(accumulator_bytes(1) == crate::limits::ACCUMULATOR_BYTES);
 
 /// The per-entry and per-cell arithmetic of one aggregation, as a type, so
-/// that each hot loop is compiled for one of them.
+/// that each hot loop is compiled for one of them. A cell's accumulator is
+/// the weight of the slices that hold it (their number, or the sum of
+/// their chords) and, per set, the products of `1 - P` for the union, the
+/// sums of `P` for the mean, the sums of `chord * P` for the chord mean.
 trait Rule: Copy + Send + Sync {
     /// The accumulators' starting value.
     const NEUTRAL: f64;
@@ -142,13 +254,17 @@ trait Rule: Copy + Send + Sync {
     fn complement(values: [f64; 2], _chord_m: f64) -> [f64; 2] {
         values
     }
-    fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, chord_m: f64);
+    /// What the entry adds to its cell's weight.
+    #[inline(always)]
+    fn weight(_chord_m: f64) -> f64 {
+        1.0
+    }
+    /// The accumulator after one more entry of probability `p`.
+    fn scatter(accumulated: f64, p: f64, chord_m: f64) -> f64;
     /// Chunks' accumulators add up (the union overrides this: they multiply).
     #[inline(always)]
-    fn merge(total: &mut Accumulator, a: &Accumulator) {
-        total.ga += a.ga;
-        total.vda += a.vda;
-        total.weight += a.weight;
+    fn merge(total: f64, a: f64) -> f64 {
+        total + a
     }
 }
 
@@ -162,26 +278,20 @@ struct ChordRule;
 impl Rule for UnionRule {
     const NEUTRAL: f64 = 1.0;
     #[inline(always)]
-    fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, _: f64) {
-        a.ga *= 1.0 - p_ga;
-        a.vda *= 1.0 - p_vda;
-        a.weight += 1.0;
+    fn scatter(accumulated: f64, p: f64, _: f64) -> f64 {
+        accumulated * (1.0 - p)
     }
     #[inline(always)]
-    fn merge(total: &mut Accumulator, a: &Accumulator) {
-        total.ga *= a.ga;
-        total.vda *= a.vda;
-        total.weight += a.weight;
+    fn merge(total: f64, a: f64) -> f64 {
+        total * a
     }
 }
 
 impl Rule for MeanRule {
     const NEUTRAL: f64 = 0.0;
     #[inline(always)]
-    fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, _: f64) {
-        a.ga += p_ga;
-        a.vda += p_vda;
-        a.weight += 1.0;
+    fn scatter(accumulated: f64, p: f64, _: f64) -> f64 {
+        accumulated + p
     }
 }
 
@@ -201,17 +311,50 @@ impl Rule for ChordRule {
         transmittance_pair([chord_m * mu[0], chord_m * mu[1]])
     }
     #[inline(always)]
-    fn scatter(a: &mut Accumulator, p_ga: f64, p_vda: f64, chord_m: f64) {
-        a.ga += chord_m * p_ga;
-        a.vda += chord_m * p_vda;
-        a.weight += chord_m;
+    fn weight(chord_m: f64) -> f64 {
+        chord_m
+    }
+    #[inline(always)]
+    fn scatter(accumulated: f64, p: f64, chord_m: f64) -> f64 {
+        accumulated + chord_m * p
     }
 }
 
-/// The accumulators of one chunk for cells `first_cell..first_cell + len`.
+/// One group's accumulators in one chunk, for cells `first_cell..`: per
+/// cell `1 + 2 * width` values, the weight then each set's `(ga, vda)`.
 struct ChunkAccumulators {
     first_cell: usize,
-    cells: Vec<Accumulator>,
+    width: usize,
+    cells: Vec<f64>,
+}
+
+impl ChunkAccumulators {
+    fn new<R: Rule>(first_cell: usize, span: usize, width: usize) -> Self {
+        let mut record = vec![R::NEUTRAL; 1 + 2 * width];
+        record[0] = 0.0;
+        ChunkAccumulators {
+            first_cell,
+            width,
+            cells: record.repeat(span),
+        }
+    }
+
+    /// The accumulators of `cell` (the weight, then each set's `(ga,
+    /// vda)`), if this chunk holds it.
+    #[inline(always)]
+    fn of(&self, cell: usize) -> Option<&[f64]> {
+        let stride = 1 + 2 * self.width;
+        let i = cell.checked_sub(self.first_cell)?;
+        self.cells.get(i * stride..(i + 1) * stride)
+    }
+
+    /// The accumulators of `cell`, which the chunk must hold.
+    #[inline(always)]
+    fn record<const L: usize>(&mut self, cell: u32) -> &mut [f64] {
+        let stride = 1 + 2 * L;
+        let i = (cell as usize - self.first_cell) * stride;
+        &mut self.cells[i..i + stride]
+    }
 }
 
 /// Computes one sensor's per-cell probabilities from its incidence.
@@ -226,21 +369,31 @@ pub fn sensor_cells(
     aggregation: Aggregation,
     view: Option<&[f32]>,
 ) -> Result<SensorCells, String> {
-    sensor_cells_in_chunks(incidence, kind, values, aggregation, view, CHUNKS)
+    sensor_cells_in_chunks(
+        incidence,
+        kind,
+        &CellValues::single(values),
+        aggregation,
+        view,
+        CHUNKS,
+    )?
+    .pop()
+    .ok_or_else(|| "no set of cell values".to_string())
 }
 
-/// `sensor_cells` with another number of chunks (for the benchmark that
-/// chose `CHUNKS`; the bits of the result depend on it).
+/// `sensor_cells` for every set of `values` (one result per set, in
+/// order) and another number of chunks (for the benchmark that chose
+/// `CHUNKS`; the bits of the result depend on it).
 pub fn sensor_cells_in_chunks(
     incidence: &Incidence,
     kind: SensorKind,
-    values: &[[f64; 2]],
+    values: &CellValues,
     aggregation: Aggregation,
     view: Option<&[f32]>,
     n_chunks: usize,
-) -> Result<SensorCells, String> {
-    check_structure(incidence, values.len())?;
-    check_view(view, values.len())?;
+) -> Result<Vec<SensorCells>, String> {
+    check_structure(incidence, values.n_cells())?;
+    check_view(view, values.n_cells())?;
     let n_chunks = n_chunks.max(1);
     let bounds = chunk_bounds(
         incidence.width as usize,
@@ -248,7 +401,7 @@ pub fn sensor_cells_in_chunks(
         n_chunks,
     );
     let source = Stored(incidence);
-    let chunks: Vec<ChunkAccumulators> = bounds
+    let chunks: Vec<Vec<ChunkAccumulators>> = bounds
         .par_windows(2)
         .map(|w| {
             let entries = incidence.pixel_ptr[w[0]] as usize..incidence.pixel_ptr[w[1]] as usize;
@@ -257,10 +410,10 @@ pub fn sensor_cells_in_chunks(
                 true => (0, 0),
                 false => index_range(cells),
             };
-            if last_cell >= values.len() {
+            if last_cell >= values.n_cells() {
                 return Err(format!(
                     "cell index {last_cell} is outside the grid of {} cells",
-                    values.len()
+                    values.n_cells()
                 ));
             }
             let span = if cells.is_empty() {
@@ -271,18 +424,15 @@ pub fn sensor_cells_in_chunks(
             Ok(scatter_chunk(
                 &source,
                 kind,
-                &[values],
+                values,
                 aggregation,
                 w[0]..w[1],
                 first_cell,
                 span,
-            )
-            .pop()
-            .unwrap_or_else(|| unreachable!("one accumulator per condition")))
+            ))
         })
         .collect::<Result<_, String>>()?;
-    let chunks: Vec<&ChunkAccumulators> = chunks.iter().collect();
-    Ok(merge(&chunks, incidence.n_cells, aggregation, view))
+    Ok(merge_groups(&chunks, values, aggregation, view))
 }
 
 /// The fused pass: one sensor's per-cell probabilities straight from its
@@ -298,31 +448,34 @@ pub fn sensor_cells_lowered(
     aggregation: Aggregation,
     view: Option<&[f32]>,
 ) -> Result<SensorCells, String> {
-    sensor_cells_lowered_multi(lowering, kind, &[values], aggregation, view)?
-        .pop()
-        .ok_or_else(|| "no condition".to_string())
+    sensor_cells_lowered_multi(
+        lowering,
+        kind,
+        &CellValues::single(values),
+        aggregation,
+        view,
+    )?
+    .pop()
+    .ok_or_else(|| "no set of cell values".to_string())
 }
 
-/// The fused pass for several sets of cell values at once (the operating
-/// conditions of a scenario, each with its own priors): each pixel is
-/// lowered once and its entries serve every set in turn while they are in
-/// cache, so K conditions cost far less than K passes. Per set, the same
-/// chunks, pixel order and operations as `sensor_cells_lowered` with that
-/// set alone, so the same bits (tested).
+/// The fused pass for every set of `values` at once (the operating
+/// conditions of a scenario): each pixel is lowered once, and each of its
+/// entries serves every set of a group from one load of the cell's values
+/// and one cache line of its accumulators. Per set, the same chunks,
+/// pixel order and operations as `sensor_cells_lowered` with that set
+/// alone, so the same bits (tested).
 pub fn sensor_cells_lowered_multi(
     lowering: &PixelLowering,
     kind: SensorKind,
-    values: &[&[[f64; 2]]],
+    values: &CellValues,
     aggregation: Aggregation,
     view: Option<&[f32]>,
 ) -> Result<Vec<SensorCells>, String> {
-    let Some(first) = values.first() else {
+    if values.n_sets() == 0 {
         return Ok(Vec::new());
-    };
-    let n_cells = first.len();
-    if values.iter().any(|v| v.len() != n_cells) {
-        return Err("the conditions' cell values differ in length".into());
     }
+    let n_cells = values.n_cells();
     if n_cells > u32::MAX as usize {
         return Err(format!(
             "{n_cells} cells cannot be indexed (at most 2^32 - 1)"
@@ -339,17 +492,11 @@ pub fn sensor_cells_lowered_multi(
     let height = lowering.n_pixels().checked_div(width).unwrap_or(0);
     let bounds = chunk_bounds(width, height, CHUNKS);
     let source = Lowered(lowering);
-    // Per chunk, one accumulator per condition.
     let chunks: Vec<Vec<ChunkAccumulators>> = bounds
         .par_windows(2)
         .map(|w| scatter_chunk(&source, kind, values, aggregation, w[0]..w[1], 0, n_cells))
         .collect();
-    Ok((0..values.len())
-        .map(|k| {
-            let of_condition: Vec<&ChunkAccumulators> = chunks.iter().map(|c| &c[k]).collect();
-            merge(&of_condition, n_cells, aggregation, view)
-        })
-        .collect())
+    Ok(merge_groups(&chunks, values, aggregation, view))
 }
 
 fn check_view(view: Option<&[f32]>, n_cells: usize) -> Result<(), String> {
@@ -481,13 +628,13 @@ fn index_range(cells: &[u32]) -> (usize, usize) {
     (lo as usize, hi as usize)
 }
 
-/// Runs the per-pixel pass over `pixels` and accumulates into a buffer for
+/// Runs the per-pixel pass over `pixels` and accumulates into buffers for
 /// the cells `first_cell..first_cell + span` (which must hold every cell
-/// these pixels touch).
+/// these pixels touch), one buffer per group of `values`.
 fn scatter_chunk<S: Source>(
     source: &S,
     kind: SensorKind,
-    values: &[&[[f64; 2]]],
+    values: &CellValues,
     aggregation: Aggregation,
     pixels: std::ops::Range<usize>,
     first_cell: usize,
@@ -506,28 +653,32 @@ fn scatter_chunk<S: Source>(
     }
 }
 
-/// The accumulators of one chunk, one per set of cell values (condition).
+/// Calls `$run::<.., $l>` with the group's width as the const `$l` (groups
+/// hold 1 to `MAX_LANES` sets, by construction of `CellValues`).
+macro_rules! with_width {
+    ($width:expr, $run:ident :: < $($t:ty),* > ( $($arg:expr),* $(,)? )) => {
+        match $width {
+            1 => $run::<$($t,)* 1>($($arg),*),
+            2 => $run::<$($t,)* 2>($($arg),*),
+            3 => $run::<$($t,)* 3>($($arg),*),
+            _ => $run::<$($t,)* 4>($($arg),*),
+        }
+    };
+}
+
+/// The accumulators of one chunk, one buffer per group of sets.
 fn scatter_chunk_with<S: Source, R: Rule>(
     source: &S,
     kind: SensorKind,
-    values: &[&[[f64; 2]]],
+    values: &CellValues,
     pixels: std::ops::Range<usize>,
     first_cell: usize,
     span: usize,
 ) -> Vec<ChunkAccumulators> {
     let mut accs: Vec<ChunkAccumulators> = values
+        .groups
         .iter()
-        .map(|_| ChunkAccumulators {
-            first_cell,
-            cells: vec![
-                Accumulator {
-                    ga: R::NEUTRAL,
-                    vda: R::NEUTRAL,
-                    weight: 0.0,
-                };
-                span
-            ],
-        })
+        .map(|g| ChunkAccumulators::new::<R>(first_cell, span, g.width))
         .collect();
     if span == 0 {
         return accs;
@@ -535,17 +686,23 @@ fn scatter_chunk_with<S: Source, R: Rule>(
     match kind {
         SensorKind::Depth => depth_pixels::<S, R>(source, pixels, values, &mut accs),
         SensorKind::Presence => {
-            let mut scratch = PresenceScratch::default();
             let mut buffers = source.buffers();
+            let mut scratch: Vec<PresenceScratch> = values
+                .groups
+                .iter()
+                .map(|g| PresenceScratch::new(g.width))
+                .collect();
             let mut p = pixels.start;
             while p < pixels.end {
                 let n = source.group().min(pixels.end - p);
                 source.load(&mut buffers, p, n);
-                for (values, acc) in values.iter().zip(accs.iter_mut()) {
-                    for l in 0..n {
-                        let pixel = source.get(&buffers, l);
-                        presence_pixel::<R>(pixel, values, acc, &mut scratch);
-                    }
+                for ((group, acc), scratch) in
+                    values.groups.iter().zip(accs.iter_mut()).zip(&mut scratch)
+                {
+                    with_width!(
+                        group.width,
+                        presence_pixels::<S, R>(source, &buffers, n, group, acc, scratch)
+                    );
                 }
                 p += n;
             }
@@ -554,14 +711,38 @@ fn scatter_chunk_with<S: Source, R: Rule>(
     accs
 }
 
+/// Adds one entry that is the same in every set of the group (`p` its
+/// slice's `(P_GA, P_VDA)`) to its cell's accumulators.
 #[inline(always)]
-fn scatter_one<R: Rule>(acc: &mut ChunkAccumulators, cell: u32, p_ga: f64, p_vda: f64, chord: f64) {
-    R::scatter(
-        &mut acc.cells[cell as usize - acc.first_cell],
-        p_ga,
-        p_vda,
-        chord,
-    );
+fn scatter_shared<R: Rule, const L: usize>(
+    acc: &mut ChunkAccumulators,
+    cell: u32,
+    p: [f64; 2],
+    chord: f64,
+) {
+    let record = acc.record::<L>(cell);
+    record[0] += R::weight(chord);
+    for k in 0..L {
+        record[1 + 2 * k] = R::scatter(record[1 + 2 * k], p[0], chord);
+        record[2 + 2 * k] = R::scatter(record[2 + 2 * k], p[1], chord);
+    }
+}
+
+/// Adds one entry with each set's own `(P_GA, P_VDA)` to its cell's
+/// accumulators.
+#[inline(always)]
+fn scatter_each<R: Rule, const L: usize>(
+    acc: &mut ChunkAccumulators,
+    cell: u32,
+    p: &[[f64; 2]; L],
+    chord: f64,
+) {
+    let record = acc.record::<L>(cell);
+    record[0] += R::weight(chord);
+    for (k, p) in p.iter().enumerate() {
+        record[1 + 2 * k] = R::scatter(record[1 + 2 * k], p[0], chord);
+        record[2 + 2 * k] = R::scatter(record[2 + 2 * k], p[1], chord);
+    }
 }
 
 /// Depth sensor: the recurrence is causal along the ray, so one streaming
@@ -575,12 +756,12 @@ fn scatter_one<R: Rule>(acc: &mut ChunkAccumulators, cell: u32, p_ga: f64, p_vda
 /// rarely coincide) are stepped in lock-step: the processor overlaps the
 /// two chains.
 ///
-/// With several sets of cell values (conditions), each loaded group of
-/// pixels serves every set in turn, so the walk is done once.
+/// Each loaded group of pixels serves every group of sets in turn, so the
+/// walk is done once.
 fn depth_pixels<S: Source, R: Rule>(
     source: &S,
     pixels: std::ops::Range<usize>,
-    values: &[&[[f64; 2]]],
+    values: &CellValues,
     accs: &mut [ChunkAccumulators],
 ) {
     let half = pixels.len() / 2;
@@ -590,93 +771,188 @@ fn depth_pixels<S: Source, R: Rule>(
         let n = source.group().min(half - k);
         source.load(&mut first, pixels.start + k, n);
         source.load(&mut second, pixels.start + half + k, n);
-        for (values, acc) in values.iter().zip(accs.iter_mut()) {
-            for l in 0..n {
-                let mut a = DepthCursor::new(source.get(&first, l));
-                let mut b = DepthCursor::new(source.get(&second, l));
-                let common = a.pixel.cells.len().min(b.pixel.cells.len());
-                for e in 0..common {
-                    a.step::<R>(e, values, acc);
-                    b.step::<R>(e, values, acc);
-                }
-                for e in common..a.pixel.cells.len() {
-                    a.step::<R>(e, values, acc);
-                }
-                for e in common..b.pixel.cells.len() {
-                    b.step::<R>(e, values, acc);
-                }
-            }
+        for (group, acc) in values.groups.iter().zip(accs.iter_mut()) {
+            with_width!(
+                group.width,
+                depth_pairs::<S, R>(source, &first, &second, n, group, acc)
+            );
         }
         k += n;
     }
     if pixels.len() % 2 == 1 {
         source.load(&mut first, pixels.end - 1, 1);
-        for (values, acc) in values.iter().zip(accs.iter_mut()) {
-            let mut last = DepthCursor::new(source.get(&first, 0));
-            for e in 0..last.pixel.cells.len() {
-                last.step::<R>(e, values, acc);
-            }
+        for (group, acc) in values.groups.iter().zip(accs.iter_mut()) {
+            with_width!(group.width, depth_last::<S, R>(source, &first, group, acc));
         }
     }
 }
 
-/// The streaming state of one depth pixel.
-struct DepthCursor<'a> {
-    pixel: PixelEntries<'a>,
-    ray: DepthRay,
-    current_bin: u32,
-    /// Complements of the slice being read, over its entries so far.
-    slice_q: [f64; 2],
+/// The `n` loaded pixel pairs of `depth_pixels`, for one group of `L` sets.
+fn depth_pairs<S: Source, R: Rule, const L: usize>(
+    source: &S,
+    first: &S::Buffers,
+    second: &S::Buffers,
+    n: usize,
+    group: &Group,
+    acc: &mut ChunkAccumulators,
+) {
+    for l in 0..n {
+        let mut a = DepthCursor::<L>::new(source.get(first, l));
+        let mut b = DepthCursor::<L>::new(source.get(second, l));
+        let common = a.pixel.cells.len().min(b.pixel.cells.len());
+        for e in 0..common {
+            a.step::<R>(e, group, acc);
+            b.step::<R>(e, group, acc);
+        }
+        for e in common..a.pixel.cells.len() {
+            a.step::<R>(e, group, acc);
+        }
+        for e in common..b.pixel.cells.len() {
+            b.step::<R>(e, group, acc);
+        }
+    }
 }
 
-impl<'a> DepthCursor<'a> {
+/// The odd last pixel of `depth_pixels`, for one group of `L` sets.
+fn depth_last<S: Source, R: Rule, const L: usize>(
+    source: &S,
+    first: &S::Buffers,
+    group: &Group,
+    acc: &mut ChunkAccumulators,
+) {
+    let mut last = DepthCursor::<L>::new(source.get(first, 0));
+    for e in 0..last.pixel.cells.len() {
+        last.step::<R>(e, group, acc);
+    }
+}
+
+/// The streaming state of one depth pixel, per set of the group.
+///
+/// Until the ray meets a cell whose values differ between the sets, every
+/// set's state is the same, bit for bit: only the first set's is
+/// computed, and its probabilities go to every set.
+struct DepthCursor<'a, const L: usize> {
+    pixel: PixelEntries<'a>,
+    ray: [DepthRay; L],
+    current_bin: u32,
+    /// Complements of the slice being read, over its entries so far.
+    slice_q: [[f64; 2]; L],
+    /// The ray has met a cell whose values differ between sets (before
+    /// that, only lane 0 of `ray` and `slice_q` is kept).
+    diverged: bool,
+}
+
+impl<'a, const L: usize> DepthCursor<'a, L> {
     fn new(pixel: PixelEntries<'a>) -> Self {
         let current_bin = pixel.bins.first().copied().unwrap_or(0);
         DepthCursor {
             pixel,
-            ray: DepthRay::default(),
+            ray: [DepthRay::default(); L],
             current_bin,
-            slice_q: [1.0, 1.0],
+            slice_q: [[1.0, 1.0]; L],
+            diverged: false,
         }
     }
 
     /// Processes entry `e` (entries must come in order, each once).
     #[inline(always)]
-    fn step<R: Rule>(&mut self, e: usize, values: &[[f64; 2]], acc: &mut ChunkAccumulators) {
+    fn step<R: Rule>(&mut self, e: usize, group: &Group, acc: &mut ChunkAccumulators) {
         let (cell, bin) = (self.pixel.cells[e], self.pixel.bins[e]);
         let chord = R::chord(self.pixel.chords, e);
         let starts_slice = bin != self.current_bin;
-        self.ray = self.ray.select(
-            starts_slice,
-            self.ray.after(self.slice_q[0], self.slice_q[1]),
-        );
-        self.slice_q[0] = select(starts_slice, 1.0, self.slice_q[0]);
-        self.slice_q[1] = select(starts_slice, 1.0, self.slice_q[1]);
         self.current_bin = bin;
-        let q = R::complement(values[cell as usize], chord);
-        self.slice_q[0] *= q[0];
-        self.slice_q[1] *= q[1];
-        scatter_one::<R>(acc, cell, self.ray.p_ga(), self.ray.p_vda(), chord);
+        let values = group.values::<L>(cell);
+        // (`L == 1` is known when compiling: one set has no branch here.)
+        if L == 1 || !self.diverged {
+            if L == 1 || uniform(values) {
+                let p = self.lane::<R>(0, starts_slice, values[0], chord);
+                scatter_shared::<R, L>(acc, cell, p, chord);
+                return;
+            }
+            // From here on the sets part, each from the shared state.
+            self.diverged = true;
+            for k in 1..L {
+                self.ray[k] = self.ray[0];
+                self.slice_q[k] = self.slice_q[0];
+            }
+        }
+        let p: [[f64; 2]; L] =
+            std::array::from_fn(|k| self.lane::<R>(k, starts_slice, values[k], chord));
+        scatter_each::<R, L>(acc, cell, &p, chord);
+    }
+
+    /// One set's step: the state before the entry's slice, then the
+    /// entry's complements folded into the slice; returns the slice's
+    /// `(P_GA, P_VDA)`.
+    #[inline(always)]
+    fn lane<R: Rule>(
+        &mut self,
+        k: usize,
+        starts_slice: bool,
+        cell_values: [f64; 2],
+        chord: f64,
+    ) -> [f64; 2] {
+        let (ray, slice_q) = (&mut self.ray[k], &mut self.slice_q[k]);
+        *ray = ray.select(starts_slice, ray.after(slice_q[0], slice_q[1]));
+        slice_q[0] = select(starts_slice, 1.0, slice_q[0]);
+        slice_q[1] = select(starts_slice, 1.0, slice_q[1]);
+        let q = R::complement(cell_values, chord);
+        slice_q[0] *= q[0];
+        slice_q[1] *= q[1];
+        [ray.p_ga(), ray.p_vda()]
     }
 }
 
-/// Reused per-chunk buffers of the presence pass (one entry per slice).
-#[derive(Default)]
+/// Reused per-chunk buffers of the presence pass (one entry per slice),
+/// per set of a group.
 struct PresenceScratch {
-    clear_of_obstacle: Vec<f64>,
-    clear_of_robot: Vec<f64>,
+    clear_of_obstacle: Vec<Vec<f64>>,
+    clear_of_robot: Vec<Vec<f64>>,
     suffix: Vec<[f64; 2]>,
-    p_ga: Vec<f64>,
-    p_vda: Vec<f64>,
+    p_ga: Vec<Vec<f64>>,
+    p_vda: Vec<Vec<f64>>,
+}
+
+impl PresenceScratch {
+    fn new(width: usize) -> Self {
+        PresenceScratch {
+            clear_of_obstacle: vec![Vec::new(); width],
+            clear_of_robot: vec![Vec::new(); width],
+            suffix: Vec::new(),
+            p_ga: vec![Vec::new(); width],
+            p_vda: vec![Vec::new(); width],
+        }
+    }
+}
+
+/// The `n` loaded pixels of a presence sensor, for one group of `L` sets.
+fn presence_pixels<S: Source, R: Rule, const L: usize>(
+    source: &S,
+    buffers: &S::Buffers,
+    n: usize,
+    group: &Group,
+    acc: &mut ChunkAccumulators,
+    scratch: &mut PresenceScratch,
+) {
+    for l in 0..n {
+        let pixel = source.get(buffers, l);
+        // A ray that meets no cell where the sets differ is the same ray
+        // in every set: computed once.
+        match L > 1 && pixel.cells.iter().any(|&c| !uniform(group.values::<L>(c))) {
+            false => presence_pixel::<R, L, 1>(pixel, group, acc, scratch),
+            true => presence_pixel::<R, L, L>(pixel, group, acc, scratch),
+        }
+    }
 }
 
 /// Presence sensor: every slice depends on the whole ray (up to the first
 /// wall), so the slice priors are computed first, then the equations, then
 /// the scatter. As in `depth_pixels`, slice boundaries are found without
-/// branches.
-fn presence_pixel<R: Rule>(
+/// branches. `M` is the number of sets computed: 1 when the ray is the
+/// same in all `L` sets of the group, else `L`.
+fn presence_pixel<R: Rule, const L: usize, const M: usize>(
     pixel: PixelEntries<'_>,
-    values: &[[f64; 2]],
+    group: &Group,
     acc: &mut ChunkAccumulators,
     scratch: &mut PresenceScratch,
 ) {
@@ -690,138 +966,207 @@ fn presence_pixel<R: Rule>(
     };
     // At most one slice per entry.
     let capacity = cells.len();
-    scratch.clear_of_obstacle.resize(capacity, 1.0);
-    scratch.clear_of_robot.resize(capacity, 1.0);
+    for k in 0..M {
+        scratch.clear_of_obstacle[k].resize(capacity, 1.0);
+        scratch.clear_of_robot[k].resize(capacity, 1.0);
+        scratch.p_ga[k].resize(capacity, 0.0);
+        scratch.p_vda[k].resize(capacity, 0.0);
+    }
     scratch.suffix.resize(capacity, [1.0, 1.0]);
-    scratch.p_ga.resize(capacity, 0.0);
-    scratch.p_vda.resize(capacity, 0.0);
     let (q_o, q_r) = (&mut scratch.clear_of_obstacle, &mut scratch.clear_of_robot);
     let mut slice = 0;
     let mut current_bin = first_bin;
     // The running product of the current slice stays in registers and is
     // stored (never reloaded) after every entry: the last store per slice
     // is the slice's product.
-    let mut running = [1.0, 1.0];
+    let mut running = [[1.0, 1.0]; M];
     for (e, (&cell, &bin)) in cells.iter().zip(bins).enumerate() {
         let starts_slice = bin != current_bin;
         slice += starts_slice as usize;
         current_bin = bin;
-        let q = R::complement(values[cell as usize], R::chord(chords, e));
-        running[0] = select(starts_slice, 1.0, running[0]) * q[0];
-        running[1] = select(starts_slice, 1.0, running[1]) * q[1];
-        q_o[slice] = running[0];
-        q_r[slice] = running[1];
+        let values = group.values::<L>(cell);
+        let chord = R::chord(chords, e);
+        for k in 0..M {
+            let q = R::complement(values[k], chord);
+            running[k][0] = select(starts_slice, 1.0, running[k][0]) * q[0];
+            running[k][1] = select(starts_slice, 1.0, running[k][1]) * q[1];
+            q_o[k][slice] = running[k][0];
+            q_r[k][slice] = running[k][1];
+        }
     }
     let m = slice + 1;
-    presence_ray(
-        &q_o[..m],
-        &q_r[..m],
-        &mut scratch.suffix[..m],
-        &mut scratch.p_ga[..m],
-        &mut scratch.p_vda[..m],
-    );
+    for k in 0..M {
+        presence_ray(
+            &q_o[k][..m],
+            &q_r[k][..m],
+            &mut scratch.suffix[..m],
+            &mut scratch.p_ga[k][..m],
+            &mut scratch.p_vda[k][..m],
+        );
+    }
     let mut slice = 0;
     let mut current_bin = first_bin;
     for (e, (&cell, &bin)) in cells.iter().zip(bins).enumerate() {
         slice += (bin != current_bin) as usize;
         current_bin = bin;
-        scatter_one::<R>(
-            acc,
-            cell,
-            scratch.p_ga[slice],
-            scratch.p_vda[slice],
-            R::chord(chords, e),
-        );
+        let chord = R::chord(chords, e);
+        if M == 1 {
+            let p = [scratch.p_ga[0][slice], scratch.p_vda[0][slice]];
+            scatter_shared::<R, L>(acc, cell, p, chord);
+        } else {
+            let p: [[f64; 2]; L] =
+                std::array::from_fn(|k| [scratch.p_ga[k % M][slice], scratch.p_vda[k % M][slice]]);
+            scatter_each::<R, L>(acc, cell, &p, chord);
+        }
     }
 }
 
 /// Merges the chunk buffers per cell, in chunk order, into the sensor's
-/// per-cell probabilities.
+/// per-cell probabilities: one result per set of `values`, in order.
+fn merge_groups(
+    chunks: &[Vec<ChunkAccumulators>],
+    values: &CellValues,
+    aggregation: Aggregation,
+    view: Option<&[f32]>,
+) -> Vec<SensorCells> {
+    let n_cells = values.n_cells();
+    let mut out = Vec::with_capacity(values.n_sets());
+    for (g, group) in values.groups.iter().enumerate() {
+        let of_group: Vec<&ChunkAccumulators> = chunks.iter().map(|c| &c[g]).collect();
+        out.extend(merge(&of_group, group.width, n_cells, aggregation, view));
+    }
+    out
+}
+
+/// One group's merge, by rule.
 fn merge(
     chunks: &[&ChunkAccumulators],
+    width: usize,
     n_cells: usize,
     aggregation: Aggregation,
     view: Option<&[f32]>,
-) -> SensorCells {
+) -> Vec<SensorCells> {
     match aggregation {
-        Aggregation::Union => merge_with::<UnionRule>(chunks, n_cells, |total, _| {
-            (1.0 - total.ga, 1.0 - total.vda, 1.0)
+        Aggregation::Union => merge_with::<UnionRule>(chunks, width, n_cells, |ga, vda, _, _| {
+            (1.0 - ga, 1.0 - vda, 1.0)
         }),
-        Aggregation::Mean => merge_with::<MeanRule>(chunks, n_cells, |total, _| {
-            (total.ga / total.weight, total.vda / total.weight, 1.0)
-        }),
-        Aggregation::ChordMean => merge_with::<ChordRule>(chunks, n_cells, |total, cell| {
-            let f = view.map_or(1.0, |v| v[cell]);
-            let fraction = f64::from(f);
-            let mean_ga = total.ga / total.weight;
-            let mean_vda = total.vda / total.weight;
-            (
-                fraction * mean_ga + (1.0 - fraction),
-                fraction * mean_vda,
-                f,
-            )
-        }),
+        Aggregation::Mean => {
+            merge_with::<MeanRule>(chunks, width, n_cells, |ga, vda, weight, _| {
+                (ga / weight, vda / weight, 1.0)
+            })
+        }
+        Aggregation::ChordMean => {
+            merge_with::<ChordRule>(chunks, width, n_cells, |ga, vda, weight, cell| {
+                let f = view.map_or(1.0, |v| v[cell]);
+                let fraction = f64::from(f);
+                let mean_ga = ga / weight;
+                let mean_vda = vda / weight;
+                (
+                    fraction * mean_ga + (1.0 - fraction),
+                    fraction * mean_vda,
+                    f,
+                )
+            })
+        }
     }
 }
 
-/// The per-cell merge: sums the chunks' accumulators in chunk order, then
-/// `finish(total, cell)` gives a crossed cell's `(p_ga, p_vda, view)`; a
-/// cell no ray crosses, or one with no volume in view, keeps the neutral
-/// values and is not seen.
+/// One block of a set's merged output.
+struct SetBlock<'a> {
+    p_ga: &'a mut [f64],
+    p_vda: &'a mut [f64],
+}
+
+/// The per-cell merge of one group of `width` sets: sums the chunks'
+/// accumulators in chunk order, then `finish(ga, vda, weight, cell)` gives
+/// a crossed cell's `(p_ga, p_vda, view)` per set; a cell no ray crosses,
+/// or one with no volume in view, keeps the neutral values and is not
+/// seen. The weight and the view fraction are the same for every set, so
+/// the sets' `seen` and `view` are one computation.
 fn merge_with<R: Rule>(
     chunks: &[&ChunkAccumulators],
+    width: usize,
     n_cells: usize,
-    finish: impl Fn(&Accumulator, usize) -> (f64, f64, f32) + Sync,
-) -> SensorCells {
-    let mut p_ga = vec![1.0; n_cells];
-    let mut p_vda = vec![0.0; n_cells];
+    finish: impl Fn(f64, f64, f64, usize) -> (f64, f64, f32) + Sync,
+) -> Vec<SensorCells> {
+    let mut p_ga = vec![vec![1.0; n_cells]; width];
+    let mut p_vda = vec![vec![0.0; n_cells]; width];
     let mut seen = vec![false; n_cells];
     let mut view = vec![0.0f32; n_cells];
-    p_ga.par_chunks_mut(MERGE_BLOCK)
-        .zip(p_vda.par_chunks_mut(MERGE_BLOCK))
-        .zip(seen.par_chunks_mut(MERGE_BLOCK))
-        .zip(view.par_chunks_mut(MERGE_BLOCK))
-        .enumerate()
-        .for_each(|(block, (((ga_out, vda_out), seen_out), view_out))| {
-            let block_start = block * MERGE_BLOCK;
-            for (offset, (((ga, vda), seen), view)) in ga_out
-                .iter_mut()
-                .zip(vda_out)
-                .zip(seen_out)
-                .zip(view_out)
-                .enumerate()
-            {
-                let cell = block_start + offset;
-                let mut total = Accumulator {
-                    ga: R::NEUTRAL,
-                    vda: R::NEUTRAL,
-                    weight: 0.0,
-                };
-                for chunk in chunks {
-                    if let Some(a) = cell
-                        .checked_sub(chunk.first_cell)
-                        .and_then(|i| chunk.cells.get(i))
-                    {
-                        R::merge(&mut total, a);
+    {
+        let mut ga_blocks: Vec<_> = p_ga.iter_mut().map(|v| v.chunks_mut(MERGE_BLOCK)).collect();
+        let mut vda_blocks: Vec<_> = p_vda
+            .iter_mut()
+            .map(|v| v.chunks_mut(MERGE_BLOCK))
+            .collect();
+        let blocks: Vec<(Vec<SetBlock>, &mut [bool], &mut [f32])> = seen
+            .chunks_mut(MERGE_BLOCK)
+            .zip(view.chunks_mut(MERGE_BLOCK))
+            .map(|(seen, view)| {
+                let sets = ga_blocks
+                    .iter_mut()
+                    .zip(vda_blocks.iter_mut())
+                    .filter_map(|(ga, vda)| {
+                        Some(SetBlock {
+                            p_ga: ga.next()?,
+                            p_vda: vda.next()?,
+                        })
+                    })
+                    .collect();
+                (sets, seen, view)
+            })
+            .collect();
+        blocks
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(block, (mut sets, seen_out, view_out))| {
+                let block_start = block * MERGE_BLOCK;
+                let mut totals = vec![[R::NEUTRAL; 2]; width];
+                for (offset, (seen, view)) in seen_out.iter_mut().zip(view_out).enumerate() {
+                    let cell = block_start + offset;
+                    totals.fill([R::NEUTRAL; 2]);
+                    let mut weight = 0.0;
+                    for chunk in chunks {
+                        if let Some(a) = chunk.of(cell) {
+                            weight += a[0];
+                            for (k, total) in totals.iter_mut().enumerate() {
+                                total[0] = R::merge(total[0], a[1 + 2 * k]);
+                                total[1] = R::merge(total[1], a[2 + 2 * k]);
+                            }
+                        }
+                    }
+                    if weight > 0.0 {
+                        for (set, total) in sets.iter_mut().zip(&totals) {
+                            let (g, v, f) = finish(total[0], total[1], weight, cell);
+                            if f > 0.0 {
+                                *seen = true;
+                                *view = f;
+                                set.p_ga[offset] = g;
+                                set.p_vda[offset] = v;
+                            }
+                        }
                     }
                 }
-                if total.weight > 0.0 {
-                    let (g, v, f) = finish(&total, cell);
-                    if f > 0.0 {
-                        *seen = true;
-                        *ga = g;
-                        *vda = v;
-                        *view = f;
-                    }
-                }
-            }
-        });
-    SensorCells {
-        p_ga,
-        p_vda,
-        seen,
-        view,
+            });
     }
+    // The last set takes the shared vectors, the others copies.
+    let last = width.saturating_sub(1);
+    p_ga.into_iter()
+        .zip(p_vda)
+        .enumerate()
+        .map(|(k, (p_ga, p_vda))| {
+            let (seen, view) = match k == last {
+                true => (std::mem::take(&mut seen), std::mem::take(&mut view)),
+                false => (seen.clone(), view.clone()),
+            };
+            SensorCells {
+                p_ga,
+                p_vda,
+                seen,
+                view,
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -13,7 +13,9 @@ use crate::ir::{ConditionObjective, ModelInfo, Objective, Scenario, Sensor, Vec3
 use crate::lower::incidence::RangeAndSlices;
 use crate::lower::{Grid, Incidence, Priors, SensorPose, Weighting, attitude};
 use crate::polytope::{Polytope, RowOrigin};
-use crate::prob::cells::{Aggregation, SensorCells, attenuations, complements, sensor_cells};
+use crate::prob::cells::{
+    Aggregation, CellValues, SensorCells, attenuations, complements, sensor_cells,
+};
 use crate::prob::cost::{
     CellFields, CostTerms, Coverage, Quadrature, VolumeWeights, fuse_and_cost,
 };
@@ -78,12 +80,14 @@ pub trait Lowering: Send + Sync {
         grid: &Grid,
         sensor: &Sensor,
         pose: &SensorPose,
-        values: &[&[[f64; 2]]],
+        values: &CellValues,
         aggregation: Aggregation,
     ) -> Result<Vec<SensorCells>, String> {
-        values
-            .iter()
-            .map(|v| self.sensor_cells(grid, sensor, pose, v, aggregation))
+        (0..values.n_sets())
+            .map(|k| {
+                let set = values.set(k).ok_or("no such set of cell values")?;
+                self.sensor_cells(grid, sensor, pose, &set, aggregation)
+            })
             .collect()
     }
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64;
@@ -243,13 +247,11 @@ struct CachedSensor {
 }
 
 /// What one operating condition (or the scenario itself, without
-/// conditions) brings to the evaluation: its priors, the values the pass
-/// gathers from them, and its safety check.
+/// conditions) brings to the evaluation: its priors and its safety check.
 struct ConditionState {
     name: String,
     weight: f64,
     priors: Priors,
-    values: Vec<[f64; 2]>,
     safety: Option<crate::prob::standards::Safety>,
 }
 
@@ -286,10 +288,12 @@ pub struct Evaluator {
     scenario: Scenario,
     grid: Grid,
     /// Per operating condition (the scenario itself without conditions):
-    /// its priors and what the hot loop gathers per cell from them,
-    /// `[1 - P_O(C), 1 - P_R(C)]` under the paper's model, `[mu_O(C),
-    /// mu_R(C)]` under the consistent one.
+    /// its priors and safety check.
     states: Vec<ConditionState>,
+    /// What the hot loop gathers per cell from each condition's priors,
+    /// `[1 - P_O(C), 1 - P_R(C)]` under the paper's model, `[mu_O(C),
+    /// mu_R(C)]` under the consistent one; the conditions side by side.
+    values: CellValues<'static>,
     aggregation: Aggregation,
     quadrature: Quadrature,
     polytope: Polytope,
@@ -356,6 +360,7 @@ impl Evaluator {
             });
         }
         let mut states = Vec::with_capacity(plain.len());
+        let mut sets = Vec::with_capacity(plain.len());
         for (name, weight, plain) in plain {
             let priors = lowering.priors(&plain, &grid, progress);
             let covers = |v: &Vec<f64>| v.len() == n_cells;
@@ -375,14 +380,19 @@ impl Evaluator {
             } else {
                 complements(&priors.p_obstacle, &priors.p_robot)
             };
+            sets.push(values);
             states.push(ConditionState {
                 name,
                 weight,
                 safety: crate::prob::standards::Safety::new(&plain, &grid, &priors),
                 priors,
-                values,
             });
         }
+        let values = {
+            let refs: Vec<&[[f64; 2]]> = sets.iter().map(Vec::as_slice).collect();
+            CellValues::interleave(&refs).map_err(|message| EvalError::Scenario { message })?
+        };
+        drop(sets);
         Ok(Evaluator {
             polytope: Polytope::from_scenario(scenario),
             params_used: scenario.sensors.iter().map(Sensor::params_used).collect(),
@@ -394,6 +404,7 @@ impl Evaluator {
             scenario: scenario.clone(),
             grid,
             states,
+            values,
             aggregation,
             quadrature,
             lowering,
@@ -602,7 +613,6 @@ impl Evaluator {
         // image rows) and keeps both cores busy, so passing several sensors
         // at once would only multiply the accumulators in memory (80 MB
         // per sensor on the paper's grid) without any gain in speed.
-        let values: Vec<&[[f64; 2]]> = self.states.iter().map(|c| c.values.as_slice()).collect();
         let fresh = missing
             .iter()
             .map(|&i| {
@@ -613,7 +623,7 @@ impl Evaluator {
                         &self.grid,
                         &sensors[i],
                         &poses[i - usize::from(skip.is_some_and(|k| i > k))],
-                        &values,
+                        &self.values,
                         self.aggregation,
                     )
                     .map_err(|message| EvalError::Scenario {

@@ -5,7 +5,7 @@
 use crate::ir::{Objective, Scenario, Sensor, Vec3};
 use crate::lower::incidence::{PixelLowering, RangeAndSlices};
 use crate::lower::{Grid, Incidence, Priors, SensorPose};
-use crate::prob::cells::{Aggregation, SensorCells, sensor_cells_lowered_multi};
+use crate::prob::cells::{Aggregation, CellValues, SensorCells, sensor_cells_lowered_multi};
 use crate::prob::engine::Lowering;
 
 /// The real stage 3.
@@ -38,7 +38,7 @@ impl Lowering for StageThree {
         values: &[[f64; 2]],
         aggregation: Aggregation,
     ) -> Result<SensorCells, String> {
-        self.sensor_cells_multi(grid, sensor, pose, &[values], aggregation)?
+        self.sensor_cells_multi(grid, sensor, pose, &CellValues::single(values), aggregation)?
             .pop()
             .ok_or_else(|| "no condition".to_string())
     }
@@ -48,7 +48,7 @@ impl Lowering for StageThree {
         grid: &Grid,
         sensor: &Sensor,
         pose: &SensorPose,
-        values: &[&[[f64; 2]]],
+        values: &CellValues,
         aggregation: Aggregation,
     ) -> Result<Vec<SensorCells>, String> {
         // One walk of the rays for every condition (cells.rs).
