@@ -297,6 +297,36 @@ fn conditions_in_the_language_and_their_diagnostics() {
             "cell::syntax::unexpected",
             "",
         ),
+        (
+            "condition a {\n    robot armm { sample halton 10 }\n}\n",
+            "cell::check::unknown_name",
+            "did you mean `arm`?",
+        ),
+        (
+            "condition a {\n    robot arm { }\n}\n",
+            "cell::check::missing_field",
+            "sample halton 300",
+        ),
+        (
+            "condition a {\n    robot arm { sample halton 10 }\n    robot arm { sample halton 20 }\n}\n",
+            "cell::check::duplicate_field",
+            "one `robot` block",
+        ),
+        (
+            "condition a {\n    robot arm { sample halton 10; sample halton 20 }\n}\n",
+            "cell::check::duplicate_field",
+            "",
+        ),
+        (
+            "condition a {\n    robot arm { sample grid 3 x 3 }\n}\n",
+            "cell::check::sample_mismatch",
+            "",
+        ),
+        (
+            "condition a {\n    robot arm { links { 1: capsule radius 3 cm } }\n}\n",
+            "cell::syntax::unexpected",
+            "`sample`, `task`",
+        ),
     ] {
         let checked = check(tail);
         let found = checked
@@ -310,4 +340,55 @@ fn conditions_in_the_language_and_their_diagnostics() {
             found.help
         );
     }
+}
+
+#[test]
+fn a_condition_changes_what_a_robot_does_and_nothing_else() {
+    let base = std::fs::read_to_string(STATIONS).unwrap();
+    let start = base.find("condition morning").unwrap();
+    let head = &base[..start];
+    let scenario = |tail: &str| {
+        check_source("t.cell", &format!("{head}{tail}"))
+            .into_scenario()
+            .unwrap_or_else(|e| panic!("{tail}: {e:#?}"))
+            .with_cell_size(0.1)
+    };
+    let evaluate = |s: &Scenario| {
+        Evaluator::new(s, false)
+            .unwrap()
+            .evaluate(&s.start())
+            .unwrap()
+    };
+    // The robot's own sampling given again: the same J, bit for bit.
+    let plain = evaluate(&scenario(
+        "condition a {\n    operators left\n}\ncondition b {\n    operators right\n}\n",
+    ));
+    let same = evaluate(&scenario(
+        "condition a {\n    operators left\n}\ncondition b {\n    operators right\n    robot arm { sample halton 600 }\n}\n",
+    ));
+    assert_eq!(plain.j.to_bits(), same.j.to_bits());
+    // Another sampling in one condition: that condition's robot, priors
+    // and J change; the other condition's do not.
+    let other = scenario(
+        "condition a {\n    operators left\n}\ncondition b {\n    operators right\n    robot arm { sample grid 4 x 2 x 2 }\n}\n",
+    );
+    assert_eq!(
+        other.conditions[1].robots[0].sampling,
+        cellc::ir::Sampling::Grid {
+            counts: vec![4, 2, 2]
+        }
+    );
+    assert_eq!(
+        other.conditions[0].robots[0].sampling,
+        other.robots[0].sampling
+    );
+    let moved = evaluate(&other);
+    assert_eq!(
+        moved.conditions[0].j.to_bits(),
+        plain.conditions[0].j.to_bits()
+    );
+    assert_ne!(
+        moved.conditions[1].j.to_bits(),
+        plain.conditions[1].j.to_bits()
+    );
 }

@@ -429,6 +429,7 @@ impl Checker {
                 None => robots_ok = false,
             }
         }
+        let robot_items = robots;
         // A robot with errors is not silently left out.
         let robots = if robots_ok { ir_robots } else { Vec::new() };
         let cell_m = workcell.as_ref().map_or(0.03, |w: &ir::Workcell| w.cell_m);
@@ -444,7 +445,13 @@ impl Checker {
             .filter_map(|c| self.constraint(c))
             .collect();
         let solver = self.solver(&solvers);
-        let conditions = self.conditions(&condition_items, &occupancies, &occupancy, &robots);
+        let conditions = self.conditions(
+            &condition_items,
+            &occupancies,
+            &occupancy,
+            &robot_items,
+            &robots,
+        );
         if conditions.is_empty()
             && condition_items.is_empty()
             && !objective.conditions.is_mean()

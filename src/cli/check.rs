@@ -120,7 +120,37 @@ pub fn summary_text(path: &str, checked: &Checked) -> String {
     text
 }
 
-/// The operating conditions, a line each: weight and operators.
+/// What a robot does, in words: its sampling and its task.
+fn motion_text(robot: &crate::ir::Robot) -> String {
+    let sampled = match &robot.sampling {
+        crate::ir::Sampling::Grid { counts } => Some(format!(
+            "a grid of {} configurations",
+            counts.iter().product::<usize>()
+        )),
+        crate::ir::Sampling::Halton { n } => Some(format!("{n} Halton configurations")),
+        crate::ir::Sampling::List { configs } if configs.is_empty() => None,
+        crate::ir::Sampling::List { configs } => {
+            Some(plural(configs.len(), "listed configuration"))
+        }
+    };
+    let task = robot.task.as_ref().map(|t| {
+        format!(
+            "the task `{}` ({}, {:.0} % of the time)",
+            t.path,
+            plural(t.configs.len(), "configuration"),
+            100.0 * t.share
+        )
+    });
+    match (sampled, task) {
+        (Some(s), Some(t)) => format!("{s} and {t}"),
+        (Some(s), None) => s,
+        (None, Some(t)) => t,
+        (None, None) => "no configuration".to_string(),
+    }
+}
+
+/// The operating conditions, a line each: weight and operators, and the
+/// robots whose motion they change.
 fn conditions_text(s: &crate::ir::Scenario) -> String {
     if s.conditions.is_empty() {
         return String::new();
@@ -147,6 +177,12 @@ fn conditions_text(s: &crate::ir::Scenario) -> String {
                 operators.join(", ")
             }
         );
+        // The robots whose motion the condition changes.
+        for (robot, base) in c.robots.iter().zip(&s.robots) {
+            if robot.sampling != base.sampling || robot.task != base.task {
+                text += &format!("      robot `{}`: {}\n", robot.name, motion_text(robot));
+            }
+        }
     }
     text
 }

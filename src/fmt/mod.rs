@@ -84,6 +84,7 @@ const BLOCK_RULES: &[Rule] = &[
     Rule::objective,
     Rule::solver,
     Rule::condition,
+    Rule::cond_robot,
 ];
 
 /// Children of a block rule that come before its `{` (names, kinds).

@@ -124,7 +124,8 @@ pub enum Item {
     Condition(Condition),
 }
 
-/// `condition NAME { weight W; operators A, B }`: an operating condition.
+/// `condition NAME { weight W; operators A, B; robot R { ... } }`: an
+/// operating condition.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Condition {
     pub name: Spanned<String>,
@@ -137,6 +138,13 @@ pub enum ConditionStmt {
     Weight(Quantity, Span),
     /// The occupancy sources present (none for `operators none`).
     Operators(Vec<Spanned<String>>, Span),
+    /// `robot NAME { sample ...; task ... }`: what the robot does in this
+    /// condition (`Sample` and `Task` statements only).
+    Robot {
+        name: Spanned<String>,
+        stmts: Vec<RobotStmt>,
+        span: Span,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]

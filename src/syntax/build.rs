@@ -413,6 +413,19 @@ impl Builder {
                     Rule::cond_weight => {
                         ConditionStmt::Weight(self.quantity(next(&mut s.into_inner())), s_span)
                     }
+                    Rule::cond_robot => {
+                        let mut parts = s.into_inner();
+                        let name = self.text(&next(&mut parts));
+                        let stmts = parts
+                            .filter_map(|p| self.good(p, Rule::cond_robot_stmt_entry, s_span))
+                            .map(|p| self.robot_stmt(p))
+                            .collect();
+                        ConditionStmt::Robot {
+                            name,
+                            stmts,
+                            span: s_span,
+                        }
+                    }
                     _ => ConditionStmt::Operators(
                         s.into_inner()
                             .filter(|p| p.as_rule() == Rule::ident)

@@ -86,7 +86,7 @@ impl Builder {
         ok
     }
 
-    fn robot_stmt(&self, pair: P) -> RobotStmt {
+    pub(super) fn robot_stmt(&self, pair: P) -> RobotStmt {
         let span = self.span(&pair);
         let rule = pair.as_rule();
         let mut parts = pair.into_inner();
