@@ -392,3 +392,73 @@ fn a_condition_changes_what_a_robot_does_and_nothing_else() {
         plain.conditions[1].j.to_bits()
     );
 }
+
+/// `cellc solve` with conditions: the price of robustness, each condition
+/// fitted alone, in the JSON result and the table.
+#[test]
+fn the_solve_shows_the_price_of_robustness() {
+    let run = |extra: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_cellc"))
+            .args(["solve", STATIONS, "--cell-size", "10cm"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let dir = std::env::temp_dir().join(format!("cellc-price-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let result = dir.join("result.json");
+    let json: serde_json::Value =
+        serde_json::from_str(&run(&["--json", "--out", result.to_str().unwrap()])).unwrap();
+    let price = &json["price_of_robustness"];
+    assert_eq!(price["complete"], true);
+    assert_eq!(price["objective"], "worst");
+    let rows = price["placements"].as_array().unwrap();
+    assert_eq!(rows.len(), 3);
+    let x = |r: &serde_json::Value| r["at"][0]["value"].as_f64().unwrap();
+    let jc = |r: &serde_json::Value, c: usize| r["j_conditions"][c].as_f64().unwrap();
+    let robust = &rows[0];
+    assert!(robust["fitted_to"].is_null());
+    assert_eq!(robust["j"].as_f64(), json["J_star"].as_f64());
+    assert_eq!(x(robust), json["s_star"]["x_cam"].as_f64().unwrap());
+    // Each condition alone goes to an end of the rail; the robust
+    // placement is in the middle.
+    assert_eq!(rows[1]["fitted_to"], "morning");
+    assert_eq!(rows[2]["fitted_to"], "afternoon");
+    assert!((1.2..=1.8).contains(&x(robust)), "{}", x(robust));
+    assert!(x(&rows[1]) > 2.5 && x(&rows[2]) < 0.5);
+    for (c, own) in [(0, &rows[1]), (1, &rows[2])] {
+        // A condition's own optimum is better for it than the robust s*,
+        // and worse for the other condition.
+        assert!(jc(own, c) < jc(robust, c));
+        assert!(jc(own, 1 - c) > jc(robust, 1 - c));
+        // The robust s* is the best of the three under the objective.
+        assert!(robust["j"].as_f64().unwrap() < own["j"].as_f64().unwrap());
+    }
+    let table = run(&[]);
+    assert!(table.contains("price of robustness"), "{table}");
+    assert!(table.contains("fitted to afternoon"), "{table}");
+    // The report shows the conditions and the price from the result.
+    let page = dir.join("report.html");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cellc"))
+        .args(["report", STATIONS, "--cell-size", "10cm", "--result"])
+        .arg(&result)
+        .arg("--out")
+        .arg(&page)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("<table id=\"conditions\">"));
+    assert!(html.contains("<table id=\"price\">"));
+    assert!(html.contains("fitted to afternoon") && html.contains("(binds)"));
+    std::fs::remove_dir_all(&dir).ok();
+    // `--no-price` skips the extra searches.
+    let json: serde_json::Value = serde_json::from_str(&run(&["--json", "--no-price"])).unwrap();
+    assert!(json.get("price_of_robustness").is_none());
+}

@@ -42,9 +42,13 @@ pub fn run(args: Args) -> ExitCode {
 fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
     let mut s = scenario.start();
     let mut search = None;
+    let mut price = None;
     if let Some(path) = &args.result {
         let result = placement_from_result(scenario, path, &args.scenario.at, &mut s)?;
         search = SearchHistory::from_result(&result);
+        price = result
+            .get("price_of_robustness")
+            .and_then(|p| serde_json::from_value(p.clone()).ok());
     }
     let started = std::time::Instant::now();
     let evaluator = crate::cli::common::evaluator(scenario, true)?;
@@ -78,7 +82,7 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<(), String> {
         views: &views,
         weights: &weights,
     };
-    let data = report_data(scenario, &levels, &s, evaluation, &fields, search)?;
+    let data = report_data(scenario, &levels, &s, evaluation, &fields, search, price)?;
     let count = |e: &crate::prob::Evaluator| e.stats().evaluations;
     eprintln!(
         "{}: report ready in {:.1} s ({} evaluations at the scenario's resolution{})",

@@ -16,6 +16,7 @@ use crate::check::{AtRole, Overrides};
 use crate::cli::common::{ProgressLine, ScenarioArgs};
 use crate::ir::{ConstraintKind, Scenario};
 use crate::prob::{Evaluation, Evaluator};
+use crate::report::price::{Placement, PriceOfRobustness};
 use crate::report::robust::resolution;
 use crate::solve::{
     Checkpoint, ContextEntry, Global, Objective, Observer, Options, Polling, Problem, Progress,
@@ -109,6 +110,11 @@ pub struct Args {
     /// Poll opportunistically, in chunks of BATCH points.
     #[arg(long, value_name = "BATCH", value_parser = clap::value_parser!(u64).range(1..))]
     pub opportunistic: Option<u64>,
+    /// With operating conditions, do not fit the placement to each
+    /// condition alone after the search (the price of robustness table:
+    /// one more search per condition).
+    #[arg(long)]
+    pub no_price: bool,
 }
 
 impl Args {
@@ -272,6 +278,8 @@ struct Status {
     cache_hits: usize,
     best: Option<f64>,
     mesh: Option<f64>,
+    /// Which search this is, when not the main one (`fitted to ... alone: `).
+    prefix: String,
 }
 
 impl Status {
@@ -293,7 +301,7 @@ impl Status {
     }
 
     fn show(&mut self) {
-        let message = self.message();
+        let message = format!("{}{}", self.prefix, self.message());
         self.line.update(message);
     }
 }
@@ -306,6 +314,124 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
     let plan = plan(args, &scenario, &problem)?;
     let stop = Arc::new(AtomicBool::new(false));
     install_ctrlc(stop.clone());
+    let Searched {
+        result,
+        evaluator,
+        checkpoint_path,
+        write_error,
+    } = search(args, &scenario, &problem, &plan, &stop, None)?;
+    for warning in &result.warnings {
+        eprintln!("warning: {warning}");
+    }
+    if let Some(message) = &write_error {
+        eprintln!("warning: {message}");
+    }
+    let evaluation = evaluator
+        .evaluate(&result.best_point)
+        .map_err(|e| format!("evaluating the best point: {e}"))?;
+    crate::cli::common::show_diagnostics(
+        &args.scenario.file,
+        &crate::prob::advice::evaluation_warnings(&scenario, &evaluation),
+    );
+    let seconds = clock.elapsed().as_secs_f64();
+    if result.best_level + 1 < result.level_evaluations.len() {
+        eprintln!(
+            "warning: the search stopped before it reached the scenario's resolution; s* is the coarse search's best point (J* is evaluated at the scenario's resolution)"
+        );
+    }
+    // The price of robustness: one more search per condition, alone.
+    let price = match (
+        scenario.conditions.len() >= 2 && !args.no_price,
+        result.stop_reason,
+    ) {
+        (true, StopReason::Interrupted) => {
+            eprintln!("the price of robustness is not computed: the search was interrupted");
+            None
+        }
+        (true, _) => Some(price_of_robustness(
+            args,
+            &scenario,
+            &evaluator,
+            &result.best_point,
+            &evaluation,
+            &stop,
+        )?),
+        (false, _) => None,
+    };
+    let mut document = result_json(
+        &scenario,
+        &problem,
+        &result,
+        &evaluation,
+        plan.coarse.as_ref(),
+        plan.refine.map(|r| r.switch_mesh),
+        seconds,
+    );
+    if let (Some(price), Some(map)) = (&price, document.as_object_mut()) {
+        map.insert(
+            "price_of_robustness".into(),
+            serde_json::to_value(price).unwrap_or(Value::Null),
+        );
+    }
+    if let Some(path) = &args.out {
+        let text = serde_json::to_string_pretty(&document).unwrap_or_default();
+        std::fs::write(path, text + "\n")
+            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    }
+    let output = if args.json {
+        serde_json::to_string_pretty(&document).unwrap_or_default() + "\n"
+    } else {
+        let mut table = result_table(
+            &scenario,
+            &result,
+            &evaluation,
+            plan.coarse.as_ref(),
+            seconds,
+        );
+        if let Some(price) = &price {
+            table.push('\n');
+            for line in price.text().lines() {
+                table.push_str("  ");
+                table.push_str(line);
+                table.push('\n');
+            }
+        }
+        table
+    };
+    // A closed pipe (`cellc solve f | head`) is not an error of ours.
+    let _ = std::io::stdout().write_all(output.as_bytes());
+    if result.stop_reason == StopReason::Interrupted {
+        if let Some(path) = &checkpoint_path {
+            eprintln!(
+                "interrupted: the checkpoint {} is kept; --resume it to go on",
+                path.display()
+            );
+        }
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One search as the flags ask, and the evaluator at the scenario's
+/// resolution. `label` names a search other than the main one (a
+/// condition fitted alone): its progress says so, and it neither resumes
+/// nor writes checkpoints.
+struct Searched {
+    result: SolveResult,
+    evaluator: Evaluator,
+    /// Where checkpoints went, and why one could not be written.
+    checkpoint_path: Option<PathBuf>,
+    write_error: Option<String>,
+}
+
+fn search(
+    args: &Args,
+    scenario: &Scenario,
+    problem: &Problem,
+    plan: &Plan,
+    stop: &Arc<AtomicBool>,
+    label: Option<&str>,
+) -> Result<Searched, String> {
     let options = Options {
         mesh_tolerance: scenario.solver.mesh_tolerance,
         max_evaluations: scenario.solver.max_evaluations,
@@ -323,7 +449,7 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         project_start: args.project_start,
         stop: Some(stop.clone()),
         context: {
-            let mut context = scenario_context(&scenario);
+            let mut context = scenario_context(scenario);
             if let Some(coarse) = &plan.coarse {
                 context.push(ContextEntry::new("coarse resolution", resolution(coarse)));
             }
@@ -332,20 +458,22 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         ..Options::default()
     };
     // A checkpoint of another run is refused before the priors are computed.
-    let checkpoint = match &args.resume {
+    // A condition fitted alone neither resumes nor checkpoints.
+    let resume = args.resume.as_ref().filter(|_| label.is_none());
+    let checkpoint = match resume {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| format!("reading {}: {e}", path.display()))?;
             let checkpoint =
                 Checkpoint::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
             checkpoint
-                .check_resumable(&problem, &options)
-                .map_err(|e| describe_error(&scenario, &e))?;
+                .check_resumable(problem, &options)
+                .map_err(|e| describe_error(scenario, &e))?;
             Some((path, checkpoint))
         }
         None => None,
     };
-    let evaluator = crate::cli::common::evaluator(&scenario, true)?;
+    let evaluator = crate::cli::common::evaluator(scenario, true)?;
     let status = Mutex::new(Status {
         line: ProgressLine::new(),
         iteration: 0,
@@ -353,6 +481,7 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         cache_hits: 0,
         best: None,
         mesh: None,
+        prefix: label.map_or(String::new(), |l| format!("{l}: ")),
     });
     let cost = Cost {
         evaluator: &evaluator,
@@ -368,7 +497,10 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
     });
     let mut observer = Reporter {
         status: &status,
-        checkpoint_path: args.checkpoint.clone().or(args.resume.clone()),
+        checkpoint_path: match label {
+            None => args.checkpoint.clone().or(args.resume.clone()),
+            Some(_) => None,
+        },
         write_error: None,
     };
     if let Some((path, checkpoint)) = &checkpoint {
@@ -382,7 +514,7 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
     let checkpoint = checkpoint.as_ref().map(|(_, c)| c);
     let outcome = match (&coarse_cost, checkpoint) {
         (Some(coarse), checkpoint) => crate::solve::solve_coarse_to_fine(
-            &problem,
+            problem,
             coarse,
             &cost,
             &options,
@@ -390,9 +522,9 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
             checkpoint,
         ),
         (None, Some(checkpoint)) => {
-            crate::solve::resume(&problem, &cost, &options, &mut observer, checkpoint)
+            crate::solve::resume(problem, &cost, &options, &mut observer, checkpoint)
         }
-        (None, None) => crate::solve::solve(&problem, &cost, &options, &mut observer),
+        (None, None) => crate::solve::solve(problem, &cost, &options, &mut observer),
     };
     if let Ok(mut status) = status.lock() {
         if status.line.is_plain()
@@ -404,67 +536,66 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
                 StopReason::EvaluationBudget => "stopped (evaluation budget spent)",
                 StopReason::MeshBelowTolerance => "finished",
             };
-            status.line.say(&format!("search {verb} at {message}"));
+            let line = format!("{}search {verb} at {message}", status.prefix);
+            status.line.say(&line);
         }
         status.line.finish();
     }
-    let result = outcome.map_err(|e| describe_error(&scenario, &e))?;
-    for warning in &result.warnings {
-        eprintln!("warning: {warning}");
-    }
-    if let Some(message) = &observer.write_error {
-        eprintln!("warning: {message}");
-    }
-    let evaluation = evaluator
-        .evaluate(&result.best_point)
-        .map_err(|e| format!("evaluating the best point: {e}"))?;
-    crate::cli::common::show_diagnostics(
-        &args.scenario.file,
-        &crate::prob::advice::evaluation_warnings(&scenario, &evaluation),
-    );
-    let seconds = clock.elapsed().as_secs_f64();
-    if result.best_level + 1 < result.level_evaluations.len() {
-        eprintln!(
-            "warning: the search stopped before it reached the scenario's resolution; s* is the coarse search's best point (J* is evaluated at the scenario's resolution)"
-        );
-    }
-    let document = result_json(
-        &scenario,
-        &problem,
-        &result,
-        &evaluation,
-        plan.coarse.as_ref(),
-        plan.refine.map(|r| r.switch_mesh),
-        seconds,
-    );
-    if let Some(path) = &args.out {
-        let text = serde_json::to_string_pretty(&document).unwrap_or_default();
-        std::fs::write(path, text + "\n")
-            .map_err(|e| format!("writing {}: {e}", path.display()))?;
-    }
-    let output = if args.json {
-        serde_json::to_string_pretty(&document).unwrap_or_default() + "\n"
-    } else {
-        result_table(
-            &scenario,
-            &result,
-            &evaluation,
-            plan.coarse.as_ref(),
-            seconds,
-        )
-    };
-    // A closed pipe (`cellc solve f | head`) is not an error of ours.
-    let _ = std::io::stdout().write_all(output.as_bytes());
-    if result.stop_reason == StopReason::Interrupted {
-        if let Some(path) = &observer.checkpoint_path {
-            eprintln!(
-                "interrupted: the checkpoint {} is kept; --resume it to go on",
-                path.display()
-            );
+    let result = outcome.map_err(|e| describe_error(scenario, &e))?;
+    Ok(Searched {
+        result,
+        evaluator,
+        checkpoint_path: observer.checkpoint_path,
+        write_error: observer.write_error,
+    })
+}
+
+/// The price of robustness (`report::price`): each condition fitted alone
+/// by the same search as the main one (the same flags, the scenario's
+/// start), and every condition's J at each of those placements and at the
+/// robust s*. A Ctrl-C keeps the rows found so far.
+fn price_of_robustness(
+    args: &Args,
+    scenario: &Scenario,
+    evaluator: &Evaluator,
+    s_star: &[f64],
+    robust: &Evaluation,
+    stop: &Arc<AtomicBool>,
+) -> Result<PriceOfRobustness, String> {
+    let clock = Instant::now();
+    let mut price = PriceOfRobustness::new(scenario, s_star, robust);
+    for (c, condition) in scenario.conditions.iter().enumerate() {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(price);
         }
-        return Ok(ExitCode::from(130));
+        let Some(alone) = scenario.condition(c) else {
+            continue;
+        };
+        let problem = Problem::from_scenario(&alone);
+        let plan = plan(args, &alone, &problem)?;
+        let label = format!("fitted to `{}` alone", condition.name);
+        let searched = search(args, &alone, &problem, &plan, stop, Some(&label))?;
+        if searched.result.stop_reason == StopReason::Interrupted {
+            return Ok(price);
+        }
+        let s = &searched.result.best_point;
+        let evaluation = evaluator
+            .evaluate(s)
+            .map_err(|e| format!("evaluating the optimum of `{}`: {e}", condition.name))?;
+        price.placements.push(Placement::new(
+            scenario,
+            Some(condition.name.clone()),
+            s,
+            &evaluation,
+        ));
     }
-    Ok(ExitCode::SUCCESS)
+    price.complete = true;
+    eprintln!(
+        "price of robustness: {} conditions fitted alone in {:.1} s",
+        scenario.conditions.len(),
+        clock.elapsed().as_secs_f64()
+    );
+    Ok(price)
 }
 
 /// The search beyond the scenario's solver settings: the local searches, the
@@ -719,7 +850,7 @@ impl Observer for Reporter<'_> {
             status.mesh = Some(e.mesh_size);
             if first {
                 // The first line comes at once, whatever the rate.
-                let message = status.message();
+                let message = format!("{}{}", status.prefix, status.message());
                 status.line.say(&message);
             } else {
                 status.show();

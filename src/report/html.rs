@@ -83,6 +83,7 @@ pub fn report_html(
     );
     out += &mounting_table(data);
     out += &quality_tables(data);
+    out += &conditions_section(data);
     out += &super::figures::coverage_maps(data, fields);
     out += &robustness_section(data);
     out += &safety_table(data);
@@ -331,6 +332,66 @@ fn quality_tables(data: &ReportData) -> String {
         );
     }
     out + "</table>\n"
+}
+
+/// With operating conditions: each condition's J at the placement and its
+/// share in J, and the price of robustness when the result holds it.
+fn conditions_section(data: &ReportData) -> String {
+    let conditions = &data.evaluation.conditions;
+    if conditions.is_empty() {
+        return String::new();
+    }
+    let total: f64 = conditions.iter().map(|c| c.weight).sum();
+    let mut out = String::from(
+        "<h2>Operating conditions</h2>\n<p>Each condition's J at this placement, its share of the time, and its share in the J above (the objective's combination of them). The coverage maps and the viewer show the first condition's operators.</p>\n<table id=\"conditions\">\n<tr><th>condition</th><th>share of the time</th><th>J</th><th>clear</th><th>share in J</th></tr>\n",
+    );
+    for c in conditions {
+        let binds = if c.share == 1.0 && conditions.len() > 1 {
+            " (binds)"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            out,
+            "<tr><td>{}</td><td>{:.1} %</td><td>{:.6e}</td><td>{:.1} %</td><td>{:.1} %{binds}</td></tr>",
+            escape(&c.name),
+            100.0 * c.weight / total,
+            c.j,
+            100.0 * c.coverage.clear,
+            100.0 * c.share
+        );
+    }
+    out += "</table>\n";
+    let Some(price) = &data.price else {
+        return out
+            + "<p>The price of robustness (each condition fitted alone) comes with <code>cellc report --result</code> of a <code>cellc solve --json</code> run.</p>\n";
+    };
+    out += "<h3>The price of robustness</h3>\n<p>Every condition's J at the placement fitted to all of them (the robust s*) and at each condition's own optimum, from the solve's result.</p>\n<table id=\"price\">\n<tr><th>placement</th><th>parameters</th>";
+    for c in &price.conditions {
+        let _ = write!(out, "<th>J {}</th>", escape(c));
+    }
+    let _ = writeln!(out, "<th>J ({})</th></tr>", escape(&price.objective));
+    for p in &price.placements {
+        let label = match &p.fitted_to {
+            None => "robust s*".to_string(),
+            Some(c) => format!("fitted to {c}"),
+        };
+        let _ = write!(
+            out,
+            "<tr><td>{}</td><td>{}</td>",
+            escape(&label),
+            escape(&super::sheet::assignments(&p.at))
+        );
+        for j in &p.j_conditions {
+            let _ = write!(out, "<td>{j:.3e}</td>");
+        }
+        let _ = writeln!(out, "<td>{:.3e}</td></tr>", p.j);
+    }
+    out += "</table>\n";
+    if !price.complete {
+        out += "<p>The solve stopped before every condition was fitted alone.</p>\n";
+    }
+    out
 }
 
 fn robustness_section(data: &ReportData) -> String {

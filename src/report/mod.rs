@@ -6,6 +6,7 @@ pub mod figures;
 pub mod html;
 pub mod maps;
 pub mod plot;
+pub mod price;
 pub mod robust;
 pub mod sheet;
 pub mod vtk;

@@ -27,6 +27,10 @@ pub struct ReportData {
     /// `cellc solve --json`'s result.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub search: Option<SearchHistory>,
+    /// With operating conditions, the price of robustness from that
+    /// result (each condition's J at the robust s* and at its own optimum).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub price: Option<crate::report::price::PriceOfRobustness>,
     /// The evaluation at the placement (J's parts, coverage, safety).
     pub evaluation: Evaluation,
 }
@@ -96,7 +100,7 @@ impl SearchHistory {
 }
 
 /// A parameter's value in its display unit.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParamValue {
     pub name: String,
     pub value: f64,
@@ -164,6 +168,7 @@ pub fn report_data(
     evaluation: Evaluation,
     fields: &MapInputs,
     search: Option<SearchHistory>,
+    price: Option<crate::report::price::PriceOfRobustness>,
 ) -> Result<ReportData, String> {
     let evaluator = levels.fine;
     let placement = values(scenario, s, 0..scenario.params.len());
@@ -207,6 +212,7 @@ pub fn report_data(
         coverage_maps,
         robustness,
         search,
+        price,
         evaluation,
     })
 }
