@@ -452,7 +452,11 @@ fn the_solve_shows_the_price_of_robustness() {
         .arg(&page)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let html = std::fs::read_to_string(&page).unwrap();
     assert!(html.contains("<table id=\"conditions\">"));
     assert!(html.contains("<table id=\"price\">"));

@@ -49,13 +49,18 @@ fn stream_answers_every_line_and_survives_bad_ones() {
         "{\"s\": {\"p1\": \"0.01m\"}}\n",
     );
     let mut output = Vec::new();
-    run_stream(&evaluator, &[0.0, 0.0], input.as_bytes(), &mut output).unwrap();
+    let run = serde_json::json!({ "scenario": "test" });
+    run_stream(&evaluator, &[0.0, 0.0], &run, input.as_bytes(), &mut output).unwrap();
     let lines: Vec<Value> = String::from_utf8(output)
         .unwrap()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     assert_eq!(lines.len(), 6, "one reply per non-blank line");
+    assert!(
+        lines.iter().all(|l| l["run"] == run),
+        "every reply names its run"
+    );
     assert!(lines[0]["J"].as_f64().unwrap() >= 0.0);
     assert_eq!(lines[0]["s"]["p0"], 1.0);
     assert_eq!(lines[0]["model"]["name"], "consistent");

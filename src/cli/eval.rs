@@ -19,10 +19,14 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Read placements as JSON lines from stdin (`{"s": {"NAME": VALUE}}` or
-    /// `{"s": [VALUE, ...]}`) and write one JSON line per input. Values are
-    /// numbers in each parameter's display unit or strings with a unit
-    /// (`"40cm"`); names not given take the `--at` or start values.
+    /// Read placements as JSON lines from stdin (`{"s": {"NAME": VALUE}}`,
+    /// `{"s": [VALUE, ...]}` or `{"s_si": [VALUE, ...]}`, each with an
+    /// optional `"id"` that the reply echoes) and write one JSON line per
+    /// input, in order. Values are numbers in each parameter's display unit
+    /// (SI for `s_si`) or strings with a unit (`"40cm"`); names not given
+    /// take the `--at` or start values. Every reply carries `run`: the
+    /// binary's version, the scenario's content hash and the overrides
+    /// (docs/scale.md).
     #[arg(long, conflicts_with = "out")]
     pub stdin: bool,
     /// Also write p_ga.npy, p_vda.npy, p_so.npy, p_uo.npy beside the priors
@@ -44,7 +48,8 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<ExitCode, String> {
     if args.stdin {
         let stdin = std::io::stdin();
         let stdout = std::io::stdout();
-        run_stream(&evaluator, &base, stdin.lock(), stdout.lock())
+        let run = run_identity(&scenario, &args.scenario);
+        run_stream(&evaluator, &base, &run, stdin.lock(), stdout.lock())
             .map_err(|e| format!("writing results: {e}"))?;
         return Ok(ExitCode::SUCCESS);
     }
@@ -76,16 +81,41 @@ fn run_inner(args: &Args, scenario: &Scenario) -> Result<ExitCode, String> {
 /// non-blank input line to `output`: the result, or `{"error": ...,
 /// "line": N}` for a line that cannot be read or evaluated. Only a failure
 /// to write ends the stream early.
+/// What a stream's replies are the results of, so that shards evaluated
+/// on many machines can be merged and checked: the binary's version, the
+/// content hash of the scenario as checked and overridden (what J depends
+/// on, as a solve's checkpoint records it: reformatting the file changes
+/// nothing), and the command-line overrides as typed.
+pub fn run_identity(scenario: &Scenario, args: &ScenarioArgs) -> Value {
+    json!({
+        "cellc": env!("CARGO_PKG_VERSION"),
+        "scenario": crate::cli::solve::scenario_hash(scenario),
+        "overrides": {
+            "at": args.at,
+            "cell_size": args.cell_size,
+            "image_size": args.image_size,
+            "model": args.model,
+        },
+    })
+}
+
 pub fn run_stream(
     evaluator: &Evaluator,
     base: &[f64],
+    run: &Value,
     input: impl BufRead,
     mut output: impl Write,
 ) -> std::io::Result<()> {
     let scenario = evaluator.scenario();
     for (index, line) in input.lines().enumerate() {
         let line_number = index + 1;
-        let reply = match line {
+        // The request's id, echoed whatever else the line holds.
+        let id = line
+            .as_ref()
+            .ok()
+            .and_then(|text| serde_json::from_str::<Value>(text).ok())
+            .and_then(|v| v.get("id").cloned());
+        let mut reply = match line {
             Err(e) => json!({ "error": format!("unreadable input: {e}"), "line": line_number }),
             Ok(text) if text.trim().is_empty() => continue,
             Ok(text) => match parse_placement(scenario, base, &text) {
@@ -100,6 +130,12 @@ pub fn run_stream(
                 },
             },
         };
+        if let Some(map) = reply.as_object_mut() {
+            if let Some(id) = id {
+                map.insert("id".into(), id);
+            }
+            map.insert("run".into(), run.clone());
+        }
         writeln!(output, "{reply}")?;
         output.flush()?;
     }
@@ -109,9 +145,31 @@ pub fn run_stream(
 /// Parses one input line into s (SI units), starting from `base`.
 pub fn parse_placement(scenario: &Scenario, base: &[f64], line: &str) -> Result<Vec<f64>, String> {
     let value: Value = serde_json::from_str(line).map_err(|e| format!("not JSON: {e}"))?;
+    // Exact SI values (what `cellc solve --evaluator` sends): no unit
+    // conversion, so every bit of s arrives.
+    if let Some(si) = value.get("s_si") {
+        let values = si
+            .as_array()
+            .ok_or("\"s_si\" must be an array of numbers")?;
+        if values.len() != scenario.params.len() {
+            return Err(format!(
+                "{} values given, the scenario has {} parameters",
+                values.len(),
+                scenario.params.len()
+            ));
+        }
+        return values
+            .iter()
+            .zip(&scenario.params)
+            .map(|(v, p)| {
+                v.as_f64()
+                    .ok_or_else(|| format!("`{}`: {v} is not a number", p.name))
+            })
+            .collect();
+    }
     let given = value
         .get("s")
-        .ok_or("expected an object with a field \"s\"")?;
+        .ok_or("expected an object with a field \"s\" (or \"s_si\")")?;
     let mut s = base.to_vec();
     match given {
         Value::Object(map) => {

@@ -6,6 +6,7 @@ pub mod check;
 pub mod collide;
 pub mod common;
 pub mod eval;
+pub mod external;
 pub mod fmt;
 pub mod lower;
 pub mod lsp;

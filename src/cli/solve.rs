@@ -14,6 +14,7 @@ use serde_json::{Map, Value, json};
 
 use crate::check::{AtRole, Overrides};
 use crate::cli::common::{ProgressLine, ScenarioArgs};
+use crate::cli::external::External;
 use crate::ir::{ConstraintKind, Scenario};
 use crate::prob::{Evaluation, Evaluator};
 use crate::report::price::{Placement, PriceOfRobustness};
@@ -115,6 +116,11 @@ pub struct Args {
     /// one more search per condition).
     #[arg(long)]
     pub no_price: bool,
+    /// Evaluate J with an external process (a shell command) that speaks
+    /// the protocol of `cellc eval --stdin`, such as a pool of workers
+    /// (docs/scale.md); the result is bit-identical to a local solve.
+    #[arg(long, value_name = "CMD")]
+    pub evaluator: Option<String>,
 }
 
 impl Args {
@@ -235,9 +241,22 @@ pub fn scenario_context(scenario: &Scenario) -> Vec<ContextEntry> {
         ContextEntry::new("robots", json(&scenario.robots)),
         ContextEntry::new("sensors", json(&sensors)),
         ContextEntry::new("objective", json(&scenario.objective)),
+        ContextEntry::new("operating conditions", json(&scenario.conditions)),
         ContextEntry::new("start", start.join(", ")),
         ContextEntry::new("parameters and constraints", json(&(&params, &constraints))),
     ]
+}
+
+/// The content hash of what J depends on (every entry of
+/// `scenario_context` but the start), the one `cellc eval --stdin` reports
+/// with each reply.
+pub fn scenario_hash(scenario: &Scenario) -> String {
+    let text: Vec<String> = scenario_context(scenario)
+        .into_iter()
+        .filter(|e| e.what != "start")
+        .map(|e| format!("{}: {}", e.what, e.value))
+        .collect();
+    digest(&text.join("\n"))
 }
 
 /// J(s) from the cost engine; an evaluation error is a failed evaluation.
@@ -245,16 +264,21 @@ pub fn scenario_context(scenario: &Scenario) -> Vec<ContextEntry> {
 /// iteration still shows the search is alive.
 struct Cost<'a> {
     evaluator: &'a Evaluator,
+    /// `--evaluator`: J from that process instead of `evaluator`.
+    external: Option<&'a External>,
     status: &'a Mutex<Status>,
 }
 
 impl Objective for Cost<'_> {
     fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
-        let j = self
-            .evaluator
-            .evaluate(s)
-            .map(|e| e.j)
-            .map_err(|e| e.to_string());
+        let j = match self.external {
+            Some(external) => external.evaluate(s),
+            None => self
+                .evaluator
+                .evaluate(s)
+                .map(|e| e.j)
+                .map_err(|e| e.to_string()),
+        };
         if let Ok(mut status) = self.status.lock() {
             status.evaluations += 1;
             if let Ok(j) = j
@@ -483,8 +507,20 @@ fn search(
         mesh: None,
         prefix: label.map_or(String::new(), |l| format!("{l}: ")),
     });
+    // The main search's J from `--evaluator`, when given (the coarse
+    // level and the conditions fitted alone stay local: they are cheap, or
+    // asked for separately).
+    let external = match (&args.evaluator, label) {
+        (Some(command), None) => Some(External::start(
+            command,
+            &scenario_hash(scenario),
+            Some(stop.clone()),
+        )?),
+        _ => None,
+    };
     let cost = Cost {
         evaluator: &evaluator,
+        external: external.as_ref(),
         status: &status,
     };
     let coarse_evaluator = match &plan.coarse {
@@ -493,6 +529,7 @@ fn search(
     };
     let coarse_cost = coarse_evaluator.as_ref().map(|evaluator| Cost {
         evaluator,
+        external: None,
         status: &status,
     });
     let mut observer = Reporter {
@@ -541,7 +578,23 @@ fn search(
         }
         status.line.finish();
     }
+    if let Some(failure) = external.as_ref().and_then(External::failure) {
+        return Err(format!("the external evaluator failed: {failure}"));
+    }
     let result = outcome.map_err(|e| describe_error(scenario, &e))?;
+    // Its J at s* must be the local one, bit for bit.
+    if external.is_some()
+        && let Ok(local) = evaluator.evaluate(&result.best_point)
+        && let Some(remote) = result.best_value
+        && local.j.to_bits() != remote.to_bits()
+    {
+        return Err(format!(
+            "the external evaluator's J at s* ({:e}) is not this machine's ({:e}): is it the same cellc ({}) on the same scenario?",
+            remote,
+            local.j,
+            env!("CARGO_PKG_VERSION")
+        ));
+    }
     Ok(Searched {
         result,
         evaluator,

@@ -1,0 +1,219 @@
+//! `cellc solve --evaluator CMD`: J from an external process that speaks
+//! the protocol of `cellc eval --stdin` (docs/scale.md). Each evaluation
+//! is one JSON line `{"id": N, "s_si": [...]}` to the process's stdin; the
+//! replies may come back in any order (a pool answers as its workers
+//! finish) and are matched by `id`. The solver evaluates a poll's points
+//! in parallel and reduces them in its own fixed order, and each J comes
+//! back bit for bit (JSON numbers round-trip exactly), so the result is
+//! the local solve's whatever the pool does (tests/scale.rs).
+
+use crate::solve::Objective;
+use serde_json::{Value, json};
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Sender, channel};
+use std::sync::{Arc, Mutex};
+
+/// What a waiting evaluation receives: J, or why there is none.
+type Reply = Result<f64, String>;
+
+/// The external evaluator process and the evaluations waiting on it.
+pub struct External {
+    child: Mutex<Child>,
+    /// `None` once closed (when the solve is done).
+    input: Mutex<Option<ChildStdin>>,
+    waiting: Arc<Mutex<HashMap<u64, Sender<Reply>>>>,
+    next_id: AtomicU64,
+    /// Set when the process died or answered for another scenario: every
+    /// evaluation then fails with `failure`, and the solve stops.
+    failed: Arc<AtomicBool>,
+    failure: Arc<Mutex<Option<String>>>,
+    stop: Option<Arc<AtomicBool>>,
+}
+
+impl External {
+    /// Starts `command` (run by `sh -c`). Replies whose `run.scenario`
+    /// differs from `scenario_hash` fail the solve: the evaluator would
+    /// compute another J.
+    pub fn start(
+        command: &str,
+        scenario_hash: &str,
+        stop: Option<Arc<AtomicBool>>,
+    ) -> Result<External, String> {
+        let mut child = Command::new("sh")
+            .arg("-c")
+            .arg(command)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map_err(|e| format!("starting the evaluator `{command}`: {e}"))?;
+        let input = child.stdin.take().ok_or("the evaluator has no stdin")?;
+        let output = child.stdout.take().ok_or("the evaluator has no stdout")?;
+        let waiting: Arc<Mutex<HashMap<u64, Sender<Reply>>>> = Arc::default();
+        let failed = Arc::new(AtomicBool::new(false));
+        let failure: Arc<Mutex<Option<String>>> = Arc::default();
+        {
+            let (waiting, failed, failure, stop) = (
+                waiting.clone(),
+                failed.clone(),
+                failure.clone(),
+                stop.clone(),
+            );
+            let expected = scenario_hash.to_string();
+            std::thread::spawn(move || {
+                let fail = |message: String| {
+                    if let Ok(mut f) = failure.lock() {
+                        f.get_or_insert(message);
+                    }
+                    failed.store(true, Ordering::SeqCst);
+                    if let Some(stop) = &stop {
+                        stop.store(true, Ordering::SeqCst);
+                    }
+                };
+                for line in BufReader::new(output).lines() {
+                    let Ok(line) = line else { break };
+                    if line.trim().is_empty() {
+                        continue;
+                    }
+                    match parse_reply(&line, &expected) {
+                        Ok((id, reply)) => {
+                            let sender = waiting.lock().ok().and_then(|mut w| w.remove(&id));
+                            if let Some(sender) = sender {
+                                let _ = sender.send(reply);
+                            }
+                        }
+                        Err(message) => {
+                            fail(message);
+                            break;
+                        }
+                    }
+                }
+                if !failed.load(Ordering::SeqCst) {
+                    fail("the evaluator closed its output".into());
+                }
+                // Whoever still waits learns it now.
+                if let Ok(mut w) = waiting.lock() {
+                    let message = failure
+                        .lock()
+                        .ok()
+                        .and_then(|f| f.clone())
+                        .unwrap_or_default();
+                    for (_, sender) in w.drain() {
+                        let _ = sender.send(Err(message.clone()));
+                    }
+                }
+            });
+        }
+        Ok(External {
+            child: Mutex::new(child),
+            input: Mutex::new(Some(input)),
+            waiting,
+            next_id: AtomicU64::new(0),
+            failed,
+            failure,
+            stop,
+        })
+    }
+
+    /// Why the evaluator failed, if it did.
+    pub fn failure(&self) -> Option<String> {
+        if !self.failed.load(Ordering::SeqCst) {
+            return None;
+        }
+        self.failure.lock().ok().and_then(|f| f.clone())
+    }
+
+    fn fail_now(&self, message: String) -> String {
+        if let Ok(mut f) = self.failure.lock() {
+            f.get_or_insert(message.clone());
+        }
+        self.failed.store(true, Ordering::SeqCst);
+        if let Some(stop) = &self.stop {
+            stop.store(true, Ordering::SeqCst);
+        }
+        message
+    }
+}
+
+impl Drop for External {
+    fn drop(&mut self) {
+        // Closing its stdin ends `cellc eval --stdin` (and a pool's driver).
+        if let Ok(mut input) = self.input.lock() {
+            input.take();
+        }
+        if let Ok(mut child) = self.child.lock() {
+            wait_briefly(&mut child);
+        }
+    }
+}
+
+/// Waits for the evaluator to exit after its input closed (up to 10 s,
+/// then kills it).
+fn wait_briefly(child: &mut Child) {
+    for _ in 0..100 {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// One reply line: its id and J (or the evaluation's error). A reply for
+/// another scenario, or one without an id, is an error of the whole
+/// evaluator.
+fn parse_reply(line: &str, expected: &str) -> Result<(u64, Reply), String> {
+    let value: Value = serde_json::from_str(line)
+        .map_err(|e| format!("the evaluator wrote a line that is not JSON ({e}): {line}"))?;
+    let id = value
+        .get("id")
+        .and_then(Value::as_u64)
+        .ok_or_else(|| format!("the evaluator wrote a reply without the request's id: {line}"))?;
+    if let Some(hash) = value.pointer("/run/scenario").and_then(Value::as_str)
+        && hash != expected
+    {
+        return Err(format!(
+            "the evaluator evaluates another scenario or resolution (its hash {hash}, this solve's {expected}): give it the same file and the same --cell-size, --image-size and --model"
+        ));
+    }
+    if let Some(error) = value.get("error") {
+        return Ok((id, Err(error.as_str().unwrap_or("error").to_string())));
+    }
+    match value.get("J").and_then(Value::as_f64) {
+        Some(j) => Ok((id, Ok(j))),
+        None => Err(format!("the evaluator's reply has no J: {line}")),
+    }
+}
+
+impl Objective for External {
+    fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
+        if let Some(message) = self.failure() {
+            return Err(message);
+        }
+        let id = self.next_id.fetch_add(1, Ordering::Relaxed);
+        let (sender, receiver) = channel();
+        if let Ok(mut w) = self.waiting.lock() {
+            w.insert(id, sender);
+        }
+        let line = json!({ "id": id, "s_si": s }).to_string();
+        {
+            let mut input = self
+                .input
+                .lock()
+                .map_err(|_| "the evaluator's input is poisoned")?;
+            let Some(input) = input.as_mut() else {
+                return Err("the evaluator is closed".into());
+            };
+            if let Err(e) = writeln!(input, "{line}").and_then(|()| input.flush()) {
+                return Err(self.fail_now(format!("writing to the evaluator: {e}")));
+            }
+        }
+        receiver
+            .recv()
+            .unwrap_or_else(|_| Err("the evaluator went away".into()))
+    }
+}
