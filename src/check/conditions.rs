@@ -48,12 +48,12 @@ impl Checker {
                                 None => {
                                     let known: Vec<&str> =
                                         sources.iter().map(|s| s.name.value.as_str()).collect();
-                                    let help = super::did_you_mean(&name.value, known.iter().copied())
-                                        .unwrap_or_else(|| if known.is_empty() {
-                                            "the scenario declares no `occupancy` source; declare one, or write `operators none`".to_string()
-                                        } else {
-                                            format!("the occupancy sources are: {}", known.join(", "))
-                                        });
+                                    let help = super::unknown_name_help(
+                                        &name.value,
+                                        &known,
+                                        "the scenario declares no `occupancy` source; declare one, or write `operators none`",
+                                        "the occupancy sources are:",
+                                    );
                                     self.push(
                                         Diagnostic::error(
                                             codes::UNKNOWN_NAME,
@@ -180,13 +180,12 @@ impl Checker {
 
     fn unknown_robot(&mut self, name: &ast::Spanned<String>, robot_items: &[&ast::Robot]) {
         let known: Vec<&str> = robot_items.iter().map(|r| r.name.value.as_str()).collect();
-        let help = super::did_you_mean(&name.value, known.iter().copied()).unwrap_or_else(|| {
-            if known.is_empty() {
-                "the scenario declares no robot; a condition can only change what a declared robot does".to_string()
-            } else {
-                format!("the robots are: {}", known.join(", "))
-            }
-        });
+        let help = super::unknown_name_help(
+            &name.value,
+            &known,
+            "the scenario declares no robot; a condition can only change what a declared robot does",
+            "the robots are:",
+        );
         self.push(
             Diagnostic::error(
                 codes::UNKNOWN_NAME,

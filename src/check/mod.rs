@@ -514,6 +514,19 @@ pub fn did_you_mean<'a>(
     closest(name, candidates).map(|c| format!("did you mean `{c}`?"))
 }
 
+/// The help of an unknown name among `known`: "did you mean" a close one,
+/// else `none` when there is nothing to choose from, else the list after
+/// `listed` ("the robots are").
+pub fn unknown_name_help(name: &str, known: &[&str], none: &str, listed: &str) -> String {
+    did_you_mean(name, known.iter().copied()).unwrap_or_else(|| {
+        if known.is_empty() {
+            none.to_string()
+        } else {
+            format!("{listed} {}", known.join(", "))
+        }
+    })
+}
+
 /// The candidate closest to `name` by edit distance, if close enough to be
 /// a likely typo.
 pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {

@@ -322,14 +322,12 @@ impl Checker {
         let name = sub(text, span, 0, eq);
         let Some(index) = scenario.param_index(&name.value) else {
             let names: Vec<&str> = scenario.params.iter().map(|p| p.name.as_str()).collect();
-            let help =
-                super::did_you_mean(&name.value, names.iter().copied()).unwrap_or_else(|| {
-                    if names.is_empty() {
-                        "the scenario declares no parameter".to_string()
-                    } else {
-                        format!("the scenario declares {}", names.join(", "))
-                    }
-                });
+            let help = super::unknown_name_help(
+                &name.value,
+                &names,
+                "the scenario declares no parameter",
+                "the scenario declares",
+            );
             self.push(
                 Diagnostic::error(
                     codes::UNKNOWN_PARAM,
