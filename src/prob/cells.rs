@@ -21,7 +21,9 @@ use crate::ir::{Aggregate, Model, Objective, SensorKind};
 use crate::lower::Incidence;
 use crate::lower::incidence::{PixelBuffers, PixelEntries, PixelLowering};
 use crate::lower::packet::LANES;
-use crate::prob::slices::{DepthRay, presence_ray, select, transmittance_pair};
+use crate::prob::slices::{
+    DepthRay, SHORT_LIMIT, presence_ray, select, short_transmittance, transmittance_pair,
+};
 use rayon::prelude::*;
 
 /// Number of pixel chunks of the scatter (`limits::CHUNKS`).
@@ -259,6 +261,12 @@ trait Rule: Copy + Send + Sync {
     fn weight(_chord_m: f64) -> f64 {
         1.0
     }
+    /// The complements of `L` sets' values of one entry (the sets of a
+    /// group). The chord-weighted rule evaluates them side by side.
+    #[inline(always)]
+    fn complements<const L: usize>(values: &[[f64; 2]], chord_m: f64) -> [[f64; 2]; L] {
+        std::array::from_fn(|k| Self::complement(values[k], chord_m))
+    }
     /// The accumulator after one more entry of probability `p`.
     fn scatter(accumulated: f64, p: f64, chord_m: f64) -> f64;
     /// Chunks' accumulators add up (the union overrides this: they multiply).
@@ -309,6 +317,21 @@ impl Rule for ChordRule {
             return [1.0, 1.0];
         }
         transmittance_pair([chord_m * mu[0], chord_m * mu[1]])
+    }
+    #[inline(always)]
+    fn complements<const L: usize>(mu: &[[f64; 2]], chord_m: f64) -> [[f64; 2]; L] {
+        let x: [[f64; 2]; L] = std::array::from_fn(|k| [chord_m * mu[k][0], chord_m * mu[k][1]]);
+        // Nearly always every depth is short: then every lane's polynomial
+        // at once, the operations of `transmittance_pair`'s (so its bits);
+        // else each set as one set alone would (false for a NaN).
+        let short = x.iter().fold(true, |all, p| {
+            all & (p[0] < SHORT_LIMIT) & (p[1] < SHORT_LIMIT)
+        });
+        if short {
+            std::array::from_fn(|k| [short_transmittance(x[k][0]), short_transmittance(x[k][1])])
+        } else {
+            std::array::from_fn(|k| Self::complement(mu[k], chord_m))
+        }
     }
     #[inline(always)]
     fn weight(chord_m: f64) -> f64 {
@@ -701,7 +724,7 @@ fn scatter_chunk_with<S: Source, R: Rule>(
                 {
                     with_width!(
                         group.width,
-                        presence_pixels::<S, R>(source, &buffers, n, group, acc, scratch)
+                        presence_pixels_any::<S, R>(source, &buffers, n, group, acc, scratch)
                     );
                 }
                 p += n;
@@ -774,7 +797,7 @@ fn depth_pixels<S: Source, R: Rule>(
         for (group, acc) in values.groups.iter().zip(accs.iter_mut()) {
             with_width!(
                 group.width,
-                depth_pairs::<S, R>(source, &first, &second, n, group, acc)
+                depth_pairs_any::<S, R>(source, &first, &second, n, group, acc)
             );
         }
         k += n;
@@ -787,7 +810,42 @@ fn depth_pixels<S: Source, R: Rule>(
     }
 }
 
+/// `depth_pairs`, for several sets compiled for AVX2 when the processor
+/// has it (the sets of a group then share the lanes of a 256-bit vector;
+/// without fused multiply-adds, so the same bits).
+#[inline(always)]
+fn depth_pairs_any<S: Source, R: Rule, const L: usize>(
+    source: &S,
+    first: &S::Buffers,
+    second: &S::Buffers,
+    n: usize,
+    group: &Group,
+    acc: &mut ChunkAccumulators,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if L > 1 && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2 (checked just above).
+        unsafe { depth_pairs_avx2::<S, R, L>(source, first, second, n, group, acc) };
+        return;
+    }
+    depth_pairs::<S, R, L>(source, first, second, n, group, acc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn depth_pairs_avx2<S: Source, R: Rule, const L: usize>(
+    source: &S,
+    first: &S::Buffers,
+    second: &S::Buffers,
+    n: usize,
+    group: &Group,
+    acc: &mut ChunkAccumulators,
+) {
+    depth_pairs::<S, R, L>(source, first, second, n, group, acc)
+}
+
 /// The `n` loaded pixel pairs of `depth_pixels`, for one group of `L` sets.
+#[inline(always)]
 fn depth_pairs<S: Source, R: Rule, const L: usize>(
     source: &S,
     first: &S::Buffers,
@@ -833,13 +891,76 @@ fn depth_last<S: Source, R: Rule, const L: usize>(
 /// computed, and its probabilities go to every set.
 struct DepthCursor<'a, const L: usize> {
     pixel: PixelEntries<'a>,
-    ray: [DepthRay; L],
+    /// The state shared by every set, until the sets part.
+    ray: DepthRay,
     current_bin: u32,
     /// Complements of the slice being read, over its entries so far.
-    slice_q: [[f64; 2]; L],
-    /// The ray has met a cell whose values differ between sets (before
-    /// that, only lane 0 of `ray` and `slice_q` is kept).
+    slice_q: [f64; 2],
+    /// The ray has met a cell whose values differ between sets: from then
+    /// on each set's state is in `lanes`.
     diverged: bool,
+    lanes: Lanes<L>,
+}
+
+/// The depth recurrences of `L` sets' rays side by side, one array per
+/// running product (as `DepthRay` holds them, and the slice's complements),
+/// so that the compiler can put the sets in the lanes of one vector.
+#[derive(Clone, Copy)]
+struct Lanes<const L: usize> {
+    no_robot: [f64; L],
+    no_obstacle: [f64; L],
+    no_onr: [f64; L],
+    no_rno: [f64; L],
+    q_o: [f64; L],
+    q_r: [f64; L],
+}
+
+impl<const L: usize> Lanes<L> {
+    /// Every set at the shared state.
+    #[inline(always)]
+    fn from_shared(ray: &DepthRay, slice_q: [f64; 2]) -> Self {
+        let [no_robot, no_obstacle, no_onr, no_rno] = ray.parts();
+        Lanes {
+            no_robot: [no_robot; L],
+            no_obstacle: [no_obstacle; L],
+            no_onr: [no_onr; L],
+            no_rno: [no_rno; L],
+            q_o: [slice_q[0]; L],
+            q_r: [slice_q[1]; L],
+        }
+    }
+
+    /// `DepthCursor::shared_step` for every set: the same operations in
+    /// the same order per set (`DepthRay::after` and `select`), so each
+    /// set's bits are those of the set alone.
+    #[inline(always)]
+    fn step<R: Rule>(
+        &mut self,
+        starts_slice: bool,
+        values: &[[f64; 2]],
+        chord: f64,
+    ) -> [[f64; 2]; L] {
+        for k in 0..L {
+            let p_onr = (1.0 - self.q_o[k]) * self.no_robot[k];
+            let p_rno = (1.0 - self.q_r[k]) * self.no_obstacle[k];
+            let no_onr = self.no_onr[k] * (1.0 - p_onr);
+            let no_rno = self.no_rno[k] * (1.0 - p_rno);
+            let no_robot = self.no_robot[k] * self.q_r[k];
+            let no_obstacle = self.no_obstacle[k] * self.q_o[k];
+            self.no_onr[k] = select(starts_slice, no_onr, self.no_onr[k]);
+            self.no_rno[k] = select(starts_slice, no_rno, self.no_rno[k]);
+            self.no_robot[k] = select(starts_slice, no_robot, self.no_robot[k]);
+            self.no_obstacle[k] = select(starts_slice, no_obstacle, self.no_obstacle[k]);
+            self.q_o[k] = select(starts_slice, 1.0, self.q_o[k]);
+            self.q_r[k] = select(starts_slice, 1.0, self.q_r[k]);
+        }
+        let q = R::complements::<L>(values, chord);
+        for (k, q) in q.iter().enumerate() {
+            self.q_o[k] *= q[0];
+            self.q_r[k] *= q[1];
+        }
+        std::array::from_fn(|k| [1.0 - self.no_onr[k], 1.0 - self.no_rno[k]])
+    }
 }
 
 impl<'a, const L: usize> DepthCursor<'a, L> {
@@ -847,10 +968,11 @@ impl<'a, const L: usize> DepthCursor<'a, L> {
         let current_bin = pixel.bins.first().copied().unwrap_or(0);
         DepthCursor {
             pixel,
-            ray: [DepthRay::default(); L],
+            ray: DepthRay::default(),
             current_bin,
-            slice_q: [[1.0, 1.0]; L],
+            slice_q: [1.0, 1.0],
             diverged: false,
+            lanes: Lanes::from_shared(&DepthRay::default(), [1.0, 1.0]),
         }
     }
 
@@ -865,34 +987,29 @@ impl<'a, const L: usize> DepthCursor<'a, L> {
         // (`L == 1` is known when compiling: one set has no branch here.)
         if L == 1 || !self.diverged {
             if L == 1 || uniform(values) {
-                let p = self.lane::<R>(0, starts_slice, values[0], chord);
+                let p = self.shared_step::<R>(starts_slice, values[0], chord);
                 scatter_shared::<R, L>(acc, cell, p, chord);
                 return;
             }
             // From here on the sets part, each from the shared state.
             self.diverged = true;
-            for k in 1..L {
-                self.ray[k] = self.ray[0];
-                self.slice_q[k] = self.slice_q[0];
-            }
+            self.lanes = Lanes::from_shared(&self.ray, self.slice_q);
         }
-        let p: [[f64; 2]; L] =
-            std::array::from_fn(|k| self.lane::<R>(k, starts_slice, values[k], chord));
+        let p = self.lanes.step::<R>(starts_slice, values, chord);
         scatter_each::<R, L>(acc, cell, &p, chord);
     }
 
-    /// One set's step: the state before the entry's slice, then the
-    /// entry's complements folded into the slice; returns the slice's
+    /// The shared state's step: the state before the entry's slice, then
+    /// the entry's complements folded into the slice; returns the slice's
     /// `(P_GA, P_VDA)`.
     #[inline(always)]
-    fn lane<R: Rule>(
+    fn shared_step<R: Rule>(
         &mut self,
-        k: usize,
         starts_slice: bool,
         cell_values: [f64; 2],
         chord: f64,
     ) -> [f64; 2] {
-        let (ray, slice_q) = (&mut self.ray[k], &mut self.slice_q[k]);
+        let (ray, slice_q) = (&mut self.ray, &mut self.slice_q);
         *ray = ray.select(starts_slice, ray.after(slice_q[0], slice_q[1]));
         slice_q[0] = select(starts_slice, 1.0, slice_q[0]);
         slice_q[1] = select(starts_slice, 1.0, slice_q[1]);
@@ -925,7 +1042,41 @@ impl PresenceScratch {
     }
 }
 
+/// `presence_pixels`, for several sets compiled for AVX2 when the
+/// processor has it (as `depth_pairs_any`).
+#[inline(always)]
+fn presence_pixels_any<S: Source, R: Rule, const L: usize>(
+    source: &S,
+    buffers: &S::Buffers,
+    n: usize,
+    group: &Group,
+    acc: &mut ChunkAccumulators,
+    scratch: &mut PresenceScratch,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if L > 1 && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2 (checked just above).
+        unsafe { presence_pixels_avx2::<S, R, L>(source, buffers, n, group, acc, scratch) };
+        return;
+    }
+    presence_pixels::<S, R, L>(source, buffers, n, group, acc, scratch)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn presence_pixels_avx2<S: Source, R: Rule, const L: usize>(
+    source: &S,
+    buffers: &S::Buffers,
+    n: usize,
+    group: &Group,
+    acc: &mut ChunkAccumulators,
+    scratch: &mut PresenceScratch,
+) {
+    presence_pixels::<S, R, L>(source, buffers, n, group, acc, scratch)
+}
+
 /// The `n` loaded pixels of a presence sensor, for one group of `L` sets.
+#[inline(always)]
 fn presence_pixels<S: Source, R: Rule, const L: usize>(
     source: &S,
     buffers: &S::Buffers,
@@ -950,6 +1101,7 @@ fn presence_pixels<S: Source, R: Rule, const L: usize>(
 /// the scatter. As in `depth_pixels`, slice boundaries are found without
 /// branches. `M` is the number of sets computed: 1 when the ray is the
 /// same in all `L` sets of the group, else `L`.
+#[inline(always)]
 fn presence_pixel<R: Rule, const L: usize, const M: usize>(
     pixel: PixelEntries<'_>,
     group: &Group,
@@ -986,8 +1138,8 @@ fn presence_pixel<R: Rule, const L: usize, const M: usize>(
         current_bin = bin;
         let values = group.values::<L>(cell);
         let chord = R::chord(chords, e);
-        for k in 0..M {
-            let q = R::complement(values[k], chord);
+        let q = R::complements::<M>(values, chord);
+        for (k, q) in q.iter().enumerate() {
             running[k][0] = select(starts_slice, 1.0, running[k][0]) * q[0];
             running[k][1] = select(starts_slice, 1.0, running[k][1]) * q[1];
             q_o[k][slice] = running[k][0];
@@ -1172,6 +1324,36 @@ fn merge_with<R: Rule>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn side_by_side_complements_are_each_sets_bit_for_bit() {
+        let values = [0.0, 1e-3, 0.02, 0.5, 3.0, 40.0, f64::INFINITY];
+        let chords = [0.0, 1e-4, 0.01, 0.03, 0.2];
+        let mut k = 0usize;
+        for &chord in &chords {
+            for _ in 0..40 {
+                // Four sets drawn from the values, both channels.
+                let mu: [[f64; 2]; 4] = std::array::from_fn(|lane| {
+                    let a = values[(k * 7 + lane * 3) % values.len()];
+                    let b = values[(k * 5 + lane) % values.len()];
+                    [a, b]
+                });
+                k += 1;
+                let together = ChordRule::complements::<4>(&mu, chord);
+                for lane in 0..4 {
+                    let alone = ChordRule::complement(mu[lane], chord);
+                    for c in 0..2 {
+                        assert_eq!(
+                            together[lane][c].to_bits(),
+                            alone[c].to_bits(),
+                            "mu {:?} chord {chord}",
+                            mu[lane]
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn index_range_over_lanes_and_remainder() {

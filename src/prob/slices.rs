@@ -28,7 +28,7 @@ pub fn slice_complements(complements: &[[f64; 2]], cells: &[u32]) -> [f64; 2] {
 /// Below this optical depth `transmittance` uses the Taylor polynomial of
 /// degree 5 (first omitted term below 1e-17), below `TAYLOR_LIMIT` the one
 /// of degree 9 (below 1e-18), and beyond it the library's `exp`.
-const SHORT_LIMIT: f64 = 1.0 / 256.0;
+pub(crate) const SHORT_LIMIT: f64 = 1.0 / 256.0;
 const TAYLOR_LIMIT: f64 = 1.0 / 16.0;
 
 /// The transmittance `exp(-x)` of a stretch of optical depth `x >= 0` (the
@@ -54,6 +54,13 @@ pub fn transmittance(x: f64) -> f64 {
     } else {
         (-x).exp()
     }
+}
+
+/// `transmittance(x)` for `0 <= x < SHORT_LIMIT`: the same operations, so
+/// the same bits (for code that evaluates several at once).
+#[inline(always)]
+pub(crate) fn short_transmittance(x: f64) -> f64 {
+    taylor5(0.0 - x)
 }
 
 /// `exp(y)`, degree 5, Estrin: `(1 + y) + y^2 ((1/2 + y/6) + y^2 (1/24 + y/120))`.
@@ -149,6 +156,19 @@ impl Default for DepthRay {
 }
 
 impl DepthRay {
+    /// The four running products, for code that keeps several rays side
+    /// by side: `(no_robot_before, no_obstacle_before, no_onr_before,
+    /// no_rno_before)`.
+    #[inline(always)]
+    pub(crate) fn parts(&self) -> [f64; 4] {
+        [
+            self.no_robot_before,
+            self.no_obstacle_before,
+            self.no_onr_before,
+            self.no_rno_before,
+        ]
+    }
+
     /// P_GA(S_j) of the slice the state stands before [16].
     #[inline]
     pub fn p_ga(&self) -> f64 {
