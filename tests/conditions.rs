@@ -327,6 +327,12 @@ fn conditions_in_the_language_and_their_diagnostics() {
             "cell::syntax::unexpected",
             "`sample`, `task`",
         ),
+        // A condition's robot motion is checked as the robot's own is.
+        (
+            "condition a {\n    robot arm { sample list { (-90 deg, 30 deg, 0 deg) } }\n}\n",
+            "cell::check::zero_weight",
+            "sample at least 2 configurations",
+        ),
     ] {
         let checked = check(tail);
         let found = checked
@@ -339,6 +345,13 @@ fn conditions_in_the_language_and_their_diagnostics() {
             "{tail}: {:?}",
             found.help
         );
+        if code == "cell::check::zero_weight" {
+            assert!(
+                found.message.ends_with("(in the condition `a`)"),
+                "{}",
+                found.message
+            );
+        }
     }
 }
 

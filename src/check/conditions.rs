@@ -29,6 +29,8 @@ impl Checker {
             let mut chosen: Option<Vec<ir::Occupancy>> = None;
             let mut moving = robots.to_vec();
             let mut moved: Vec<(String, Span)> = Vec::new();
+            // The robots moved otherwise, and where (for the post checks).
+            let mut motions: Vec<(usize, Span)> = Vec::new();
             let mut ok = true;
             for stmt in &block.stmts {
                 match stmt {
@@ -88,7 +90,8 @@ impl Checker {
                             continue;
                         }
                         moved.push((name.value.clone(), *span));
-                        let Some(robot) = moving.iter_mut().find(|r| r.name == name.value) else {
+                        let index = moving.iter().position(|r| r.name == name.value);
+                        let Some(robot) = index.map(|i| &mut moving[i]) else {
                             // A robot with errors of its own is not
                             // reported twice.
                             if !robot_items.iter().any(|r| r.name.value == name.value) {
@@ -101,6 +104,9 @@ impl Checker {
                             Some((sampling, task)) => {
                                 robot.sampling = sampling;
                                 robot.task = task;
+                                if let Some(i) = index {
+                                    motions.push((i, *span));
+                                }
                             }
                             None => ok = false,
                         }
@@ -112,6 +118,9 @@ impl Checker {
             };
             if !ok {
                 continue;
+            }
+            for (k, span) in motions {
+                self.condition_motions.push((out.len(), k, span));
             }
             out.push(ir::Condition {
                 name: block.name.value.clone(),

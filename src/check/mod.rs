@@ -220,6 +220,10 @@ pub struct Checker {
     robot_spans: samples::RobotSpans,
     /// Where each checked robot's parts are written, by robot.
     all_robot_spans: Vec<samples::RobotSpans>,
+    /// The robots whose motion a condition changes: (condition, robot,
+    /// where the condition's `robot` block is), for the checks of their
+    /// samples.
+    condition_motions: Vec<(usize, usize, Span)>,
     /// Whether the files declare a robot (which may have had errors).
     robot_written: bool,
     /// Where the objective's `eps` is written.

@@ -31,6 +31,29 @@ impl Checker {
             self.check_weights(scenario, robot, &contacts);
             weightless.push(before..self.diagnostics.len());
         }
+        // A robot that moves otherwise in a condition: its samples there
+        // against the obstacles, and its weights, as for its own block.
+        for (c, k, span) in std::mem::take(&mut self.condition_motions) {
+            let (Some(condition), Some(spans)) =
+                (scenario.conditions.get(c), self.all_robot_spans.get(k))
+            else {
+                continue;
+            };
+            let Some(robot) = condition.robots.get(k) else {
+                continue;
+            };
+            self.robot_spans = super::samples::RobotSpans {
+                sample: Some(span),
+                ..spans.clone()
+            };
+            let before = self.diagnostics.len();
+            let contacts = sample_contacts(robot, &scenario.obstacles);
+            self.check_robot_samples(scenario, robot, &contacts);
+            self.check_weights(scenario, robot, &contacts);
+            for d in &mut self.diagnostics[before..] {
+                d.message += &format!(" (in the condition `{}`)", condition.name);
+            }
+        }
         // With several robots, one whose cells all weigh 0 (it never
         // moves, say) leaves the others' weights: a warning, unless every
         // robot weighs nothing.

@@ -148,6 +148,9 @@ pub fn parse_placement(scenario: &Scenario, base: &[f64], line: &str) -> Result<
     // Exact SI values (what `cellc solve --evaluator` sends): no unit
     // conversion, so every bit of s arrives.
     if let Some(si) = value.get("s_si") {
+        if value.get("s").is_some() {
+            return Err("give either \"s\" or \"s_si\", not both".into());
+        }
         let values = si
             .as_array()
             .ok_or("\"s_si\" must be an array of numbers")?;

@@ -29,6 +29,9 @@ pub struct External {
     /// Set when the process died or answered for another scenario: every
     /// evaluation then fails with `failure`, and the solve stops.
     failed: Arc<AtomicBool>,
+    /// Set when this side closes the process (its end of output is then
+    /// expected, not a failure).
+    closing: Arc<AtomicBool>,
     failure: Arc<Mutex<Option<String>>>,
     stop: Option<Arc<AtomicBool>>,
 }
@@ -42,9 +45,14 @@ impl External {
         scenario_hash: &str,
         stop: Option<Arc<AtomicBool>>,
     ) -> Result<External, String> {
-        let mut child = Command::new("sh")
-            .arg("-c")
-            .arg(command)
+        let mut shell = Command::new("sh");
+        shell.arg("-c").arg(command);
+        // Its own process group: a Ctrl-C at the terminal reaches the
+        // solve (which stops cleanly and then closes the evaluator), not
+        // the evaluator and its workers.
+        #[cfg(unix)]
+        std::os::unix::process::CommandExt::process_group(&mut shell, 0);
+        let mut child = shell
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -55,12 +63,14 @@ impl External {
         let waiting: Arc<Mutex<HashMap<u64, Sender<Reply>>>> = Arc::default();
         let failed = Arc::new(AtomicBool::new(false));
         let failure: Arc<Mutex<Option<String>>> = Arc::default();
+        let closing = Arc::new(AtomicBool::new(false));
         {
-            let (waiting, failed, failure, stop) = (
+            let (waiting, failed, failure, stop, closing) = (
                 waiting.clone(),
                 failed.clone(),
                 failure.clone(),
                 stop.clone(),
+                closing.clone(),
             );
             let expected = scenario_hash.to_string();
             std::thread::spawn(move || {
@@ -91,6 +101,9 @@ impl External {
                         }
                     }
                 }
+                if closing.load(Ordering::SeqCst) {
+                    return;
+                }
                 if !failed.load(Ordering::SeqCst) {
                     fail("the evaluator closed its output".into());
                 }
@@ -113,9 +126,16 @@ impl External {
             waiting,
             next_id: AtomicU64::new(0),
             failed,
+            closing,
             failure,
             stop,
         })
+    }
+
+    /// The flag that is set when the evaluator fails (a checkpoint written
+    /// after it would record its failures as the problem's).
+    pub fn failed_flag(&self) -> Arc<AtomicBool> {
+        self.failed.clone()
     }
 
     /// Why the evaluator failed, if it did.
@@ -141,6 +161,7 @@ impl External {
 impl Drop for External {
     fn drop(&mut self) {
         // Closing its stdin ends `cellc eval --stdin` (and a pool's driver).
+        self.closing.store(true, Ordering::SeqCst);
         if let Ok(mut input) = self.input.lock() {
             input.take();
         }
@@ -151,7 +172,8 @@ impl Drop for External {
 }
 
 /// Waits for the evaluator to exit after its input closed (up to 10 s,
-/// then kills it).
+/// then ends its whole process group: the shell, a pool's driver and its
+/// workers).
 fn wait_briefly(child: &mut Child) {
     for _ in 0..100 {
         if let Ok(Some(_)) = child.try_wait() {
@@ -159,6 +181,12 @@ fn wait_briefly(child: &mut Child) {
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
+    #[cfg(unix)]
+    let _ = Command::new("kill")
+        .arg("-TERM")
+        .arg("--")
+        .arg(format!("-{}", child.id()))
+        .status();
     let _ = child.kill();
     let _ = child.wait();
 }
@@ -173,31 +201,52 @@ fn parse_reply(line: &str, expected: &str) -> Result<(u64, Reply), String> {
         .get("id")
         .and_then(Value::as_u64)
         .ok_or_else(|| format!("the evaluator wrote a reply without the request's id: {line}"))?;
-    if let Some(hash) = value.pointer("/run/scenario").and_then(Value::as_str)
-        && hash != expected
-    {
-        return Err(format!(
-            "the evaluator evaluates another scenario or resolution (its hash {hash}, this solve's {expected}): give it the same file and the same --cell-size, --image-size and --model"
-        ));
+    match value.pointer("/run/scenario").and_then(Value::as_str) {
+        Some(hash) if hash == expected => {}
+        Some(hash) => {
+            return Err(format!(
+                "the evaluator evaluates another scenario or resolution (its hash {hash}, this solve's {expected}): give it the same file and the same --cell-size, --image-size and --model"
+            ));
+        }
+        None => {
+            return Err(format!(
+                "the evaluator's reply does not say what it evaluated (`run.scenario`, as `cellc eval --stdin` writes it): {line}"
+            ));
+        }
     }
     if let Some(error) = value.get("error") {
         return Ok((id, Err(error.as_str().unwrap_or("error").to_string())));
     }
-    match value.get("J").and_then(Value::as_f64) {
-        Some(j) => Ok((id, Ok(j))),
-        None => Err(format!("the evaluator's reply has no J: {line}")),
+    match value.get("J") {
+        Some(Value::Number(n)) => match n.as_f64() {
+            Some(j) => Ok((id, Ok(j))),
+            None => Err(format!("the evaluator's J is not a number: {line}")),
+        },
+        // JSON has no NaN or infinity: a J that is not finite comes back
+        // as null, a failed evaluation.
+        Some(Value::Null) => Ok((id, Err("J is not finite".into()))),
+        _ => Err(format!("the evaluator's reply has no J: {line}")),
     }
 }
 
 impl Objective for External {
     fn evaluate(&self, s: &[f64]) -> Result<f64, String> {
-        if let Some(message) = self.failure() {
-            return Err(message);
-        }
         let id = self.next_id.fetch_add(1, Ordering::Relaxed);
         let (sender, receiver) = channel();
-        if let Ok(mut w) = self.waiting.lock() {
-            w.insert(id, sender);
+        {
+            // Registered, then the failure checked under the same lock: the
+            // reader sets `failed` before it drains the waiting list under
+            // it, so either this request is drained or the failure is seen.
+            let mut waiting = self
+                .waiting
+                .lock()
+                .map_err(|_| "the evaluator's state is poisoned")?;
+            if self.failed.load(Ordering::SeqCst) {
+                return Err(self
+                    .failure()
+                    .unwrap_or_else(|| "the evaluator failed".into()));
+            }
+            waiting.insert(id, sender);
         }
         let line = json!({ "id": id, "s_si": s }).to_string();
         {
@@ -212,8 +261,28 @@ impl Objective for External {
                 return Err(self.fail_now(format!("writing to the evaluator: {e}")));
             }
         }
-        receiver
-            .recv()
-            .unwrap_or_else(|_| Err("the evaluator went away".into()))
+        // Wait, and look every second whether the process is still there
+        // (a pipe kept open by a grandchild would hide its death).
+        loop {
+            match receiver.recv_timeout(std::time::Duration::from_secs(1)) {
+                Ok(reply) => return reply,
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err("the evaluator went away".into());
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    let exited = self
+                        .child
+                        .lock()
+                        .ok()
+                        .and_then(|mut c| c.try_wait().ok().flatten());
+                    if let Some(status) = exited {
+                        return Err(self.fail_now(format!("the evaluator exited ({status})")));
+                    }
+                    if let Some(message) = self.failure() {
+                        return Err(message);
+                    }
+                }
+            }
+        }
     }
 }

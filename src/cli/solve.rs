@@ -222,7 +222,7 @@ pub fn scenario_context(scenario: &Scenario) -> Vec<ContextEntry> {
             ..c.clone()
         })
         .collect();
-    vec![
+    let mut context = vec![
         ContextEntry::new(
             "model",
             format!(
@@ -241,10 +241,18 @@ pub fn scenario_context(scenario: &Scenario) -> Vec<ContextEntry> {
         ContextEntry::new("robots", json(&scenario.robots)),
         ContextEntry::new("sensors", json(&sensors)),
         ContextEntry::new("objective", json(&scenario.objective)),
-        ContextEntry::new("operating conditions", json(&scenario.conditions)),
         ContextEntry::new("start", start.join(", ")),
         ContextEntry::new("parameters and constraints", json(&(&params, &constraints))),
-    ]
+    ];
+    // (Only with conditions: a checkpoint of a scenario without any, made
+    // before conditions existed, still resumes.)
+    if !scenario.conditions.is_empty() {
+        context.push(ContextEntry::new(
+            "operating conditions",
+            json(&scenario.conditions),
+        ));
+    }
+    context
 }
 
 /// The content hash of what J depends on (every entry of
@@ -363,25 +371,6 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
             "warning: the search stopped before it reached the scenario's resolution; s* is the coarse search's best point (J* is evaluated at the scenario's resolution)"
         );
     }
-    // The price of robustness: one more search per condition, alone.
-    let price = match (
-        scenario.conditions.len() >= 2 && !args.no_price,
-        result.stop_reason,
-    ) {
-        (true, StopReason::Interrupted) => {
-            eprintln!("the price of robustness is not computed: the search was interrupted");
-            None
-        }
-        (true, _) => Some(price_of_robustness(
-            args,
-            &scenario,
-            &evaluator,
-            &result.best_point,
-            &evaluation,
-            &stop,
-        )?),
-        (false, _) => None,
-    };
     let mut document = result_json(
         &scenario,
         &problem,
@@ -391,16 +380,56 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
         plan.refine.map(|r| r.switch_mesh),
         seconds,
     );
+    let write_out = |document: &Value| -> Result<(), String> {
+        match &args.out {
+            Some(path) => {
+                let text = serde_json::to_string_pretty(document).unwrap_or_default();
+                std::fs::write(path, text + "\n")
+                    .map_err(|e| format!("writing {}: {e}", path.display()))
+            }
+            None => Ok(()),
+        }
+    };
+    // The main result is on disk before the price's searches (a kill
+    // during them loses nothing of it).
+    write_out(&document)?;
+    // The price of robustness: one more search per condition, alone.
+    let price = match (
+        scenario.conditions.len() >= 2 && !args.no_price,
+        result.stop_reason,
+    ) {
+        (true, StopReason::Interrupted) => {
+            eprintln!("the price of robustness is not computed: the search was interrupted");
+            None
+        }
+        (true, _) if args.evaluator.is_some() => {
+            eprintln!(
+                "note: with --evaluator the conditions are not fitted alone (those searches would run here); solve each condition's scenario with --evaluator for the price of robustness"
+            );
+            None
+        }
+        (true, _) => match price_of_robustness(
+            args,
+            &scenario,
+            &evaluator,
+            &result.best_point,
+            &evaluation,
+            &stop,
+        ) {
+            Ok(price) => Some(price),
+            Err(e) => {
+                eprintln!("warning: the price of robustness is not computed: {e}");
+                None
+            }
+        },
+        (false, _) => None,
+    };
     if let (Some(price), Some(map)) = (&price, document.as_object_mut()) {
         map.insert(
             "price_of_robustness".into(),
             serde_json::to_value(price).unwrap_or(Value::Null),
         );
-    }
-    if let Some(path) = &args.out {
-        let text = serde_json::to_string_pretty(&document).unwrap_or_default();
-        std::fs::write(path, text + "\n")
-            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+        write_out(&document)?;
     }
     let output = if args.json {
         serde_json::to_string_pretty(&document).unwrap_or_default() + "\n"
@@ -424,6 +453,10 @@ fn run_inner(args: &Args, scenario: Scenario) -> Result<ExitCode, String> {
     };
     // A closed pipe (`cellc solve f | head`) is not an error of ours.
     let _ = std::io::stdout().write_all(output.as_bytes());
+    // A Ctrl-C during the price's searches is an interruption too.
+    if price.as_ref().is_some_and(|p| !p.complete) {
+        return Ok(ExitCode::from(130));
+    }
     if result.stop_reason == StopReason::Interrupted {
         if let Some(path) = &checkpoint_path {
             eprintln!(
@@ -539,6 +572,7 @@ fn search(
             Some(_) => None,
         },
         write_error: None,
+        evaluator_failed: external.as_ref().map(External::failed_flag),
     };
     if let Some((path, checkpoint)) = &checkpoint {
         eprintln!(
@@ -582,8 +616,11 @@ fn search(
         return Err(format!("the external evaluator failed: {failure}"));
     }
     let result = outcome.map_err(|e| describe_error(scenario, &e))?;
-    // Its J at s* must be the local one, bit for bit.
+    // Its J at s* must be the local one, bit for bit (when s* comes from
+    // the level it evaluated: a search stopped at the coarse level did not
+    // ask it for s*).
     if external.is_some()
+        && result.best_level + 1 == result.level_evaluations.len()
         && let Ok(local) = evaluator.evaluate(&result.best_point)
         && let Some(remote) = result.best_value
         && local.j.to_bits() != remote.to_bits()
@@ -889,6 +926,9 @@ struct Reporter<'a> {
     status: &'a Mutex<Status>,
     checkpoint_path: Option<PathBuf>,
     write_error: Option<String>,
+    /// Set when `--evaluator`'s process failed: its failures are not the
+    /// problem's, so no checkpoint records them.
+    evaluator_failed: Option<Arc<AtomicBool>>,
 }
 
 impl Observer for Reporter<'_> {
@@ -916,6 +956,13 @@ impl Observer for Reporter<'_> {
     }
 
     fn checkpoint(&mut self, checkpoint: &Checkpoint) {
+        if self
+            .evaluator_failed
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst))
+        {
+            return;
+        }
         if let Some(path) = &self.checkpoint_path
             && let Err(e) = write_atomically(path, &checkpoint.to_json())
         {

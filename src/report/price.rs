@@ -56,17 +56,18 @@ impl PriceOfRobustness {
     /// Every condition's J at its own optimum over its J at the robust s*
     /// (what robustness costs it: 1 when nothing), for the rows present.
     pub fn ratios(&self) -> Vec<Option<f64>> {
-        let robust = &self.placements[0].j_conditions;
+        let robust = self.placements.first().map(|p| p.j_conditions.as_slice());
         self.conditions
             .iter()
             .enumerate()
             .map(|(c, name)| {
+                let at_robust = *robust?.get(c)?;
                 let own = self
                     .placements
                     .iter()
                     .find(|p| p.fitted_to.as_deref() == Some(name.as_str()))?;
-                let best = own.j_conditions[c].min(robust[c]);
-                (best > 0.0).then(|| robust[c] / best)
+                let best = own.j_conditions.get(c)?.min(at_robust);
+                (best > 0.0).then(|| at_robust / best)
             })
             .collect()
     }

@@ -111,9 +111,10 @@ def batch(args):
     refs = []
     for k, line in enumerate(lines):
         refs.append(workers[min(k // max(share, 1), len(workers) - 1)].evaluate.remote(line))
-    for reply in ray.get(refs):
-        sys.stdout.write(reply + "\n")
-    sys.stdout.flush()
+    # Each reply as soon as it and those before it are back.
+    for ref in refs:
+        sys.stdout.write(ray.get(ref) + "\n")
+        sys.stdout.flush()
     ray.get([w.close.remote() for w in workers])
 
 
@@ -131,6 +132,8 @@ def main():
     parser.add_argument("--input", help="batch: the placements file")
     args = parser.parse_args(argv)
     args.eval_args = rest
+    if args.workers < 1:
+        parser.error("--workers must be at least 1")
     if not rest:
         parser.error("give the scenario and cellc eval's flags after `--`")
     if args.mode == "batch" and not args.input:
