@@ -810,39 +810,58 @@ fn depth_pixels<S: Source, R: Rule>(
     }
 }
 
-/// `depth_pairs`, for several sets compiled for AVX2 when the processor
+/// `$any::<S, R, L>(..)` calls `$plain` with the same arguments, through
+/// `$avx2`, a copy compiled for AVX2, for several sets when the processor
 /// has it (the sets of a group then share the lanes of a 256-bit vector;
 /// without fused multiply-adds, so the same bits).
-#[inline(always)]
-fn depth_pairs_any<S: Source, R: Rule, const L: usize>(
-    source: &S,
-    first: &S::Buffers,
-    second: &S::Buffers,
-    n: usize,
-    group: &Group,
-    acc: &mut ChunkAccumulators,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if L > 1 && std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor has AVX2 (checked just above).
-        unsafe { depth_pairs_avx2::<S, R, L>(source, first, second, n, group, acc) };
-        return;
-    }
-    depth_pairs::<S, R, L>(source, first, second, n, group, acc)
+macro_rules! avx2_for_sets {
+    ($any:ident, $avx2:ident, $plain:ident, ($($arg:ident: $ty:ty),* $(,)?)) => {
+        #[inline(always)]
+        fn $any<S: Source, R: Rule, const L: usize>($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            if L > 1 && std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor has AVX2 (checked just above).
+                unsafe { $avx2::<S, R, L>($($arg),*) };
+                return;
+            }
+            $plain::<S, R, L>($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx2<S: Source, R: Rule, const L: usize>($($arg: $ty),*) {
+            $plain::<S, R, L>($($arg),*)
+        }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn depth_pairs_avx2<S: Source, R: Rule, const L: usize>(
-    source: &S,
-    first: &S::Buffers,
-    second: &S::Buffers,
-    n: usize,
-    group: &Group,
-    acc: &mut ChunkAccumulators,
-) {
-    depth_pairs::<S, R, L>(source, first, second, n, group, acc)
-}
+avx2_for_sets!(
+    depth_pairs_any,
+    depth_pairs_avx2,
+    depth_pairs,
+    (
+        source: &S,
+        first: &S::Buffers,
+        second: &S::Buffers,
+        n: usize,
+        group: &Group,
+        acc: &mut ChunkAccumulators,
+    )
+);
+
+avx2_for_sets!(
+    presence_pixels_any,
+    presence_pixels_avx2,
+    presence_pixels,
+    (
+        source: &S,
+        buffers: &S::Buffers,
+        n: usize,
+        group: &Group,
+        acc: &mut ChunkAccumulators,
+        scratch: &mut PresenceScratch,
+    )
+);
 
 /// The `n` loaded pixel pairs of `depth_pixels`, for one group of `L` sets.
 #[inline(always)]
@@ -1040,39 +1059,6 @@ impl PresenceScratch {
             p_vda: vec![Vec::new(); width],
         }
     }
-}
-
-/// `presence_pixels`, for several sets compiled for AVX2 when the
-/// processor has it (as `depth_pairs_any`).
-#[inline(always)]
-fn presence_pixels_any<S: Source, R: Rule, const L: usize>(
-    source: &S,
-    buffers: &S::Buffers,
-    n: usize,
-    group: &Group,
-    acc: &mut ChunkAccumulators,
-    scratch: &mut PresenceScratch,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if L > 1 && std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor has AVX2 (checked just above).
-        unsafe { presence_pixels_avx2::<S, R, L>(source, buffers, n, group, acc, scratch) };
-        return;
-    }
-    presence_pixels::<S, R, L>(source, buffers, n, group, acc, scratch)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn presence_pixels_avx2<S: Source, R: Rule, const L: usize>(
-    source: &S,
-    buffers: &S::Buffers,
-    n: usize,
-    group: &Group,
-    acc: &mut ChunkAccumulators,
-    scratch: &mut PresenceScratch,
-) {
-    presence_pixels::<S, R, L>(source, buffers, n, group, acc, scratch)
 }
 
 /// The `n` loaded pixels of a presence sensor, for one group of `L` sets.
