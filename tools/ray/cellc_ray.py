@@ -58,6 +58,14 @@ class Worker:
         return self.process.wait()
 
 
+# The protocol's stream: a copy of the original stdout. Whatever Ray or a
+# library prints goes to stderr instead, so that it can never be taken for
+# a reply.
+REPLIES = os.fdopen(os.dup(1), "w", buffering=1)
+os.dup2(2, 1)
+sys.stdout = sys.stderr
+
+
 def start(args):
     ray.init(address=args.address, include_dashboard=False, log_to_driver=False)
     cellc = args.cellc or os.environ.get("CELLC", "cellc")
@@ -94,8 +102,8 @@ def serve(args):
         if pending:
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.005)
             for ref in ready:
-                sys.stdout.write(ray.get(ref) + "\n")
-                sys.stdout.flush()
+                REPLIES.write(ray.get(ref) + "\n")
+                REPLIES.flush()
                 free.append(pending.pop(ref))
     ray.get([w.close.remote() for w in workers])
 
@@ -113,8 +121,8 @@ def batch(args):
         refs.append(workers[min(k // max(share, 1), len(workers) - 1)].evaluate.remote(line))
     # Each reply as soon as it and those before it are back.
     for ref in refs:
-        sys.stdout.write(ray.get(ref) + "\n")
-        sys.stdout.flush()
+        REPLIES.write(ray.get(ref) + "\n")
+        REPLIES.flush()
     ray.get([w.close.remote() for w in workers])
 
 
