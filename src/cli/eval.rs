@@ -292,7 +292,7 @@ pub fn conditions_text(scenario: &Scenario, evaluation: &Evaluation) -> String {
             crate::check::format_number(c.weight),
             c.j,
             100.0 * c.share,
-            if c.share == 1.0 && evaluation.conditions.len() > 1 {
+            if c.binds(evaluation.conditions.len()) {
                 " (binds)"
             } else {
                 ""

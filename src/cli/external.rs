@@ -26,14 +26,47 @@ pub struct External {
     input: Mutex<Option<ChildStdin>>,
     waiting: Arc<Mutex<HashMap<u64, Sender<Reply>>>>,
     next_id: AtomicU64,
-    /// Set when the process died or answered for another scenario: every
-    /// evaluation then fails with `failure`, and the solve stops.
-    failed: Arc<AtomicBool>,
+    failure: Failure,
     /// Set when this side closes the process (its end of output is then
     /// expected, not a failure).
     closing: Arc<AtomicBool>,
-    failure: Arc<Mutex<Option<String>>>,
+}
+
+/// The process died or answered for another scenario: every evaluation
+/// then fails with the first reason, and the solve stops. Shared by the
+/// reader thread and the evaluations.
+#[derive(Clone)]
+struct Failure {
+    failed: Arc<AtomicBool>,
+    reason: Arc<Mutex<Option<String>>>,
     stop: Option<Arc<AtomicBool>>,
+}
+
+impl Failure {
+    /// Records `message` (unless a reason is already there), stops the
+    /// solve, and returns `message`.
+    fn fail(&self, message: String) -> String {
+        if let Ok(mut r) = self.reason.lock() {
+            r.get_or_insert(message.clone());
+        }
+        self.failed.store(true, Ordering::SeqCst);
+        if let Some(stop) = &self.stop {
+            stop.store(true, Ordering::SeqCst);
+        }
+        message
+    }
+
+    fn has_failed(&self) -> bool {
+        self.failed.load(Ordering::SeqCst)
+    }
+
+    /// The first reason, once failed.
+    fn reason(&self) -> Option<String> {
+        if !self.has_failed() {
+            return None;
+        }
+        self.reason.lock().ok().and_then(|r| r.clone())
+    }
 }
 
 impl External {
@@ -61,28 +94,16 @@ impl External {
         let input = child.stdin.take().ok_or("the evaluator has no stdin")?;
         let output = child.stdout.take().ok_or("the evaluator has no stdout")?;
         let waiting: Arc<Mutex<HashMap<u64, Sender<Reply>>>> = Arc::default();
-        let failed = Arc::new(AtomicBool::new(false));
-        let failure: Arc<Mutex<Option<String>>> = Arc::default();
+        let failure = Failure {
+            failed: Arc::default(),
+            reason: Arc::default(),
+            stop,
+        };
         let closing = Arc::new(AtomicBool::new(false));
         {
-            let (waiting, failed, failure, stop, closing) = (
-                waiting.clone(),
-                failed.clone(),
-                failure.clone(),
-                stop.clone(),
-                closing.clone(),
-            );
+            let (waiting, failure, closing) = (waiting.clone(), failure.clone(), closing.clone());
             let expected = scenario_hash.to_string();
             std::thread::spawn(move || {
-                let fail = |message: String| {
-                    if let Ok(mut f) = failure.lock() {
-                        f.get_or_insert(message);
-                    }
-                    failed.store(true, Ordering::SeqCst);
-                    if let Some(stop) = &stop {
-                        stop.store(true, Ordering::SeqCst);
-                    }
-                };
                 for line in BufReader::new(output).lines() {
                     let Ok(line) = line else { break };
                     if line.trim().is_empty() {
@@ -96,7 +117,7 @@ impl External {
                             }
                         }
                         Err(message) => {
-                            fail(message);
+                            failure.fail(message);
                             break;
                         }
                     }
@@ -104,16 +125,12 @@ impl External {
                 if closing.load(Ordering::SeqCst) {
                     return;
                 }
-                if !failed.load(Ordering::SeqCst) {
-                    fail("the evaluator closed its output".into());
+                if !failure.has_failed() {
+                    failure.fail("the evaluator closed its output".into());
                 }
                 // Whoever still waits learns it now.
                 if let Ok(mut w) = waiting.lock() {
-                    let message = failure
-                        .lock()
-                        .ok()
-                        .and_then(|f| f.clone())
-                        .unwrap_or_default();
+                    let message = failure.reason().unwrap_or_default();
                     for (_, sender) in w.drain() {
                         let _ = sender.send(Err(message.clone()));
                     }
@@ -125,36 +142,20 @@ impl External {
             input: Mutex::new(Some(input)),
             waiting,
             next_id: AtomicU64::new(0),
-            failed,
-            closing,
             failure,
-            stop,
+            closing,
         })
     }
 
     /// The flag that is set when the evaluator fails (a checkpoint written
     /// after it would record its failures as the problem's).
     pub fn failed_flag(&self) -> Arc<AtomicBool> {
-        self.failed.clone()
+        self.failure.failed.clone()
     }
 
     /// Why the evaluator failed, if it did.
     pub fn failure(&self) -> Option<String> {
-        if !self.failed.load(Ordering::SeqCst) {
-            return None;
-        }
-        self.failure.lock().ok().and_then(|f| f.clone())
-    }
-
-    fn fail_now(&self, message: String) -> String {
-        if let Ok(mut f) = self.failure.lock() {
-            f.get_or_insert(message.clone());
-        }
-        self.failed.store(true, Ordering::SeqCst);
-        if let Some(stop) = &self.stop {
-            stop.store(true, Ordering::SeqCst);
-        }
-        message
+        self.failure.reason()
     }
 }
 
@@ -241,7 +242,7 @@ impl Objective for External {
                 .waiting
                 .lock()
                 .map_err(|_| "the evaluator's state is poisoned")?;
-            if self.failed.load(Ordering::SeqCst) {
+            if self.failure.has_failed() {
                 return Err(self
                     .failure()
                     .unwrap_or_else(|| "the evaluator failed".into()));
@@ -258,7 +259,7 @@ impl Objective for External {
                 return Err("the evaluator is closed".into());
             };
             if let Err(e) = writeln!(input, "{line}").and_then(|()| input.flush()) {
-                return Err(self.fail_now(format!("writing to the evaluator: {e}")));
+                return Err(self.failure.fail(format!("writing to the evaluator: {e}")));
             }
         }
         // Wait, and look every second whether the process is still there
@@ -276,7 +277,9 @@ impl Objective for External {
                         .ok()
                         .and_then(|mut c| c.try_wait().ok().flatten());
                     if let Some(status) = exited {
-                        return Err(self.fail_now(format!("the evaluator exited ({status})")));
+                        return Err(self
+                            .failure
+                            .fail(format!("the evaluator exited ({status})")));
                     }
                     if let Some(message) = self.failure() {
                         return Err(message);

@@ -332,9 +332,14 @@ impl Status {
         )
     }
 
+    /// The progress line: which search, then `message`.
+    fn line_text(&self) -> String {
+        format!("{}{}", self.prefix, self.message())
+    }
+
     fn show(&mut self) {
-        let message = format!("{}{}", self.prefix, self.message());
-        self.line.update(message);
+        let text = self.line_text();
+        self.line.update(text);
     }
 }
 
@@ -943,8 +948,8 @@ impl Observer for Reporter<'_> {
             status.mesh = Some(e.mesh_size);
             if first {
                 // The first line comes at once, whatever the rate.
-                let message = format!("{}{}", status.prefix, status.message());
-                status.line.say(&message);
+                let text = status.line_text();
+                status.line.say(&text);
             } else {
                 status.show();
             }

@@ -14,7 +14,7 @@ use crate::lower::incidence::RangeAndSlices;
 use crate::lower::{Grid, Incidence, Priors, SensorPose, Weighting, attitude};
 use crate::polytope::{Polytope, RowOrigin};
 use crate::prob::cells::{
-    Aggregation, CellValues, SensorCells, attenuations, complements, sensor_cells,
+    Aggregation, CellValues, SensorCells, attenuations, complements, sensor_cells_in_chunks,
 };
 use crate::prob::cost::{
     CellFields, CostTerms, Coverage, Quadrature, VolumeWeights, fuse_and_cost,
@@ -62,19 +62,13 @@ pub trait Lowering: Send + Sync {
         values: &[[f64; 2]],
         aggregation: Aggregation,
     ) -> Result<SensorCells, String> {
-        let incidence = self.lower_sensor(grid, sensor, pose);
-        let view = (aggregation == Aggregation::ChordMean)
-            .then(|| self.view_fractions(grid, sensor, pose));
-        sensor_cells(
-            &incidence,
-            sensor.kind,
-            values,
-            aggregation,
-            view.as_deref(),
-        )
+        self.sensor_cells_multi(grid, sensor, pose, &CellValues::single(values), aggregation)?
+            .pop()
+            .ok_or_else(|| "no set of cell values".to_string())
     }
     /// `sensor_cells` for several sets of cell values (the operating
-    /// conditions), in their order; one result per set.
+    /// conditions), in their order; one result per set, from one lowering
+    /// and one pass over it.
     fn sensor_cells_multi(
         &self,
         grid: &Grid,
@@ -83,12 +77,17 @@ pub trait Lowering: Send + Sync {
         values: &CellValues,
         aggregation: Aggregation,
     ) -> Result<Vec<SensorCells>, String> {
-        (0..values.n_sets())
-            .map(|k| {
-                let set = values.set(k).ok_or("no such set of cell values")?;
-                self.sensor_cells(grid, sensor, pose, &set, aggregation)
-            })
-            .collect()
+        let incidence = self.lower_sensor(grid, sensor, pose);
+        let view = (aggregation == Aggregation::ChordMean)
+            .then(|| self.view_fractions(grid, sensor, pose));
+        sensor_cells_in_chunks(
+            &incidence,
+            sensor.kind,
+            values,
+            aggregation,
+            view.as_deref(),
+            crate::limits::CHUNKS,
+        )
     }
     fn separation_penalty(&self, positions_m: &[Vec3], objective: &Objective) -> f64;
 }
@@ -228,6 +227,14 @@ pub struct ConditionValue {
     pub coverage: Coverage,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub safety: Vec<crate::prob::standards::SafetyFinding>,
+}
+
+impl ConditionValue {
+    /// Whether this condition alone makes J (the worst case's binding
+    /// condition), among `n_conditions`.
+    pub fn binds(&self, n_conditions: usize) -> bool {
+        self.share == 1.0 && n_conditions > 1
+    }
 }
 
 /// Counters over an evaluator's life.

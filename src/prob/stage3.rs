@@ -30,19 +30,6 @@ impl Lowering for StageThree {
         crate::lower::lower_sensor(grid, sensor, pose)
     }
 
-    fn sensor_cells(
-        &self,
-        grid: &Grid,
-        sensor: &Sensor,
-        pose: &SensorPose,
-        values: &[[f64; 2]],
-        aggregation: Aggregation,
-    ) -> Result<SensorCells, String> {
-        self.sensor_cells_multi(grid, sensor, pose, &CellValues::single(values), aggregation)?
-            .pop()
-            .ok_or_else(|| "no condition".to_string())
-    }
-
     fn sensor_cells_multi(
         &self,
         grid: &Grid,

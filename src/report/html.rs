@@ -346,7 +346,7 @@ fn conditions_section(data: &ReportData) -> String {
         "<h2>Operating conditions</h2>\n<p>Each condition's J at this placement, its share of the time, and its share in the J above (the objective's combination of them). The coverage maps and the viewer show the first condition's operators.</p>\n<table id=\"conditions\">\n<tr><th>condition</th><th>share of the time</th><th>J</th><th>clear</th><th>share in J</th></tr>\n",
     );
     for c in conditions {
-        let binds = if c.share == 1.0 && conditions.len() > 1 {
+        let binds = if c.binds(conditions.len()) {
             " (binds)"
         } else {
             ""
@@ -372,14 +372,10 @@ fn conditions_section(data: &ReportData) -> String {
     }
     let _ = writeln!(out, "<th>J ({})</th></tr>", escape(&price.objective));
     for p in &price.placements {
-        let label = match &p.fitted_to {
-            None => "robust s*".to_string(),
-            Some(c) => format!("fitted to {c}"),
-        };
         let _ = write!(
             out,
             "<tr><td>{}</td><td>{}</td>",
-            escape(&label),
+            escape(&p.label()),
             escape(&super::sheet::assignments(&p.at))
         );
         for j in &p.j_conditions {

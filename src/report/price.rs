@@ -81,14 +81,10 @@ impl PriceOfRobustness {
             .max()
             .unwrap_or(0)
             .max(12);
-        let label = |p: &Placement| match &p.fitted_to {
-            None => "robust s*".to_string(),
-            Some(c) => format!("fitted to {c}"),
-        };
         let first = self
             .placements
             .iter()
-            .map(|p| label(p).len())
+            .map(|p| p.label().len())
             .max()
             .unwrap_or(0)
             .max(9);
@@ -99,14 +95,14 @@ impl PriceOfRobustness {
         }
         out += &format!(" {:>width$}\n", format!("J ({})", self.objective));
         for p in &self.placements {
-            out += &format!("  {:<first$}", label(p));
+            out += &format!("  {:<first$}", p.label());
             for j in &p.j_conditions {
                 out += &format!(" {:>width$}", format!("{j:.3e}"));
             }
             out += &format!(" {:>width$}\n", format!("{:.3e}", p.j));
         }
         for p in &self.placements {
-            out += &format!("  {}: {}\n", label(p), assignments(&p.at));
+            out += &format!("  {}: {}\n", p.label(), assignments(&p.at));
         }
         for (name, ratio) in self.conditions.iter().zip(self.ratios()) {
             if let Some(r) = ratio {
@@ -133,6 +129,14 @@ fn times(r: f64) -> String {
 }
 
 impl Placement {
+    /// The row's name: "robust s*" or "fitted to NAME".
+    pub fn label(&self) -> String {
+        match &self.fitted_to {
+            None => "robust s*".to_string(),
+            Some(c) => format!("fitted to {c}"),
+        }
+    }
+
     /// A row: the placement `s` (fitted to `fitted_to` alone, or the robust
     /// s*) and its evaluation under every condition.
     pub fn new(
